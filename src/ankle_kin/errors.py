@@ -1,0 +1,47 @@
+"""The exceptions and warnings a user is meant to see.
+
+Every expected failure is an :class:`AnkleKinError`; the CLI prints its message on one line as
+``Error: <message>`` and exits with code 1. Anything else is a bug and keeps its traceback.
+Messages name the file, the key or marker, what is wrong and what to do.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable
+
+
+class AnkleKinError(Exception):
+    """Base class for every failure caused by the input rather than by a bug."""
+
+
+class ConfigError(AnkleKinError):
+    """The session file is missing, malformed, or asks for something impossible."""
+
+
+class TrialReadError(AnkleKinError):
+    """A trial file cannot be read (missing, not a C3D or NDI file, corrupt, unknown units)."""
+
+
+class MarkerNotFoundError(AnkleKinError):
+    """A configured marker label is absent from a trial, or is ambiguous in it."""
+
+
+class DegenerateGeometryError(AnkleKinError):
+    """Points that must span a frame do not (coincident or collinear markers, P = Q, R on PQ)."""
+
+
+class AnkleKinWarning(UserWarning):
+    """Something a user should look at, that does not stop the run."""
+
+
+def close_matches(name: str, candidates: Iterable[str], n: int = 3) -> str:
+    """A ``did you mean ...?`` phrase for an error message, or ``""`` when nothing is close."""
+    cands = [c for c in candidates if isinstance(c, str)]
+    matches = difflib.get_close_matches(name, cands, n=n, cutoff=0.6)
+    if not matches:
+        lowered = {c.lower(): c for c in cands}
+        matches = [lowered[m] for m in difflib.get_close_matches(name.lower(), list(lowered), n=n, cutoff=0.6)]
+    if not matches:
+        return ""
+    return "did you mean " + ", ".join(repr(m) for m in matches) + "?"

@@ -1,0 +1,185 @@
+"""Body frames from markers: the paper's 3-marker frame (eq. 1) and a least-squares rigid fit.
+
+Shapes: ``xyz_G`` (F, M, 3) marker positions in the lab G per frame; ``p_body`` (M, 3) the body's
+reference geometry (its markers in the body frame). A frame with too few visible markers, or
+visible markers that do not span a plane, gives NaN, never an exception.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import DegenerateGeometryError
+
+# Relative size below which two vectors are "parallel" / a point set is "collinear".
+COLLINEAR_RTOL = 1e-6
+
+
+def frame_from_three_points(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 1: origin at p, i along pq, j normal to the plane pqr, k = i x j.
+
+    Parameters
+    ----------
+    p, q, r : array_like, shape (..., 3)
+        Three marker positions in G.
+
+    Returns
+    -------
+    R_G_body : ndarray, shape (..., 3, 3)
+        Columns i, j, k. NaN where the points are coincident or collinear (or missing).
+    t_G_body : ndarray, shape (..., 3)
+        The origin, p.
+    """
+    p, q, r = (np.asarray(v, dtype=float) for v in (p, q, r))
+    pq = q - p
+    n = np.cross(pq, r - p)
+    len_pq = np.linalg.norm(pq, axis=-1)
+    len_n = np.linalg.norm(n, axis=-1)
+    scale = np.maximum(len_pq * np.linalg.norm(r - p, axis=-1), np.finfo(float).tiny)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        bad = ~(len_n > COLLINEAR_RTOL * scale)
+        i = pq / len_pq[..., None]
+        j = n / len_n[..., None]
+    k = np.cross(i, j)
+    R = np.stack([i, j, k], axis=-1)
+    R = np.where(bad[..., None, None], np.nan, R)
+    return R, p
+
+
+def fit_rigid(p_body: np.ndarray, xyz_G: np.ndarray, min_markers: int = 3):
+    """Least-squares rigid transform of a body's reference geometry onto each frame (Kabsch, SVD).
+
+    Minimizes ``sum_m |R_G_body @ p_body[m] + t_G_body - xyz_G[f, m]|^2`` over the markers visible
+    in frame f. Frames with fewer than ``min_markers`` visible markers, or whose visible markers are
+    collinear, give NaN.
+
+    Parameters
+    ----------
+    p_body : array_like, shape (M, 3)
+        Reference geometry in the body frame.
+    xyz_G : array_like, shape (F, M, 3)
+        Observed positions in G; NaN where missing.
+
+    Returns
+    -------
+    R_G_body : ndarray, shape (F, 3, 3)
+    t_G_body : ndarray, shape (F, 3)
+    rms_mm : ndarray, shape (F,)
+        RMS distance between the fitted and observed visible markers.
+    n_visible : ndarray of int, shape (F,)
+    degenerate : ndarray of bool, shape (F,)
+        True where enough markers were visible but they were collinear.
+    """
+    p_body = np.asarray(p_body, dtype=float)
+    xyz_G = np.asarray(xyz_G, dtype=float)
+    F = xyz_G.shape[0]
+    seen = np.isfinite(xyz_G).all(axis=-1)  # (F, M)
+    n_visible = seen.sum(axis=1)
+    w = seen.astype(float)
+    x = np.where(seen[..., None], xyz_G, 0.0)
+    n_safe = np.maximum(n_visible, 1)[:, None]
+    c_G = (w[..., None] * x).sum(axis=1) / n_safe  # (F, 3)
+    c_B = (w @ p_body) / n_safe  # (F, 3)
+    d_B = (p_body[None, :, :] - c_B[:, None, :]) * w[..., None]
+    d_G = (x - c_G[:, None, :]) * w[..., None]
+    H = np.einsum("fmi,fmj->fij", d_B, d_G)  # sum over markers of p_B p_G^T
+    U, S, Vt = np.linalg.svd(H)
+    d = np.sign(np.linalg.det(Vt.transpose(0, 2, 1) @ U.transpose(0, 2, 1)))
+    D = np.ones((F, 3))
+    D[:, 2] = np.where(d == 0, 1.0, d)
+    R = Vt.transpose(0, 2, 1) @ (D[:, :, None] * U.transpose(0, 2, 1))
+    t = c_G - np.einsum("fij,fj->fi", R, c_B)
+    degenerate = (n_visible >= min_markers) & ~(S[:, 1] > COLLINEAR_RTOL * np.maximum(S[:, 0], 1e-300))
+    bad = (n_visible < min_markers) | degenerate
+    R[bad] = np.nan
+    t[bad] = np.nan
+    resid = np.einsum("fij,mj->fmi", R, p_body) + t[:, None, :] - xyz_G
+    sq = np.where(seen, (resid**2).sum(axis=-1), 0.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rms = np.sqrt(sq.sum(axis=1) / n_visible)
+    rms[bad] = np.nan
+    return R, t, rms, n_visible, degenerate
+
+
+def fit_eq1(p_body: np.ndarray, xyz_G: np.ndarray):
+    """The paper's exact construction (eq. 1) from the first three markers, same returns as
+    :func:`fit_rigid`. Frames where any of the first three markers is missing give NaN."""
+    xyz_G = np.asarray(xyz_G, dtype=float)
+    R, t = frame_from_three_points(xyz_G[:, 0], xyz_G[:, 1], xyz_G[:, 2])
+    seen = np.isfinite(xyz_G).all(axis=-1)
+    n_visible = seen.sum(axis=1)
+    first3 = seen[:, :3].all(axis=1)
+    degenerate = first3 & ~np.isfinite(R).all(axis=(1, 2))
+    resid = np.einsum("fij,mj->fmi", R, np.asarray(p_body, float)) + t[:, None, :] - xyz_G
+    sq = np.where(seen, (resid**2).sum(axis=-1), 0.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rms = np.sqrt(sq.sum(axis=1) / n_visible)
+    rms[~first3] = np.nan
+    return R, t, rms, n_visible, degenerate
+
+
+def reference_geometry(xyz_G: np.ndarray, name: str, source: str, iterations: int = 3) -> np.ndarray:
+    """A body's marker coordinates in its own eq. 1 frame, averaged over the frames of a trial.
+
+    Each frame where every marker is visible is taken into that frame's eq. 1 frame and the
+    coordinates are averaged (not the lab positions: the body may move). A few Procrustes passes
+    (fit each frame to the mean, re-average) then make the mean independent of which three markers
+    came first, and the result is re-expressed in the eq. 1 frame of the mean geometry, so that a
+    probe tip offset given in the paper's frame keeps its meaning.
+
+    Parameters
+    ----------
+    xyz_G : array_like, shape (F, M, 3)
+    name, source : str
+        Body name and trial file, for error messages.
+
+    Returns
+    -------
+    p_body : ndarray, shape (M, 3)
+
+    Raises
+    ------
+    DegenerateGeometryError
+        Fewer than 3 markers, no frame with every marker visible, or collinear markers.
+    """
+    xyz_G = np.asarray(xyz_G, dtype=float)
+    M = xyz_G.shape[1]
+    if M < 3:
+        raise DegenerateGeometryError(
+            f"rigid body {name!r} has {M} markers; a body needs 3 or more; list at least 3 labels for it"
+        )
+    full = np.isfinite(xyz_G).all(axis=(1, 2))
+    if not full.any():
+        raise DegenerateGeometryError(
+            f"{source}: rigid body {name!r} has no frame with all {M} markers visible, so its reference "
+            "geometry cannot be measured; use a trial where the whole cluster is seen"
+        )
+    X = xyz_G[full]
+    R, t = frame_from_three_points(X[:, 0], X[:, 1], X[:, 2])
+    ok = np.isfinite(R).all(axis=(1, 2))
+    if not ok.any():
+        raise DegenerateGeometryError(
+            f"{source}: the first three markers of rigid body {name!r} are collinear or coincident "
+            "(degenerate frame); list three markers that span a triangle first"
+        )
+    X, R, t = X[ok], R[ok], t[ok]
+    local = np.einsum("fji,fmj->fmi", R, X - t[:, None, :])  # R^T (x - t)
+    p_body = local.mean(axis=0)
+    for _ in range(iterations):
+        R, t, _, _, _ = fit_rigid(p_body, X)
+        local = np.einsum("fji,fmj->fmi", R, X - t[:, None, :])
+        p_body = local.mean(axis=0)
+    R0, t0 = frame_from_three_points(p_body[0], p_body[1], p_body[2])
+    if not np.isfinite(R0).all():
+        raise DegenerateGeometryError(
+            f"{source}: the first three markers of rigid body {name!r} are collinear (degenerate frame); "
+            "list three markers that span a triangle first"
+        )
+    p_body = (p_body - t0) @ R0
+    sv = np.linalg.svd(p_body - p_body.mean(axis=0), compute_uv=False)
+    if not sv[1] > COLLINEAR_RTOL * sv[0]:
+        raise DegenerateGeometryError(
+            f"{source}: the markers of rigid body {name!r} are collinear (degenerate frame); "
+            "a body needs markers that span a plane"
+        )
+    return p_body

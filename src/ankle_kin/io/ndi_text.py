@@ -1,0 +1,173 @@
+"""NDI First Principles text exports (``.csv``, ``.tsv``/``.xls``, ``.txt``): reader and writer.
+
+Layout (FORMATS.md)::
+
+    Number of frames: 10        <- "Key: value" header lines
+    Frequency: 50
+    Units: mm
+                                <- blank line
+    Frame,Beam1 x,Beam1 y,Beam1 z,Beam2 x,...
+    1,486.6,-560.7,-2618.3,...,  <- rows may end with the delimiter
+
+Missing samples: blank, NaN, MISSING (any case), or the BAD_FLOAT (any value below -3.0e28).
+"""
+
+from __future__ import annotations
+
+import io
+import re
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import TrialReadError
+from ..trial import Trial
+from .units import mm_per_unit
+
+BAD_FLOAT_LIMIT = -3.0e28
+_NA = ["", "NaN", "nan", "NAN", "MISSING", "Missing", "missing", "-nan", "N/A", "n/a"]
+_AXIS = re.compile(r"^(?P<name>.*?)[\s_.]*(?P<axis>[xyzXYZ])$")
+_DELIMS = ("\t", ",", ";", "|")
+
+
+def _split_header(text: str, path: Path) -> tuple[dict[str, str], str, int]:
+    """Return (header key/values, column-name line, index of the first data line)."""
+    lines = text.splitlines()
+    meta: dict[str, str] = {}
+    for i, line in enumerate(lines):
+        stripped = line.strip()
+        if not stripped:
+            continue
+        first_field = re.split(r"[\t,;|]", stripped, maxsplit=1)[0].strip().strip('"')
+        if first_field.lower() == "frame":
+            return meta, line, i + 1
+        if ":" in stripped:
+            key, _, value = stripped.partition(":")
+            meta[key.strip().lower()] = value.strip().strip(",;\t")
+            continue
+        break
+    raise TrialReadError(
+        f"{path}: not an NDI text export (no 'Frame' column header found); "
+        "export the trial from First Principles as text with a Frame column"
+    )
+
+
+def read_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float | None = None) -> Trial:
+    """Read an NDI First Principles text export.
+
+    Parameters
+    ----------
+    path : str or Path
+    units : str, optional
+        Used when the file has no ``Units:`` line.
+    rate_hz : float, optional
+        Used when the file has no ``Frequency:`` line.
+
+    Returns
+    -------
+    Trial
+        xyz (F, M, 3) in mm; frames from the Frame column.
+    """
+    import pandas as pd
+
+    path = Path(path)
+    raw = path.read_bytes()
+    if b"\x00" in raw[:4096]:
+        raise TrialReadError(f"{path}: binary data, not an NDI text export; export the trial as text or C3D")
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        text = raw.decode("latin-1")
+    meta, header_line, first_data = _split_header(text, path)
+    counts = {d: header_line.count(d) for d in _DELIMS}
+    delim = max(counts, key=counts.get)
+    if counts[delim] == 0:
+        raise TrialReadError(f"{path}: cannot tell the column delimiter of the header line; use tab, comma or semicolon")
+    names = [n.strip().strip('"') for n in header_line.rstrip("\r\n").split(delim)]
+    while names and names[-1] == "":
+        names.pop()
+    labels: list[str] = []
+    columns: list[tuple[int, int, int]] = []
+    pending: dict[str, dict[str, int]] = {}
+    for col, name in enumerate(names[1:], start=1):
+        m = _AXIS.match(name)
+        if not m or not m.group("name"):
+            raise TrialReadError(f"{path}: column {name!r} is not '<marker> x|y|z'; check the export settings")
+        marker, axis = m.group("name").strip(), m.group("axis").lower()
+        slot = pending.setdefault(marker, {})
+        slot[axis] = col
+        if len(slot) == 3:
+            labels.append(marker)
+            columns.append((slot["x"], slot["y"], slot["z"]))
+    incomplete = [k for k, v in pending.items() if len(v) != 3]
+    if incomplete:
+        raise TrialReadError(f"{path}: marker {incomplete[0]!r} lacks an x, y or z column; check the export")
+
+    body = "\n".join(text.splitlines()[first_data:])
+    try:
+        df = pd.read_csv(
+            io.StringIO(body), sep=delim, header=None, names=list(range(len(names))), usecols=range(len(names)),
+            index_col=False, na_values=_NA, keep_default_na=False, dtype=float, engine="c", skip_blank_lines=True,
+        )
+    except (ValueError, pd.errors.ParserError) as err:
+        detail = str(err).splitlines()[0]
+        raise TrialReadError(f"{path}: malformed data rows ({detail}); numbers, blanks or MISSING expected") from err
+    values = df.to_numpy(dtype=float)
+    frame_col = values[:, 0]
+    if np.isnan(frame_col).any():
+        row = int(np.flatnonzero(np.isnan(frame_col))[0]) + first_data + 1
+        raise TrialReadError(f"{path}: line {row} has no frame number; every data row needs one")
+    xyz = values[:, np.asarray(columns, dtype=int)] if columns else np.zeros((len(values), 0, 3))
+    xyz[xyz < BAD_FLOAT_LIMIT] = np.nan
+    xyz[~np.isfinite(xyz).all(axis=-1)] = np.nan
+
+    unit = meta.get("units")
+    scale = mm_per_unit(unit) if unit else None
+    if scale is None:
+        if unit:
+            raise TrialReadError(f"{path}: unknown 'Units: {unit}' header; expected mm, cm or m")
+        scale = mm_per_unit(units)
+        if scale is None:
+            raise TrialReadError(
+                f"{path}: the file has no 'Units:' line, so the marker units cannot be known; "
+                "set `units: mm` (or cm, m) in the session file"
+            )
+        unit = str(units)
+    xyz *= scale
+    rate = None
+    if "frequency" in meta:
+        try:
+            rate = float(meta["frequency"].split()[0])
+        except (ValueError, IndexError):
+            rate = None
+    if rate is None or not rate > 0:
+        if rate_hz is None:
+            raise TrialReadError(f"{path}: the file gives no 'Frequency:' line; set `rate_hz` in the session file")
+        rate = float(rate_hz)
+    return Trial(labels=labels, xyz=xyz, frames=frame_col.astype(np.int64), rate_hz=rate, source=path, units=unit)
+
+
+def format_ndi_text(labels: list[str], xyz_mm: np.ndarray, rate_hz: float, *, delimiter: str = ",",
+                    units: str = "mm", frames: np.ndarray | None = None) -> str:
+    """A First Principles export as text (with the trailing delimiter real exports have).
+
+    Parameters
+    ----------
+    labels : list of str, length M
+    xyz_mm : array_like, shape (F, M, 3); NaN is written as a blank cell
+    """
+    xyz = np.asarray(xyz_mm, dtype=float) / mm_per_unit(units)
+    F, M, _ = xyz.shape
+    frames = np.arange(1, F + 1) if frames is None else np.asarray(frames)
+    out = io.StringIO()
+    out.write(f"Number of frames: {F}\nFrequency: {rate_hz:g}\nUnits: {units}\n\n")
+    cols = ["Frame"] + [f"{lab} {ax}" for lab in labels for ax in "xyz"]
+    out.write(delimiter.join(cols) + delimiter + "\n")
+    table = np.column_stack([frames.astype(float), xyz.reshape(F, M * 3)])
+    import pandas as pd
+
+    df = pd.DataFrame(table)
+    df[0] = frames.astype(np.int64)
+    body = df.to_csv(sep=delimiter, header=False, index=False, float_format="%.9f", na_rep="", lineterminator=delimiter + "\n")
+    out.write(body)
+    return out.getvalue()

@@ -1,0 +1,63 @@
+"""The virtual frame V from three points P, Q, R given in A (eqs. 2-5)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import DegenerateGeometryError
+
+# R closer to line PQ than this fraction of |PQ| counts as "on the line".
+ON_LINE_RTOL = 1e-3
+
+
+def virtual_frame(P_A: np.ndarray, Q_A: np.ndarray, R_A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Origin and axes of V in A.
+
+    Eqs. 2-4 say O lies on line PQ with (R - O) perpendicular to PQ; that is the projection
+    ``O = P + s (Q - P)``, ``s = (R - P).(Q - P) / |Q - P|^2`` (eq. 3 then holds by itself).
+    Eq. 5 with the robust axes: x along Q -> P (the paper's OP/|OP|, which breaks when O = P),
+    y along O -> R, z = x cross y.
+
+    Parameters
+    ----------
+    P_A, Q_A, R_A : array_like, shape (3,)
+        Lateral malleolus, medial malleolus, anterior tibia, in A, mm.
+
+    Returns
+    -------
+    O_A : ndarray, shape (3,)
+    R_A_V : ndarray, shape (3, 3)
+        Columns: V's x, y, z axes in A.
+
+    Raises
+    ------
+    DegenerateGeometryError
+        P = Q, or R on line PQ.
+    """
+    P_A, Q_A, R_A = (np.asarray(v, dtype=float) for v in (P_A, Q_A, R_A))
+    QP = P_A - Q_A
+    length = np.linalg.norm(QP)
+    if not np.isfinite(length) or length < 1e-6:
+        raise DegenerateGeometryError(
+            f"virtual points P and Q coincide (|PQ| = {length:.3g} mm), so the joint axis is undefined; "
+            "digitize P and Q at the two ends of the axis"
+        )
+    x = QP / length
+    s = np.dot(R_A - P_A, Q_A - P_A) / np.dot(Q_A - P_A, Q_A - P_A)
+    O_A = P_A + s * (Q_A - P_A)  # eqs. 2-4
+    OR = R_A - O_A
+    dist = np.linalg.norm(OR)
+    if dist < ON_LINE_RTOL * length:
+        raise DegenerateGeometryError(
+            f"virtual point R lies on line PQ ({dist:.3g} mm from it), so V's y axis is undefined; "
+            "digitize R away from the joint axis (e.g. on the anterior tibia)"
+        )
+    y = OR / dist
+    z = np.cross(x, y)
+    return O_A, np.stack([x, y, z], axis=-1)  # eq. 5
+
+
+def origin_fraction(P_A: np.ndarray, Q_A: np.ndarray, O_A: np.ndarray) -> float:
+    """Where O lies along P -> Q: 0 at P, 1 at Q; outside [0, 1] O is outside segment PQ."""
+    P_A, Q_A, O_A = (np.asarray(v, dtype=float) for v in (P_A, Q_A, O_A))
+    return float(np.dot(O_A - P_A, Q_A - P_A) / np.dot(Q_A - P_A, Q_A - P_A))
