@@ -19,7 +19,7 @@ import numpy as np
 from . import __version__
 from .config import NeutralSpec, PointSpec, Session
 from .errors import AnkleKinError, AnkleKinWarning, DegenerateGeometryError, TrialReadError
-from .geometry.frames import fit_eq1, fit_rigid, reference_geometry
+from .geometry.frames import fit_eq1, fit_rigid, geometric_median, reference_geometry
 from .geometry.rotations import mean_rotation
 from .model.angles import R_V_B_from_poses, decompose, net_rotation_paper, net_rotation_relative
 from .model.virtual import origin_fraction, virtual_frame
@@ -131,7 +131,7 @@ def _reduce_point(name: str, spec: PointSpec, p_A: np.ndarray, what: str) -> dic
             f"{spec.trial}: virtual point {name}: {what} and the reference body are never visible together, "
             "so the point cannot be located; record the digitization again with both in view"
         )
-    median = np.median(p_A[ok], axis=0)
+    median = geometric_median(p_A[ok])  # robust, and independent of how A's frame is chosen
     dist = np.linalg.norm(p_A[ok] - median, axis=1)
     return {
         "source": spec.kind, "trial": str(spec.trial), "marker": spec.marker, "xyz_A_mm": median,

@@ -103,7 +103,8 @@ def truth_table(frames: np.ndarray, rate_hz: float, rpy_deg: np.ndarray):
 
 
 def write_ankle_specimen(out_dir: str | Path, *, seed: int = 0, noise_mm: float = 0.0, rate_hz: float = 100.0,
-                         frames: int = 400, spec: AnkleSpecimen | None = None, text_units: str = "mm") -> dict:
+                         frames: int = 400, spec: AnkleSpecimen | None = None, text_units: str = "mm",
+                         sway_scale: float = 1.0) -> dict:
     """Write a complete synthetic specimen: session.yaml, three digitizations, a static trial, two motion
     trials (``walk_01.c3d`` and the First Principles export ``walk_02.csv``) and ``truth/<trial>.csv``.
 
@@ -126,7 +127,7 @@ def write_ankle_specimen(out_dir: str | Path, *, seed: int = 0, noise_mm: float 
     # digitizations: the probe tip held on P, Q, R while the shank sways
     for name in ("P", "Q", "R"):
         t = np.arange(60) / rate_hz + {"P": 1.0, "Q": 2.0, "R": 3.0}[name]
-        R_G_V, t_G_V = spec.shank_pose(t)
+        R_G_V, t_G_V = spec.shank_pose(t, 3.0 * sway_scale, 12.0 * sway_scale)
         labels, xyz = spec.markers(R_G_V, t_G_V)
         tip_G = np.einsum("fij,j->fi", R_G_V, getattr(spec, f"{name}_V")) + t_G_V
         xyz = np.concatenate([xyz, spec.probe_markers(tip_G, t)], axis=1)
@@ -136,7 +137,7 @@ def write_ankle_specimen(out_dir: str | Path, *, seed: int = 0, noise_mm: float 
         written[f"digitize_{name}"] = path
     # static neutral trial, with a real marker on the medial malleolus
     t = np.arange(100) / rate_hz
-    R_G_V, t_G_V = spec.shank_pose(t, sway_deg=0.5, sway_mm=1.0)
+    R_G_V, t_G_V = spec.shank_pose(t, 0.5 * sway_scale, 1.0 * sway_scale)
     labels, xyz = spec.markers(R_G_V, t_G_V, extra_V={"MED_MALL": spec.Q_V})
     write_c3d(out / "static.c3d", labels, noisy(xyz), rate_hz)
     written["static"] = out / "static.c3d"
@@ -144,7 +145,7 @@ def write_ankle_specimen(out_dir: str | Path, *, seed: int = 0, noise_mm: float 
     for stem in ("walk_01", "walk_02"):
         t = np.arange(frames) / rate_hz
         rpy = motion_rpy_deg(t, stem)
-        R_G_V, t_G_V = spec.shank_pose(t + 5.0)
+        R_G_V, t_G_V = spec.shank_pose(t + 5.0, 3.0 * sway_scale, 12.0 * sway_scale)
         labels, xyz = spec.markers(R_G_V, t_G_V, _rot(rpy))
         xyz = noisy(xyz)
         g = frames // 4

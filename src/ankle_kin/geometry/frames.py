@@ -183,3 +183,30 @@ def reference_geometry(xyz_G: np.ndarray, name: str, source: str, iterations: in
             "a body needs markers that span a plane"
         )
     return p_body
+
+
+def geometric_median(points: np.ndarray, iterations: int = 200, tol: float = 1e-10) -> np.ndarray:
+    """The point minimizing the sum of distances to ``points`` (Weiszfeld's algorithm).
+
+    Robust to outliers like a median, and, unlike a per-coordinate median, unchanged in meaning when
+    the points are rotated (so a digitized point does not depend on how a cluster's frame is chosen).
+
+    Parameters
+    ----------
+    points : array_like, shape (N, 3), finite
+
+    Returns
+    -------
+    ndarray, shape (3,)
+    """
+    x = np.asarray(points, dtype=float)
+    y = x.mean(axis=0)
+    for _ in range(iterations):
+        d = np.linalg.norm(x - y, axis=1)
+        d = np.maximum(d, 1e-12)
+        w = 1.0 / d
+        y_new = (w[:, None] * x).sum(axis=0) / w.sum()
+        if np.linalg.norm(y_new - y) < tol:
+            return y_new
+        y = y_new
+    return y

@@ -1,0 +1,60 @@
+"""Shared fixtures: synthetic specimens written to tmp_path, the shared real-data folder."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+from ankle_kin.simulate import write_ankle_specimen
+
+ROOT = Path(__file__).resolve().parents[1]
+SHARED_DATA = ROOT.parent / "shared" / "data"
+ANGLES = ["alpha_deg", "beta_deg", "gamma_deg", "theta_deg"]
+
+
+def shared(rel: str) -> Path:
+    """A file of ../shared/data; the test is skipped when the folder is absent."""
+    path = SHARED_DATA / rel
+    if not path.exists():
+        pytest.skip(f"shared data not available: {path}")
+    return path
+
+
+@pytest.fixture
+def specimen(tmp_path):
+    """A noise-free synthetic ankle specimen folder (see ankle_kin.simulate)."""
+    write_ankle_specimen(tmp_path / "spec", seed=1)
+    return tmp_path / "spec"
+
+
+def edit_session(folder: Path, **changes) -> Path:
+    """Rewrite folder/session.yaml with top-level keys replaced (None deletes a key)."""
+    path = folder / "session.yaml"
+    data = yaml.safe_load(path.read_text())
+    for k, v in changes.items():
+        if v is None:
+            data.pop(k, None)
+        else:
+            data[k] = v
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    return path
+
+
+def angles_close(a: pd.DataFrame, b: pd.DataFrame, atol: float) -> float:
+    """Max abs difference of the angle columns; NaN patterns must agree."""
+    worst = 0.0
+    for c in ANGLES:
+        x, y = a[c].to_numpy(), b[c].to_numpy()
+        assert np.array_equal(np.isnan(x), np.isnan(y)), f"NaN rows differ in {c}"
+        ok = ~np.isnan(x)
+        if ok.any():
+            d = np.abs(x[ok] - y[ok])
+            if c == "gamma_deg" or c == "alpha_deg":
+                d = np.minimum(d, 360 - d)
+            worst = max(worst, float(d.max()))
+    assert worst <= atol, f"angles differ by {worst} deg > {atol}"
+    return worst
