@@ -325,8 +325,9 @@ def run_session(s: Session) -> RunResult:
 def _run(s: Session) -> RunResult:
     trials = _Trials(s)
     model = _Model(s, trials)
-    for body in (s.reference, s.moving) + ((s.probe_body,) if s.probe_body else ()):
-        model.body_geometry(body)
+    digitized = any(spec.kind == "digitize" for spec in s.virtual_points.values())
+    for body in (s.reference, s.moving) + ((s.probe_body,) if digitized else ()):
+        model.body_geometry(body)  # fail early, before any per-trial work
     points = _virtual_points(s, model, trials)
     try:
         O_A, R_A_V = virtual_frame(points["P"]["xyz_A_mm"], points["Q"]["xyz_A_mm"], points["R"]["xyz_A_mm"])

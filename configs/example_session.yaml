@@ -1,0 +1,50 @@
+# ankle-kin session: one specimen (or subject), its rigid bodies, virtual points, neutral and trials.
+# Relative paths resolve against this file's folder. Run:  ankle-kin process configs/example_session.yaml
+specimen: S01
+
+# Unit of NDI text exports that have no "Units:" header line (C3D files state their own POINT:UNITS).
+units: mm
+# Rate for files that do not state one (C3D POINT:RATE and the NDI "Frequency:" line win).
+rate_hz: 100
+
+# name -> marker labels (3 or more). The first three (p, q, r) define the body frame of eq. 1:
+# origin p, x along p->q, y normal to the plane pqr, z = x cross y. Labels match exactly, or after a
+# "Subject:" prefix.
+rigid_bodies:
+  shank: [SH1, SH2, SH3, SH4]
+  foot:  [FT1, FT2, FT3]
+  probe: [PR1, PR2, PR3]
+
+# The digitizing probe: its body and the tip offset in the probe's eq. 1 frame, mm (the paper's probe).
+probe:
+  body: probe
+  tip: [27.7, 136.1, 7.9]
+
+reference: shank          # segment A: carries the virtual frame V
+moving: foot              # segment B: its rotation relative to A is reported
+
+# P and Q lie on the joint axis (V's x runs from Q toward P); R fixes V's y (from O toward R).
+virtual_points:
+  P: {trial: digitize_P.c3d}                   # probe digitization: the tip over the trial, taken into A
+  Q: {trial: static.c3d, marker: MED_MALL}     # a marker of a calibration trial, taken into A
+  R: [10.5, 131.0, 35.2]                       # already known, in A's frame, mm
+# (the shorthand `P: digitize_P.c3d` means `{trial: digitize_P.c3d}`)
+
+# The neutral pose the net rotation starts from:
+#   {trial: static.c3d}  the mean pose (a proper rotation mean) of a static trial
+#   first                the first frame of each trial where both bodies are fitted
+#   {frame: N}           frame N of each trial (as in the output's frame column)
+neutral: {trial: static.c3d}
+
+trials: [walk_01.c3d, walk_02.csv]
+output: out/S01           # default output folder; `ankle-kin process --out DIR` overrides
+
+# Optional, with their defaults:
+# fit: svd                # least-squares fit of each body to its reference geometry; `eq1`: the paper's
+#                         # exact 3-marker frame (needs the first three markers in every frame)
+# net_rotation: relative  # rotation of B relative to A since neutral; `paper`: the paper's literal form
+#                         # from B's global orientation (shank motion leaks into it)
+# geometry_trial: static.c3d  # where the bodies' reference geometry is measured (default: the neutral
+#                             # trial, else the first trial; the probe's: its digitization trials)
+# warn_tip_spread_mm: 1.0     # warn when a digitized point wanders more than this (RMS) over its trial
+# warn_residual_mm: 1.0       # warn when a body fit's RMS residual exceeds this

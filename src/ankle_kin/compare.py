@@ -1,0 +1,75 @@
+"""Compare two folders of output tables column by column (the golden regression, and a lab's CI)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+
+@dataclass
+class TableDiff:
+    trial: str
+    problems: list[str] = field(default_factory=list)
+    max_abs_deg: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
+
+
+def _read(path: Path):
+    import pandas as pd
+
+    return pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
+
+
+def compare_tables(expected, actual, trial: str, atol_deg: float = 1e-6, atol_other: float = 1e-6) -> TableDiff:
+    """Differences between two output tables (pandas DataFrames) beyond tolerance."""
+    diff = TableDiff(trial)
+    missing = [c for c in expected.columns if c not in actual.columns]
+    extra = [c for c in actual.columns if c not in expected.columns]
+    if missing:
+        diff.problems.append(f"missing columns: {', '.join(missing)}")
+    if extra:
+        diff.problems.append(f"extra columns: {', '.join(extra)}")
+    if len(expected) != len(actual):
+        diff.problems.append(f"{len(actual)} rows, expected {len(expected)}")
+    n = min(len(expected), len(actual))
+    for col in [c for c in expected.columns if c in actual.columns]:
+        a, b = expected[col].to_numpy()[:n], actual[col].to_numpy()[:n]
+        if a.dtype.kind in "fiu" and b.dtype.kind in "fiu":
+            a, b = a.astype(float), b.astype(float)
+            nan_diff = np.isnan(a) != np.isnan(b)
+            both = ~np.isnan(a) & ~np.isnan(b)
+            err = np.abs(a[both] - b[both])
+            tol = atol_deg if col.endswith("_deg") else atol_other
+            if col.endswith("_deg") and len(err):
+                diff.max_abs_deg = max(diff.max_abs_deg, float(err.max()))
+            beyond = int((err > tol).sum()) + int(nan_diff.sum())
+            if beyond:
+                worst = float(err.max()) if len(err) else float("nan")
+                diff.problems.append(f"{col}: {beyond} rows beyond {tol:g} (max error {worst:.3g})")
+        else:
+            bad = int((a.astype(str) != b.astype(str)).sum())
+            if bad:
+                diff.problems.append(f"{col}: {bad} rows differ")
+    return diff
+
+
+def compare_dirs(expected_dir: str | Path, actual_dir: str | Path, atol_deg: float = 1e-6) -> list[TableDiff]:
+    """Compare every table of ``expected_dir`` with the same-named table in ``actual_dir``."""
+    expected_dir, actual_dir = Path(expected_dir), Path(actual_dir)
+    diffs = []
+    names = sorted(p for p in expected_dir.iterdir() if p.suffix in (".csv", ".parquet"))
+    for path in names:
+        other = actual_dir / path.name
+        if not other.is_file():
+            diffs.append(TableDiff(path.stem, [f"missing table {other}"]))
+            continue
+        diffs.append(compare_tables(_read(path), _read(other), path.stem, atol_deg))
+    for other in sorted(p for p in actual_dir.iterdir() if p.suffix in (".csv", ".parquet")):
+        if not (expected_dir / other.name).is_file() and other.stem not in ("summary",):
+            diffs.append(TableDiff(other.stem, [f"extra table {other.name}"]))
+    return diffs

@@ -1,0 +1,191 @@
+"""The command line: exact error lines, exit codes, warnings, and nothing partial left behind."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ankle_kin.io import read_trial
+from ankle_kin.io.c3d import write_c3d
+
+from conftest import edit_session
+
+
+def cli(*args, cwd=None):
+    proc = subprocess.run([sys.executable, "-m", "ankle_kin.cli", *map(str, args)], capture_output=True, text=True, cwd=cwd)
+    return proc.returncode, proc.stdout, proc.stderr
+
+
+def one_error(stderr: str) -> str:
+    lines = [l for l in stderr.splitlines() if l.startswith("Error:")]
+    assert len(lines) == 1, stderr
+    assert "Traceback" not in stderr
+    return lines[0]
+
+
+def test_help_lists_every_command_with_its_doc():
+    rc, out, _ = cli("--help")
+    assert rc == 0 and "process" in out and "Compute per-frame net joint angles" in out
+    rc, out, _ = cli("process", "--help")
+    assert rc == 0 and "--format" in out and "--out" in out
+
+
+def test_success_prints_where_the_tables_went(specimen, tmp_path):
+    rc, out, err = cli("process", specimen / "session.yaml", "--out", tmp_path / "o")
+    assert rc == 0, err
+    assert "walk_01: 383/400 frames valid" in out and f"wrote 3 files to {tmp_path / 'o'}" in out
+    assert "Warning" not in err
+
+
+def test_default_output_folder_is_the_sessions_output_key(specimen):
+    rc, _, err = cli("process", specimen / "session.yaml")
+    assert rc == 0, err
+    assert (specimen / "out" / "walk_01.csv").is_file()
+
+
+def test_bad_usage_is_exit_code_2(tmp_path):
+    assert cli("process")[0] == 2
+    assert cli("process", "x.yaml", "--format", "xls")[0] == 2
+    assert cli("frobnicate")[0] == 2
+
+
+def test_missing_session_file(tmp_path):
+    rc, _, err = cli("process", tmp_path / "none.yaml")
+    assert rc == 1
+    assert one_error(err) == f"Error: {tmp_path / 'none.yaml'}: session file not found; give the path to a session .yaml file"
+
+
+def test_yaml_syntax_error_has_line_and_column(tmp_path):
+    path = tmp_path / "s.yaml"
+    path.write_text("specimen: S01\nrigid_bodies:\n  shank: [SH1, SH2\n  foot: [a]\n")
+    rc, _, err = cli("process", path)
+    line = one_error(err)
+    assert rc == 1 and line.startswith(f"Error: {path}: YAML syntax error at line 4, column")
+
+
+@pytest.mark.parametrize("changes,expected", [
+    ({"trials": None}, "at key trials: missing; it is required (see configs/example_session.yaml)"),
+    ({"rigid_bodies": {"shank": ["SH1", "SH2", "SH3"], "foot": ["FT1", "FT2"], "probe": ["PR1", "PR2", "PR3"]}},
+     "at key rigid_bodies.foot: a rigid body needs 3 or more markers, got 2; add markers to it"),
+    ({"rate_hz": "fast"}, "at key rate_hz: expected a number, got str 'fast'"),
+    ({"reference": "shenk"}, "at key reference: no rigid body named 'shenk'; did you mean 'shank'?"),
+    ({"virtual_points": {"P": "digitize_P.c3d", "Q": "digitize_Q.c3d", "R": [1, 2]}},
+     "at key virtual_points.R: expected three numbers [x, y, z] in mm, got list [1, 2]"),
+    ({"neutral": "middle"}, "at key neutral: expected `first`, {trial: FILE} or {frame: N}, got str 'middle'"),
+    ({"units": "inch"}, "at key units: unknown unit 'inch'; use mm, cm or m"),
+])
+def test_config_errors_name_the_key_path(specimen, changes, expected):
+    path = edit_session(specimen, **changes)
+    rc, _, err = cli("process", path)
+    assert rc == 1
+    assert one_error(err) == f"Error: {path}: {expected}"
+
+
+def test_unknown_key_is_a_warning_with_the_close_match(specimen):
+    path = edit_session(specimen, neutrall="first")
+    rc, _, err = cli("process", path)
+    assert rc == 0
+    assert f"Warning: {path}: unknown key 'neutrall' is ignored; did you mean 'neutral'?" in err.splitlines()
+
+
+def test_marker_not_in_trial_lists_close_matches(specimen):
+    path = edit_session(specimen, rigid_bodies={"shank": ["SH1", "SH2", "SH3", "SH4"], "foot": ["FT1", "FT2", "FT4"],
+                                                "probe": ["PR1", "PR2", "PR3"]})
+    rc, _, err = cli("process", path)
+    line = one_error(err)
+    assert rc == 1
+    assert line.startswith(f"Error: {specimen / 'static.c3d'}: marker 'FT4' not found; did you mean ")
+    assert line.endswith("; fix the label in the session file")
+
+
+def test_p_equal_q_and_r_on_pq_are_refused(specimen):
+    path = edit_session(specimen, virtual_points={"P": "digitize_P.c3d", "Q": "digitize_P.c3d", "R": "digitize_R.c3d"})
+    rc, _, err = cli("process", path)
+    assert rc == 1 and "virtual points P and Q coincide" in one_error(err)
+    rc, _, err = cli("process", path := edit_session(specimen, virtual_points={"P": [40, 0, 0], "Q": [-40, 0, 0], "R": [10, 0, 0]}))
+    assert rc == 1
+    assert one_error(err).startswith(f"Error: {path}: virtual point R lies on line PQ")
+
+
+def test_missing_trial_file(specimen):
+    path = edit_session(specimen, trials=["walk_01.c3d", "walk_03.c3d"])
+    rc, _, err = cli("process", path)
+    assert rc == 1
+    assert one_error(err).startswith(f"Error: {specimen / 'walk_03.c3d'}: trial file not found")
+
+
+def test_neutral_trial_without_a_valid_frame(specimen):
+    trial = read_trial(specimen / "static.c3d")
+    xyz = trial.xyz.copy()
+    xyz[:, trial.labels.index("FT1")] = np.nan
+    write_c3d(specimen / "static_bad.c3d", trial.labels, xyz, trial.rate_hz)
+    path = edit_session(specimen, neutral={"trial": "static_bad.c3d"}, geometry_trial="static.c3d")
+    rc, _, err = cli("process", path)
+    assert rc == 1
+    assert "the neutral trial has no frame where both 'shank' and 'foot' are fitted" in one_error(err)
+
+
+def test_probe_never_visible_in_a_digitization(specimen):
+    trial = read_trial(specimen / "digitize_R.c3d")
+    xyz = trial.xyz.copy()
+    xyz[:, trial.labels.index("PR2")] = np.nan
+    write_c3d(specimen / "digitize_R.c3d", trial.labels, xyz, trial.rate_hz)
+    edit_session(specimen, virtual_points={"P": "digitize_P.c3d", "Q": "digitize_Q.c3d", "R": "digitize_R.c3d"})
+    # the probe's geometry is pooled over all digitizations, so only the R trial fails
+    rc, _, err = cli("process", specimen / "session.yaml")
+    assert rc == 1
+    assert "virtual point R: the probe 'probe' (all markers) and the reference body are never visible together" in one_error(err)
+
+
+def test_units_that_cannot_be_known(specimen):
+    text = (specimen / "walk_02.csv").read_text().replace("Units: mm\n", "")
+    (specimen / "walk_02.csv").write_text(text)
+    path = edit_session(specimen, units=None)
+    rc, _, err = cli("process", path)
+    assert rc == 1
+    assert one_error(err) == (f"Error: {specimen / 'walk_02.csv'}: the file has no 'Units:' line, so the marker units "
+                              "cannot be known; set `units: mm` (or cm, m) in the session file")
+
+
+def test_failed_run_leaves_earlier_output_intact(specimen, tmp_path):
+    out = tmp_path / "out"
+    assert cli("process", specimen / "session.yaml", "--out", out)[0] == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    path = edit_session(specimen, trials=["walk_02.csv", "walk_01.c3d", "missing.c3d"])
+    assert cli("process", path, "--out", out)[0] == 1
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
+def test_failure_while_writing_leaves_nothing_partial(specimen, tmp_path, monkeypatch):
+    from ankle_kin.io import writers
+    from ankle_kin.pipeline import process
+
+    out = tmp_path / "out"
+    process(specimen / "session.yaml", out)
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    calls = {"n": 0}
+    real = writers.StagedOutputs.write_table
+
+    def flaky(self, name, df, fmt="csv"):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise OSError(28, "No space left on device")
+        return real(self, name, df, fmt)
+
+    monkeypatch.setattr(writers.StagedOutputs, "write_table", flaky)
+    from ankle_kin.errors import AnkleKinError
+
+    with pytest.raises(AnkleKinError, match="cannot write the output"):
+        process(specimen / "session.yaml", out)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # no temp files, nothing replaced
+
+
+def test_run_record_is_valid_json_with_nan_as_null(specimen, tmp_path):
+    assert cli("process", specimen / "session.yaml", "--out", tmp_path)[0] == 0
+    text = (tmp_path / "run.json").read_text()
+    assert "NaN" not in text
+    rec = json.loads(text)
+    assert rec["settings"]["net_rotation"] == "relative" and rec["neutral"]["trial"] == "static.c3d"

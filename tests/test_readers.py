@@ -1,0 +1,129 @@
+"""Readers: NDI First Principles text exports and C3D, synthetic variants and the real files."""
+
+import numpy as np
+import pytest
+
+from ankle_kin.errors import MarkerNotFoundError, TrialReadError
+from ankle_kin.io import read_trial
+from ankle_kin.io.c3d import write_c3d
+from ankle_kin.io.ndi_text import read_ndi_text
+
+from conftest import shared
+
+HEADER = "Number of frames: 3\nFrequency: 50\nUnits: mm\n\n"
+
+
+def write(tmp_path, name, text):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_real_first_principles_export():
+    trial = read_trial(shared("optotrak-fp/test_optotrak.tsv"))
+    assert trial.labels == ["Beam1", "Beam2"]
+    assert trial.xyz.shape == (10, 2, 3) and trial.rate_hz == 50 and trial.units == "mm"
+    assert trial.frames.tolist() == list(range(1, 11))
+    np.testing.assert_allclose(trial.xyz[0, 0], [486.618957520, -560.735656738, -2618.344970703])
+    np.testing.assert_allclose(trial.time_s[-1], 9 / 50)
+
+
+@pytest.mark.parametrize("delim", ["\t", ",", ";"])
+@pytest.mark.parametrize("trailing", [True, False])
+def test_text_delimiters_and_trailing_delimiter(tmp_path, delim, trailing):
+    end = delim if trailing else ""
+    rows = ["Frame", "M1 x", "M1 y", "M1 z", "M2 X", "M2 Y", "M2 Z"]
+    lines = [delim.join(rows) + end]
+    for f in (1, 2, 3):
+        lines.append(delim.join([str(f)] + [f"{f * 10 + k}.5" for k in range(6)]) + end)
+    path = write(tmp_path, "t.txt", HEADER + "\n".join(lines) + "\n")
+    trial = read_ndi_text(path)
+    assert trial.labels == ["M1", "M2"]
+    np.testing.assert_allclose(trial.xyz[1, 1], [23.5, 24.5, 25.5])
+
+
+def test_text_missing_forms(tmp_path):
+    text = HEADER + (
+        "Frame,A x,A y,A z,B x,B y,B z,\n"
+        "1,,,,1,2,3,\n"
+        "2,NaN,NaN,NaN,1,2,3,\n"
+        "3,MISSING,missing,Missing,-3.697314e+28,-3.697314e+28,-3.697314e+28,\n"
+    )
+    trial = read_trial(write(tmp_path, "m.csv", text))
+    assert np.isnan(trial.xyz[:, 0]).all()
+    assert np.isnan(trial.xyz[2, 1]).all() and np.isfinite(trial.xyz[:2, 1]).all()
+
+
+def test_text_units_and_rate_from_the_session_when_the_file_is_silent(tmp_path):
+    path = write(tmp_path, "n.csv", "Frame,A x,A y,A z\n5,1,2,3\n6,1,2,3\n")
+    with pytest.raises(TrialReadError, match=r"n\.csv: the file has no 'Units:' line.*set `units: mm`"):
+        read_trial(path, rate_hz=100)
+    with pytest.raises(TrialReadError, match="no 'Frequency:' line"):
+        read_trial(path, units="mm")
+    trial = read_trial(path, units="m", rate_hz=200)
+    np.testing.assert_allclose(trial.xyz[0, 0], [1000, 2000, 3000])
+    assert trial.frames.tolist() == [5, 6] and trial.time_s.tolist() == [0, 0.005]
+
+
+def test_text_units_header_wins_and_is_converted(tmp_path):
+    path = write(tmp_path, "u.csv", "Frequency: 10\nUnits: cm\n\nFrame,A x,A y,A z\n1,1,2,3\n")
+    np.testing.assert_allclose(read_trial(path, units="m").xyz[0, 0], [10, 20, 30])
+
+
+def test_text_garbage_is_a_clear_error(tmp_path):
+    with pytest.raises(TrialReadError, match="malformed data rows"):
+        read_trial(write(tmp_path, "g.csv", HEADER + "Frame,A x,A y,A z\n1,1,abc,3\n"))
+    with pytest.raises(TrialReadError, match="no 'Frame' column header"):
+        read_trial(write(tmp_path, "h.csv", "hello world\n1,2,3\n"))
+    with pytest.raises(TrialReadError, match="lacks an x, y or z column"):
+        read_trial(write(tmp_path, "i.csv", HEADER + "Frame,A x,A y\n1,1,2\n"))
+
+
+@pytest.mark.parametrize("units,scale", [("mm", 1.0), ("cm", 10.0), ("m", 1000.0)])
+def test_c3d_units_rate_labels_frames(tmp_path, units, scale):
+    xyz = np.arange(2 * 3 * 3, dtype=float).reshape(2, 3, 3) * 100.0
+    xyz[1, 2] = np.nan
+    path = tmp_path / "t.c3d"
+    write_c3d(path, ["A", "B", "C"], xyz, 250.0, units=units, first_frame=7)
+    trial = read_trial(path)
+    assert trial.labels == ["A", "B", "C"] and trial.rate_hz == 250.0 and trial.units == units
+    assert trial.frames.tolist() == [7, 8]
+    np.testing.assert_allclose(trial.xyz, xyz, rtol=1e-6, atol=1e-3)
+    assert np.isnan(trial.xyz[1, 2]).all()
+
+
+def test_marker_lookup_exact_prefixed_and_close_matches(tmp_path):
+    path = tmp_path / "p.c3d"
+    write_c3d(path, ["Subj:RSK1", "RSK2", "RSK2b"], np.zeros((1, 3, 3)), 100.0)
+    trial = read_trial(path)
+    assert trial.marker_index("RSK1") == 0 and trial.marker_index("RSK2") == 1
+    with pytest.raises(MarkerNotFoundError, match=r"marker 'RSK3' not found; did you mean 'RSK2'"):
+        trial.marker_index("RSK3")
+
+
+def test_files_that_are_not_trials(tmp_path):
+    with pytest.raises(TrialReadError, match="trial file not found"):
+        read_trial(tmp_path / "nope.c3d")
+    with pytest.raises(TrialReadError, match="is a directory"):
+        read_trial(tmp_path)
+    junk = tmp_path / "junk.c3d"
+    junk.write_bytes(b"\x00" * 2000)
+    with pytest.raises(TrialReadError, match="not a C3D file"):
+        read_trial(junk)
+    bin_ = tmp_path / "x.bin"
+    bin_.write_bytes(b"\x00\x01\x02")
+    with pytest.raises(TrialReadError, match="not a C3D file or an NDI text export"):
+        read_trial(bin_)
+
+
+@pytest.mark.parametrize("name", ["Eb015pi.c3d", "Eb015pr.c3d", "Eb015vi.c3d", "Eb015vr.c3d"])
+def test_real_c3d_shank_foot_clusters(name):
+    trial = read_trial(shared(f"c3dorg/sample_01/{name}"))
+    assert trial.xyz.shape == (450, 26, 3) and trial.rate_hz == 50 and trial.frames[0] == 1
+    foot = trial.markers(["RFT1", "RFT2", "RFT3"])
+    assert np.isfinite(foot).all() and np.isnan(trial.xyz).any()  # gaps are elsewhere (README facts)
+
+
+def test_real_c3d_sgi_is_refused_clearly():
+    with pytest.raises(TrialReadError, match="SGI/MIPS"):
+        read_trial(shared("c3dorg/sample_01/Eb015si.c3d"))
