@@ -1,5 +1,5 @@
-# Synthetic ankle specimen written by `ankle_kin.simulate.write_ankle_specimen` (seed 0, noise 0.0 mm).
-# Ground truth: truth/<trial>.csv.
+# Simulated ankle (ankle-kin simulate ankle): seed 0, noise 0.0 mm, tip error 0.0 mm, talocrural axis 4.0 deg from PQ.
+# Ground truth: truth/<trial>.csv (from the construction).
 specimen: SIM_ANKLE
 units: mm
 rate_hz: 100.0

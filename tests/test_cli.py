@@ -36,7 +36,7 @@ def test_help_lists_every_command_with_its_doc():
 def test_success_prints_where_the_tables_went(specimen, tmp_path):
     rc, out, err = cli("process", specimen / "session.yaml", "--out", tmp_path / "o")
     assert rc == 0, err
-    assert "walk_01: 383/400 frames valid" in out and f"wrote 3 files to {tmp_path / 'o'}" in out
+    assert "walk_01: 383/400 frames valid" in out and f"wrote 4 files to {tmp_path / 'o'}" in out
     assert "Warning" not in err
 
 

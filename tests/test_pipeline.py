@@ -183,7 +183,7 @@ def test_process_writes_tables_and_run_record(specimen, tmp_path):
     out = tmp_path / "out"
     result = process(specimen / "session.yaml", out, "csv")
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["run.json", "walk_01.csv", "walk_02.csv"]
+    assert names == ["run.json", "summary.csv", "walk_01.csv", "walk_02.csv"]
     rec = json.loads((out / "run.json").read_text())
     assert {"versions", "inputs", "virtual_points_A_mm", "O_A_mm", "R_A_V", "neutral", "trials"} <= set(rec)
     assert [i["file"] for i in rec["inputs"]] == [

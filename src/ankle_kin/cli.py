@@ -44,40 +44,175 @@ def _root(
     """Alignment-free joint angles about anatomical axes from optical motion capture."""
 
 
-@app.command()
-def process(
-    session: Path = typer.Argument(..., help="Session YAML file (see configs/example_session.yaml)."),
-    out: Optional[Path] = typer.Option(None, "--out", "-o", help="Output folder; default: the session's `output` key."),
-    fmt: TableFormat = typer.Option(TableFormat.csv, "--format", "-f", help="Table format."),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help="Print nothing but errors and warnings."),
-) -> None:
-    """Compute per-frame net joint angles in the virtual frame V for every trial of a session.
+SESSION_ARG = typer.Argument(..., help="Session YAML file (see configs/example_session.yaml).")
+OUT_OPT = typer.Option(None, "--out", "-o", help="Output folder; default: the session's `output` key.")
+QUIET_OPT = typer.Option(False, "--quiet", "-q", help="Print nothing but errors and warnings.")
 
-    Writes OUT/<trial>.csv (or .parquet) per trial and OUT/run.json, all or nothing.
-    """
+
+def _guarded(job):
+    """Run ``job()``; print its warnings as ``Warning: ...`` and a user-facing error as one ``Error:`` line."""
     import warnings
 
     from .errors import AnkleKinError, AnkleKinWarning
 
+    def flush(caught):
+        for w in caught:
+            if issubclass(w.category, AnkleKinWarning):
+                typer.echo(f"Warning: {w.message}", err=True)
+
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", AnkleKinWarning)
         try:
-            from .pipeline import process as run
-
-            result = run(session, out, fmt.value)
+            value = job()
         except AnkleKinError as err:
-            for w in caught:
-                if issubclass(w.category, AnkleKinWarning):
-                    typer.echo(f"Warning: {w.message}", err=True)
+            flush(caught)
             _fail(str(err))
-    for w in caught:
-        if issubclass(w.category, AnkleKinWarning):
-            typer.echo(f"Warning: {w.message}", err=True)
+    flush(caught)
+    return value
+
+
+def _print_run(result, quiet: bool) -> None:
+    if quiet:
+        return
+    for t in result.record["trials"]:
+        typer.echo(f"{t['trial']}: {t['valid_frames']}/{t['frames']} frames valid")
+    folder = result.written[0].parent if result.written else "?"
+    typer.echo(f"wrote {len(result.written)} files to {folder}")
+
+
+@app.command()
+def process(
+    session: Path = SESSION_ARG,
+    out: Optional[Path] = OUT_OPT,
+    fmt: TableFormat = typer.Option(TableFormat.csv, "--format", "-f", help="Table format."),
+    report: bool = typer.Option(False, "--report", help="Also write figures and report.md (as `ankle-kin report`)."),
+    quiet: bool = QUIET_OPT,
+) -> None:
+    """Compute per-frame net joint angles in the virtual frame V for every trial of a session.
+
+    Writes OUT/<trial>.csv (or .parquet) per trial, OUT/summary.csv and OUT/run.json, all or nothing.
+    """
+    from .pipeline import process as run
+
+    _print_run(_guarded(lambda: run(session, out, fmt.value, report)), quiet)
+
+
+@app.command()
+def report(session: Path = SESSION_ARG, out: Optional[Path] = OUT_OPT, quiet: bool = QUIET_OPT) -> None:
+    """Process a session and write PNG figures and OUT/report.md: angles against time per trial, and for a
+    static series (trials with nominal_deg) theta and RPY against the nominal angle (the paper's Fig. 7)."""
+    from .pipeline import process as run
+
+    result = _guarded(lambda: run(session, out, "csv", True))
+    _print_run(result, quiet)
     if not quiet:
-        for t in result.record["trials"]:
-            typer.echo(f"{t['trial']}: {t['valid_frames']}/{t['frames']} frames valid")
-        folder = result.written[0].parent if result.written else out
-        typer.echo(f"wrote {len(result.written)} files to {folder}")
+        typer.echo(f"report: {result.written[0].parent / 'report.md'}")
+
+
+@app.command()
+def uncertainty(
+    session: Path = SESSION_ARG,
+    out: Optional[Path] = OUT_OPT,
+    noise_mm: float = typer.Option(0.1, "--noise-mm", help="Marker noise SD per coordinate, mm."),
+    tip_error_mm: float = typer.Option(1.0, "--tip-error-mm", help="Landmark digitization error SD per coordinate, mm."),
+    draws: int = typer.Option(200, "--draws", min=2, help="Monte Carlo draws."),
+    seed: int = typer.Option(0, help="Random seed."),
+) -> None:
+    """Monte Carlo over marker noise and landmark digitization error on the session's own geometry: per trial
+    and angle, the SD and 95% range of the error, and the sensitivity to moving P, Q or R by 1 mm.
+    Writes OUT/uncertainty.csv."""
+    if min(noise_mm, tip_error_mm) < 0:
+        _fail("--noise-mm and --tip-error-mm must be 0 or more")
+
+    def job():
+        from .config import load_session
+        from .pipeline import prepare, run_session, write_checked
+        from .uncertainty import monte_carlo
+
+        s = load_session(session)
+        result = run_session(s)
+        table = monte_carlo(s, noise_mm, tip_error_mm, draws, seed=seed, prep=prepare(s))
+        write_checked(result, out if out is not None else s.output, "csv", s, extra={"uncertainty.csv": table})
+        return table, result
+
+    table, result = _guarded(job)
+    typer.echo(f"Monte Carlo: {draws} draws, marker noise {noise_mm:g} mm, landmark error {tip_error_mm:g} mm")
+    typer.echo(f"{'trial':<16}{'angle':<11}{'SD':>8}{'95% range':>20}{'mean SD':>9}{'dP/mm':>8}{'dQ/mm':>8}{'dR/mm':>8}")
+    for _, r in table.iterrows():
+        rng = f"[{r.lo95_deg:+.3f}, {r.hi95_deg:+.3f}]"
+        typer.echo(f"{r.trial:<16}{r.angle:<11}{r.sd_deg:8.3f}{rng:>20}{r.mean_pose_sd_deg:9.3f}"
+                   f"{r.sens_P_deg_per_mm:8.3f}{r.sens_Q_deg_per_mm:8.3f}{r.sens_R_deg_per_mm:8.3f}")
+    typer.echo(f"(degrees) wrote {result.written[0].parent / 'uncertainty.csv'}")
+
+
+class Specimen(str, Enum):
+    goniometer = "goniometer"
+    ankle = "ankle"
+
+
+class SimFormat(str, Enum):
+    c3d = "c3d"
+    csv = "csv"
+    tsv = "tsv"
+    mixed = "mixed"
+
+
+@app.command()
+def simulate(
+    kind: Specimen = typer.Argument(..., help="goniometer (the paper's Fig. 6 rig) or ankle."),
+    out_dir: Path = typer.Argument(..., help="Folder to write the specimen to (session.yaml, trials, truth/)."),
+    seed: int = typer.Option(0, help="Random seed."),
+    noise_mm: float = typer.Option(0.1, "--noise-mm", help="Marker noise SD per coordinate, mm (0.1: Optotrak-grade)."),
+    tip_error_mm: float = typer.Option(0.0, "--tip-error-mm", help="Probe placement error SD per coordinate, mm."),
+    misalign_deg: Optional[float] = typer.Option(
+        None, "--misalign-deg", help="Angle between line PQ and the true joint axis [goniometer 0, ankle 4]."),
+    fmt: Optional[SimFormat] = typer.Option(
+        None, "--format", help="Trial format [goniometer c3d; ankle mixed: C3D, and walk_02 as NDI CSV]."),
+    frames: Optional[int] = typer.Option(None, "--frames", min=2, help="Frames per trial [goniometer 200, ankle 400]."),
+) -> None:
+    """Write a synthetic specimen with known ground truth: session.yaml, trials and truth/<trial>.csv."""
+    from .simulate import write_ankle_specimen, write_goniometer
+
+    if min(noise_mm, tip_error_mm) < 0:
+        _fail("--noise-mm and --tip-error-mm must be 0 or more")
+    if out_dir.exists() and not out_dir.is_dir():
+        _fail(f"{out_dir}: exists and is not a folder; choose another OUT_DIR")
+    kw = {"seed": seed, "noise_mm": noise_mm, "tip_error_mm": tip_error_mm}
+    if misalign_deg is not None:
+        kw["misalign_deg"] = misalign_deg
+    if fmt is not None:
+        kw["fmt"] = fmt.value
+    if frames is not None:
+        kw["frames"] = frames
+    info = (write_goniometer if kind == Specimen.goniometer else write_ankle_specimen)(out_dir, **kw)
+    typer.echo(f"wrote {kind.value} specimen ({len(info['trials'])} trials) to {out_dir}; "
+               f"run: ankle-kin process {info['session']}")
+
+
+@app.command()
+def compare(
+    expected_dir: Path = typer.Argument(..., help="Folder of expected tables (e.g. the golden ones)."),
+    actual_dir: Path = typer.Argument(..., help="Folder of tables to check."),
+    atol_deg: float = typer.Option(1e-6, "--atol-deg", help="Tolerance for *_deg columns (others: 1e-6)."),
+) -> None:
+    """Compare two folders of output tables column by column; exit 1 on any difference beyond tolerance."""
+    for folder in (expected_dir, actual_dir):
+        if not folder.is_dir():
+            _fail(f"{folder}: not a folder of output tables; give the folders `ankle-kin process` wrote")
+    from .compare import compare_dirs
+
+    diffs = compare_dirs(expected_dir, actual_dir, atol_deg)
+    if not diffs:
+        _fail(f"{expected_dir}: holds no .csv or .parquet tables to compare against")
+    bad = [d for d in diffs if not d.ok]
+    for d in diffs:
+        verdict = "ok" if d.ok else "DIFFERS"
+        typer.echo(f"{d.trial}: {verdict} (max angle error {d.max_abs_deg:.3g} deg)")
+        for problem in d.problems:
+            typer.echo(f"  {problem}")
+    if bad:
+        _fail(f"{actual_dir}: {len(bad)} of {len(diffs)} tables differ from {expected_dir} beyond tolerance")
+    typer.echo(f"all {len(diffs)} tables match within {atol_deg:g} deg")
 
 
 def main() -> None:

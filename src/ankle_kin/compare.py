@@ -70,6 +70,6 @@ def compare_dirs(expected_dir: str | Path, actual_dir: str | Path, atol_deg: flo
             continue
         diffs.append(compare_tables(_read(path), _read(other), path.stem, atol_deg))
     for other in sorted(p for p in actual_dir.iterdir() if p.suffix in (".csv", ".parquet")):
-        if not (expected_dir / other.name).is_file() and other.stem not in ("summary",):
+        if not (expected_dir / other.name).is_file():
             diffs.append(TableDiff(other.stem, [f"extra table {other.name}"]))
     return diffs

@@ -72,6 +72,7 @@ class Session:
     geometry_trial: Path | None = None
     warn_tip_spread_mm: float = 1.0
     warn_residual_mm: float = 1.0
+    nominal_deg: dict[str, float] = field(default_factory=dict)
     raw: dict[str, Any] = field(default_factory=dict)
 
     def input_files(self) -> list[Path]:
@@ -266,14 +267,19 @@ def session_from_dict(data: dict, path: Path) -> Session:
     if not isinstance(trials_raw, list) or not trials_raw:
         raise c.fail("trials", f"expected a list of trial files, got {_show(trials_raw)}")
     trials = []
+    nominal: dict[str, float] = {}
     for i, t in enumerate(trials_raw):
         if isinstance(t, dict):
-            c.unknown(t, {"file"}, f"trials[{i}].")
+            c.unknown(t, {"file", "nominal_deg"}, f"trials[{i}].")
             if "file" not in t:
                 raise c.fail(f"trials[{i}]", "expected a file name or {file: FILE}")
+            if t.get("nominal_deg") is not None:
+                nominal[Path(str(t["file"])).stem] = c.number(t["nominal_deg"], f"trials[{i}].nominal_deg")
             t = t["file"]
         trials.append(c.resolve(c.string(t, f"trials[{i}]")))
     stems = [t.stem for t in trials]
+    if "summary" in stems:
+        raise c.fail("trials", "a trial named 'summary' would collide with the output's summary table; rename the file")
     dup = sorted({s for s in stems if stems.count(s) > 1})
     if dup:
         raise c.fail("trials", f"two trials share the file stem {dup[0]!r}, so their output tables would collide; rename one")
@@ -301,5 +307,5 @@ def session_from_dict(data: dict, path: Path) -> Session:
         trials=trials, output=output, fit=fit, net_rotation=net, geometry_trial=geometry_trial,
         warn_tip_spread_mm=c.number(data.get("warn_tip_spread_mm", 1.0), "warn_tip_spread_mm", positive=True),
         warn_residual_mm=c.number(data.get("warn_residual_mm", 1.0), "warn_residual_mm", positive=True),
-        raw=data,
+        nominal_deg=nominal, raw=data,
     )

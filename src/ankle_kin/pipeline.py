@@ -62,6 +62,8 @@ class Pose:
 class RunResult:
     tables: dict[str, Any]  # trial stem -> pandas.DataFrame
     record: dict[str, Any]
+    R_net: dict[str, np.ndarray] = field(default_factory=dict)  # trial stem -> (F, 3, 3), NaN where invalid
+    summary: Any = None  # pandas.DataFrame, one row per trial
     warnings: list[str] = field(default_factory=list)
     written: list[Path] = field(default_factory=list)
 
@@ -240,6 +242,7 @@ def trial_table(s: Session, model: _Model, trial: Trial, R_A_V: np.ndarray, neut
     }, columns=TABLE_COLUMNS)
     valid = ok & np.isfinite(R_net).all(axis=(1, 2))
     df.loc[~valid, ["alpha_deg", "beta_deg", "gamma_deg", "theta_deg", "axis_x", "axis_y", "axis_z"]] = np.nan
+    R_net[~valid] = np.nan
     beta = df["beta_deg"].to_numpy()
     near = np.abs(np.abs(beta) - 90.0) < GIMBAL_WARN_DEG
     if near.any():
@@ -252,7 +255,37 @@ def trial_table(s: Session, model: _Model, trial: Trial, R_A_V: np.ndarray, neut
             warnings.warn(AnkleKinWarning(
                 f"{trial.source}: {role} body fit residual above {s.warn_residual_mm:g} mm in {int(big.sum())} frames "
                 f"(max {np.nanmax(pose.rms_mm):.2f} mm): loose cluster or swapped markers?"), stacklevel=2)
-    return df, neutral
+    return df, neutral, R_net
+
+
+def summary_table(s: Session, result: "RunResult"):
+    """One row per trial: the angles of the trial's mean pose (a rotation mean over valid frames, relative to
+    neutral), their per-frame SDs, mean fit residuals, and the spread of each digitization.
+
+    This is the number a static-position experiment reports; a mean of per-frame theta is biased near 0.
+    """
+    import pandas as pd
+
+    rows = []
+    spread = {k: v.get("spread_rms_mm") for k, v in result.record["virtual_points_A_mm"].items()}
+    for stem, df in result.tables.items():
+        valid = df["theta_deg"].notna().to_numpy()
+        row = {"trial": stem, "frames": len(df), "valid_frac": float(valid.mean()) if len(df) else 0.0}
+        if s.nominal_deg:
+            row["nominal_deg"] = s.nominal_deg.get(stem, np.nan)
+        mean = decompose(mean_rotation(result.R_net[stem][valid])[None])
+        for k in ("alpha", "beta", "gamma", "theta"):
+            row[f"{k}_deg"] = float(np.degrees(mean[k][0])) if valid.any() else np.nan
+        for k in ("alpha", "beta", "gamma", "theta"):
+            col = df[f"{k}_deg"].to_numpy()[valid]
+            row[f"{k}_sd_deg"] = float(np.std(col, ddof=1)) if len(col) > 1 else np.nan
+        for k in ("reference_rms_mm", "moving_rms_mm"):
+            col = df[k].to_numpy()[valid]
+            row[k] = float(np.mean(col)) if len(col) else np.nan
+        for name in "PQR":
+            row[f"{name}_spread_mm"] = np.nan if spread.get(name) is None else spread[name]
+        rows.append(row)
+    return pd.DataFrame(rows)
 
 
 def _sha256(path: Path) -> str:
@@ -322,7 +355,21 @@ def run_session(s: Session) -> RunResult:
     return result
 
 
-def _run(s: Session) -> RunResult:
+@dataclass
+class Prepared:
+    """Everything a session fixes before its trials are computed."""
+
+    trials: _Trials
+    model: _Model
+    points: dict[str, dict[str, Any]]
+    O_A: np.ndarray
+    R_A_V: np.ndarray
+    O_fraction: float
+    neutral: dict[str, Any] | None
+
+
+def prepare(s: Session) -> Prepared:
+    """Body geometries, virtual points in A, the virtual frame V and the neutral pose of a session."""
     trials = _Trials(s)
     model = _Model(s, trials)
     digitized = any(spec.kind == "digitize" for spec in s.virtual_points.values())
@@ -339,12 +386,21 @@ def _run(s: Session) -> RunResult:
             f"{s.path}: the origin O of V lies outside segment PQ (at {frac:.2f} of the way from P to Q); "
             "R is not between the malleoli: check the digitization of P, Q and R"), stacklevel=2)
     neutral = _neutral(s, model, trials, R_A_V)
+    return Prepared(trials, model, points, O_A, R_A_V, frac, neutral)
+
+
+def _run(s: Session) -> RunResult:
+    prep = prepare(s)
+    trials, model, points, neutral = prep.trials, prep.model, prep.points, prep.neutral
+    O_A, R_A_V, frac = prep.O_A, prep.R_A_V, prep.O_fraction
     tables: dict[str, Any] = {}
+    R_nets: dict[str, np.ndarray] = {}
     per_trial = []
     for path in s.trials:
         trial = trials.get(path)
-        df, used = trial_table(s, model, trial, R_A_V, neutral)
+        df, used, R_net = trial_table(s, model, trial, R_A_V, neutral)
         tables[path.stem] = df
+        R_nets[path.stem] = R_net
         valid = int(np.isfinite(df["theta_deg"]).sum())
         per_trial.append({
             "trial": path.stem, "file": _rel(path, s.path.parent), "frames": trial.n_frames, "valid_frames": valid,
@@ -368,33 +424,52 @@ def _run(s: Session) -> RunResult:
         "neutral": None if neutral is None else {**neutral, "trial": _rel(neutral["trial"], base)},
         "trials": per_trial,
     }
-    return RunResult(tables=tables, record=_clean(record))
+    result = RunResult(tables=tables, record=_clean(record), R_net=R_nets)
+    result.summary = summary_table(s, result)
+    return result
 
 
-def write_result(result: RunResult, out_dir: Path, fmt: str = "csv") -> list[Path]:
-    """Write every table and ``run.json`` atomically (all or nothing)."""
+def write_result(result: RunResult, out_dir: Path, fmt: str = "csv", session: Session | None = None,
+                 report: bool = False, extra: dict[str, Any] | None = None) -> list[Path]:
+    """Write every table, ``summary`` and ``run.json`` (and the report) atomically: all or nothing.
+
+    ``extra`` maps a file name to a DataFrame written beside the tables (e.g. ``uncertainty.csv``).
+    """
     from .io.writers import StagedOutputs
 
     with StagedOutputs(out_dir) as staged:
         for stem, df in result.tables.items():
             staged.write_table(f"{stem}.{fmt}", df, fmt)
+        staged.write_table(f"summary.{fmt}", result.summary, fmt)
+        for name, df in (extra or {}).items():
+            staged.write_table(name, df, "parquet" if name.endswith(".parquet") else "csv")
+        if report:
+            from .report import write_report
+
+            write_report(result, session, staged)
         staged.write_json("run.json", result.record)
         result.written = staged.commit()
     return result.written
 
 
-def process(session_path: str | Path, out_dir: str | Path | None = None, fmt: str = "csv") -> RunResult:
+def process(session_path: str | Path, out_dir: str | Path | None = None, fmt: str = "csv",
+            report: bool = False) -> RunResult:
     """Load a session, compute it, write the tables; the library form of ``ankle-kin process``."""
     from .config import load_session
 
     s = load_session(session_path)
     result = run_session(s)
-    target = Path(out_dir) if out_dir is not None else s.output
+    write_checked(result, Path(out_dir) if out_dir is not None else s.output, fmt, s, report)
+    return result
+
+
+def write_checked(result: RunResult, target: Path, fmt: str, s: Session, report: bool = False,
+                  extra: dict[str, Any] | None = None) -> None:
+    """:func:`write_result`, with a write failure turned into a user-facing error."""
     try:
-        write_result(result, target, fmt)
+        write_result(result, target, fmt, s, report, extra)
     except OSError as err:
         raise AnkleKinError(f"{target}: cannot write the output ({err.strerror}); check the folder") from err
-    return result
 
 
 __all__ = ["process", "run_session", "write_result", "RunResult", "TABLE_COLUMNS", "TrialReadError"]

@@ -32,8 +32,8 @@ class StagedOutputs:
 
     def path_for(self, name: str) -> Path:
         """A temporary path to write ``name`` to; it becomes ``folder/name`` on commit."""
-        self.folder.mkdir(parents=True, exist_ok=True)
         final = self.folder / name
+        final.parent.mkdir(parents=True, exist_ok=True)
         tmp = self._tmp(final)
         self._staged.append((tmp, final))
         return tmp

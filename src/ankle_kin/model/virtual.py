@@ -10,6 +10,19 @@ from ..errors import DegenerateGeometryError
 ON_LINE_RTOL = 1e-3
 
 
+def virtual_axes(P_A: np.ndarray, Q_A: np.ndarray, R_A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eqs. 2-5 without the checks, vectorized: P_A, Q_A, R_A of shape (..., 3) give
+    ``O_A`` (..., 3) and ``R_A_V`` (..., 3, 3). Use :func:`virtual_frame` for user input."""
+    P_A, Q_A, R_A = (np.asarray(v, dtype=float) for v in (P_A, Q_A, R_A))
+    QP = P_A - Q_A
+    x = QP / np.linalg.norm(QP, axis=-1, keepdims=True)
+    s = ((R_A - P_A) * (Q_A - P_A)).sum(-1, keepdims=True) / (QP * QP).sum(-1, keepdims=True)
+    O_A = P_A + s * (Q_A - P_A)  # eqs. 2-4: the foot of the perpendicular from R
+    y = R_A - O_A
+    y = y / np.linalg.norm(y, axis=-1, keepdims=True)
+    return O_A, np.stack([x, y, np.cross(x, y)], axis=-1)  # eq. 5
+
+
 def virtual_frame(P_A: np.ndarray, Q_A: np.ndarray, R_A: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Origin and axes of V in A.
 
@@ -43,18 +56,13 @@ def virtual_frame(P_A: np.ndarray, Q_A: np.ndarray, R_A: np.ndarray) -> tuple[np
             "digitize P and Q at the two ends of the axis"
         )
     x = QP / length
-    s = np.dot(R_A - P_A, Q_A - P_A) / np.dot(Q_A - P_A, Q_A - P_A)
-    O_A = P_A + s * (Q_A - P_A)  # eqs. 2-4
-    OR = R_A - O_A
-    dist = np.linalg.norm(OR)
+    dist = np.linalg.norm(np.cross(R_A - Q_A, x))  # distance of R from line PQ
     if dist < ON_LINE_RTOL * length:
         raise DegenerateGeometryError(
             f"virtual point R lies on line PQ ({dist:.3g} mm from it), so V's y axis is undefined; "
             "digitize R away from the joint axis (e.g. on the anterior tibia)"
         )
-    y = OR / dist
-    z = np.cross(x, y)
-    return O_A, np.stack([x, y, z], axis=-1)  # eq. 5
+    return virtual_axes(P_A, Q_A, R_A)
 
 
 def origin_fraction(P_A: np.ndarray, Q_A: np.ndarray, O_A: np.ndarray) -> float:

@@ -1,0 +1,119 @@
+"""Figures and a Markdown page for a processed session (``ankle-kin report``). Headless (Agg).
+
+Per trial: alpha, beta, gamma, theta against time, gaps visible (no line across missing frames,
+shaded bands). For a static series (trials with ``nominal_deg``): theta against the nominal angle
+(the paper's Figure 7A) and alpha, beta, gamma against it (Figure 7B), with an error table.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+FIG_SIZE_IN = (8.0, 6.0)
+DPI = 100  # figures are 800 x 600 px
+ANGLES = (("alpha_deg", "alpha (about V x)"), ("beta_deg", "beta (about V y)"),
+          ("gamma_deg", "gamma (about V z)"), ("theta_deg", "theta (helical)"))
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def trial_figure(df, title: str, path: Path) -> None:
+    """alpha/beta/gamma/theta against time; frames without an angle are shaded."""
+    plt = _plt()
+    fig, axes = plt.subplots(4, 1, figsize=FIG_SIZE_IN, dpi=DPI, sharex=True)
+    t = df["time_s"].to_numpy()
+    invalid = df["theta_deg"].isna().to_numpy()
+    for ax, (col, label) in zip(axes, ANGLES):
+        ax.plot(t, df[col].to_numpy(), lw=1.0)
+        ax.set_ylabel(label.split(" ")[0] + " (deg)")
+        if invalid.any():
+            ax.fill_between(t, 0, 1, where=invalid, transform=ax.get_xaxis_transform(), color="0.85", step="mid",
+                            label="no angle (see status)")
+        ax.grid(alpha=0.3)
+    axes[0].set_title(title)
+    if invalid.any():
+        axes[0].legend(loc="upper right", fontsize=8)
+    axes[-1].set_xlabel("time (s)")
+    fig.tight_layout()
+    fig.savefig(path, format="png")
+    plt.close(fig)
+
+
+def static_figures(summary, theta_path: Path, rpy_path: Path) -> None:
+    """Figure 7A (theta vs nominal) and Figure 7B (alpha, beta, gamma vs nominal)."""
+    plt = _plt()
+    s = summary.dropna(subset=["nominal_deg"]).sort_values("nominal_deg")
+    nominal = s["nominal_deg"].to_numpy()
+    fig, ax = plt.subplots(figsize=FIG_SIZE_IN, dpi=DPI)
+    ax.plot(nominal, np.abs(nominal), "k--", lw=1, label="|nominal|")
+    ax.errorbar(nominal, s["theta_deg"], yerr=s["theta_sd_deg"], fmt="o", capsize=3, label="theta (mean pose)")
+    ax.set_xlabel("nominal angle (deg)")
+    ax.set_ylabel("net rotation theta (deg)")
+    ax.set_title("Net rotation against the nominal angle (cf. Pontius & Kim 2021, Fig. 7A)")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(theta_path, format="png")
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=FIG_SIZE_IN, dpi=DPI)
+    for col, marker in (("alpha_deg", "o"), ("beta_deg", "s"), ("gamma_deg", "^")):
+        ax.plot(nominal, s[col], marker=marker, label=col.replace("_deg", ""))
+    ax.set_xlabel("nominal angle (deg)")
+    ax.set_ylabel("angle in V (deg)")
+    ax.set_title("RPY angles in V against the nominal angle (cf. Fig. 7B)")
+    ax.legend()
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(rpy_path, format="png")
+    plt.close(fig)
+
+
+def _md_table(df, cols, fmt="{:.3f}") -> str:
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for _, row in df.iterrows():
+        cells = [str(row[c]) if isinstance(row[c], str) else fmt.format(row[c]) for c in cols]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def write_report(result, session, staged, folder: str = "report") -> str:
+    """Write the figures and ``report.md`` through ``staged`` (StagedOutputs); returns the page's name."""
+    summary = result.summary
+    parts = [f"# ankle-kin report: {session.specimen}", "",
+             f"Session `{session.path.name}`; fit `{session.fit}`, net rotation `{session.net_rotation}`, "
+             f"neutral `{session.neutral.kind}`.", ""]
+    if result.warnings:
+        parts += ["## Warnings", ""] + [f"- {w}" for w in result.warnings] + [""]
+    parts += ["## Trials", "", _md_table(summary, ["trial", "frames", "valid_frac", "alpha_deg", "beta_deg",
+                                                   "gamma_deg", "theta_deg", "theta_sd_deg"]), ""]
+    if "nominal_deg" in summary and summary["nominal_deg"].notna().any():
+        s = summary.dropna(subset=["nominal_deg"]).sort_values("nominal_deg").copy()
+        s["theta_error_deg"] = s["theta_deg"] - s["nominal_deg"].abs()
+        moving = s[s["nominal_deg"] != 0]
+        staged_theta = staged.path_for(f"{folder}/static_theta.png")
+        staged_rpy = staged.path_for(f"{folder}/static_rpy.png")
+        static_figures(summary, staged_theta, staged_rpy)
+        parts += ["## Static series", "",
+                  f"Mean |theta error| over the {len(moving)} non-neutral positions: "
+                  f"{moving['theta_error_deg'].abs().mean():.4f} deg "
+                  f"(SD {moving['theta_error_deg'].abs().std():.4f} deg).", "",
+                  f"![theta against nominal]({folder}/static_theta.png)", "",
+                  f"![RPY against nominal]({folder}/static_rpy.png)", "",
+                  _md_table(s, ["trial", "nominal_deg", "theta_deg", "theta_error_deg", "alpha_deg", "beta_deg",
+                                "gamma_deg"]), ""]
+    parts += ["## Per-trial angles", ""]
+    for stem, df in result.tables.items():
+        png = staged.path_for(f"{folder}/{stem}.png")
+        trial_figure(df, f"{session.specimen}: {stem}", png)
+        parts += [f"### {stem}", "", f"![{stem}]({folder}/{stem}.png)", ""]
+    staged.write_text("report.md", "\n".join(parts))
+    return "report.md"

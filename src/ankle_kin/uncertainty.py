@@ -1,0 +1,139 @@
+"""Monte Carlo uncertainty of a session's angles (``ankle-kin uncertainty``).
+
+The session's own geometry is reused: each body's reference geometry, its fitted pose in every
+(sampled) frame, the virtual points and the neutral. Markers are rebuilt noise-free from those poses,
+then every draw adds marker noise (SD ``noise_mm`` per coordinate, every marker, every frame, the
+neutral trial's too) and misplaces each landmark P, Q, R (SD ``tip_error_mm`` per coordinate), and the
+angles are recomputed. Everything is vectorized over draws x frames.
+
+Reported per trial and angle: the SD and 95 % range of the per-frame error, the SD of the error of the
+trial's mean pose (what a static-position experiment reports), and the sensitivity: the largest change
+of the angle when P, Q or R moves by 1 mm (in the worst of A's three directions).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .config import Session
+from .geometry.frames import fit_rigid
+from .model.angles import decompose
+from .model.virtual import virtual_axes
+from .pipeline import Prepared, prepare
+
+ANGLE_NAMES = ("alpha", "beta", "gamma", "theta")
+
+
+def _polar(M: np.ndarray) -> np.ndarray:
+    """Nearest rotation to each (..., 3, 3) matrix: the chordal L2 mean when M is a mean of rotations."""
+    U, _, Vt = np.linalg.svd(M)
+    d = np.sign(np.linalg.det(U @ Vt))
+    U = U.copy()
+    U[..., :, 2] *= d[..., None]
+    return U @ Vt
+
+
+def _sample(ok: np.ndarray, max_frames: int) -> np.ndarray:
+    idx = np.flatnonzero(ok)
+    if len(idx) > max_frames:
+        idx = idx[np.linspace(0, len(idx) - 1, max_frames).round().astype(int)]
+    return idx
+
+
+def _noisy_poses(p_body, R, t, noise_mm, draws, rng):
+    """Refit a body on rebuilt markers plus noise: R (D, F, 3, 3)."""
+    F = R.shape[0]
+    ideal = np.einsum("fij,mj->fmi", R, p_body) + t[:, None]
+    noisy = ideal[None] + rng.normal(0.0, noise_mm, (draws,) + ideal.shape)
+    R_fit = fit_rigid(p_body, noisy.reshape(draws * F, -1, 3))[0]
+    return R_fit.reshape(draws, F, 3, 3)
+
+
+def _angles(R_A_V, R_A_B, R_A_B0):
+    """Degrees (..., 4) of the net rotation in V: (R_A_V^T R_A_B)(R_A_V^T R_A_B0)^T."""
+    R_V_A = np.swapaxes(R_A_V, -1, -2)
+    R_net = R_V_A @ R_A_B @ np.swapaxes(R_V_A @ R_A_B0, -1, -2)
+    d = decompose(R_net)
+    return np.degrees(np.stack([d[k] for k in ANGLE_NAMES], -1)), R_net
+
+
+def _wrap(err: np.ndarray) -> np.ndarray:
+    return (err + 180.0) % 360.0 - 180.0
+
+
+def monte_carlo(s: Session, noise_mm: float = 0.1, tip_error_mm: float = 1.0, draws: int = 200,
+                max_frames: int = 200, seed: int = 0, prep: Prepared | None = None):
+    """Per-trial, per-angle uncertainty table (pandas DataFrame); see the module docstring."""
+    import pandas as pd
+
+    rng = np.random.default_rng(seed)
+    prep = prep or prepare(s)
+    model, trials = prep.model, prep.trials
+    p_A, p_B = model.body_geometry(s.reference), model.body_geometry(s.moving)
+    pts = np.stack([np.asarray(prep.points[k]["xyz_A_mm"], float) for k in "PQR"])  # (3, 3)
+    pts_d = pts[None] + rng.normal(0.0, tip_error_mm, (draws, 3, 3))
+    _, R_A_V_d = virtual_axes(pts_d[:, 0], pts_d[:, 1], pts_d[:, 2])  # (D, 3, 3)
+    R_A_V = prep.R_A_V
+
+    def relative(trial):
+        A, B = model.pose(trial, s.reference), model.pose(trial, s.moving)
+        return A, B, A.ok & B.ok
+
+    neutral_d = None
+    if prep.neutral is not None:  # a static trial: its (sampled) frames, with noise, averaged per draw
+        A, B, ok = relative(trials.get(s.neutral.trial))
+        idx = _sample(ok, max_frames)
+        RA = _noisy_poses(p_A, A.R[idx], A.t[idx], noise_mm, draws, rng)
+        RB = _noisy_poses(p_B, B.R[idx], B.t[idx], noise_mm, draws, rng)
+        neutral_d = _polar((np.swapaxes(RA, -1, -2) @ RB).mean(axis=1))  # (D, 3, 3)
+        neutral_ideal = _polar((np.swapaxes(A.R[idx], -1, -2) @ B.R[idx]).mean(axis=0))
+
+    rows = []
+    for path in s.trials:
+        trial = trials.get(path)
+        A, B, ok = relative(trial)
+        if neutral_d is None:  # `first` / {frame: N}: the neutral frame gets noise of its own
+            if s.neutral.kind == "first":
+                i0 = int(np.flatnonzero(ok)[0]) if ok.any() else None
+            else:
+                hits = np.flatnonzero(trial.frames == s.neutral.frame)
+                i0 = int(hits[0]) if len(hits) and ok[hits[0]] else None
+            if i0 is None:
+                continue
+            RA0 = _noisy_poses(p_A, A.R[[i0]], A.t[[i0]], noise_mm, draws, rng)[:, 0]
+            RB0 = _noisy_poses(p_B, B.R[[i0]], B.t[[i0]], noise_mm, draws, rng)[:, 0]
+            N_d, N_ideal = np.swapaxes(RA0, -1, -2) @ RB0, A.R[i0].T @ B.R[i0]
+        else:
+            N_d, N_ideal = neutral_d, neutral_ideal
+        idx = _sample(ok, max_frames)
+        if not len(idx):
+            continue
+        R_A_B_ideal = np.swapaxes(A.R[idx], -1, -2) @ B.R[idx]
+        ideal, R_net_ideal = _angles(R_A_V, R_A_B_ideal, N_ideal)  # (F, 4)
+        RA = _noisy_poses(p_A, A.R[idx], A.t[idx], noise_mm, draws, rng)
+        RB = _noisy_poses(p_B, B.R[idx], B.t[idx], noise_mm, draws, rng)
+        got, R_net = _angles(R_A_V_d[:, None], np.swapaxes(RA, -1, -2) @ RB, N_d[:, None])  # (D, F, 4)
+        err = _wrap(got - ideal[None])
+        mean_ideal = decompose(_polar(R_net_ideal.mean(axis=0))[None])
+        mean_got = decompose(_polar(R_net.mean(axis=1)))
+        sens = {}
+        for k, name in enumerate("PQR"):
+            worst = np.zeros(4)
+            for axis in range(3):
+                moved = pts.copy()
+                moved[k, axis] += 1.0
+                _, R_A_V_m = virtual_axes(moved[0], moved[1], moved[2])
+                shifted, _ = _angles(R_A_V_m, R_A_B_ideal, N_ideal)
+                worst = np.maximum(worst, np.abs(_wrap(shifted - ideal)).max(axis=0))
+            sens[name] = worst
+        for j, angle in enumerate(ANGLE_NAMES):
+            e = err[..., j].ravel()
+            m_err = _wrap(np.degrees(mean_got[angle] - mean_ideal[angle][0]))
+            rows.append({
+                "trial": path.stem, "angle": f"{angle}_deg", "frames_used": len(idx), "draws": draws,
+                "sd_deg": float(np.std(e)), "lo95_deg": float(np.percentile(e, 2.5)),
+                "hi95_deg": float(np.percentile(e, 97.5)), "mean_pose_sd_deg": float(np.std(m_err)),
+                "sens_P_deg_per_mm": float(sens["P"][j]), "sens_Q_deg_per_mm": float(sens["Q"][j]),
+                "sens_R_deg_per_mm": float(sens["R"][j]),
+            })
+    return pd.DataFrame(rows)
