@@ -145,7 +145,7 @@ def write_goniometer(out_dir: str | Path, *, seed: int = 0, noise_mm: float = 0.
         return np.asarray(p_rig) @ R_G_rig.T + t_G_rig
 
     h_rig = np.array([1.0, 0.0, 0.0])  # hinge axis, through the rig origin C
-    u_rig = _tilt(h_rig, misalign_deg, np.array([0.0, 1.0, 1.0]))
+    u_rig = _tilt(h_rig, misalign_deg, np.array([0.0, 1.0, 0.3]))  # mostly horizontal: O stays inside PQ
     P_true, Q_true, R_true = 22.0 * u_rig, -22.0 * u_rig, np.array([3.0, 0.0, 320.0])
     bar = np.array([[-30.0, 25.0, 120.0], [40.0, 20.0, 150.0], [0.0, 30.0, 215.0]])
     arm = np.array([[-25.0, 22.0, -120.0], [35.0, 18.0, -165.0], [5.0, 26.0, -225.0]])
