@@ -5,7 +5,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: setup demo test golden sample-data bench clean
+.PHONY: setup demo test golden sample-data validate bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -29,6 +29,17 @@ golden: setup
 
 sample-data: setup
 	$(BIN)/python scripts/make_sample_data.py
+
+# The README's validation figures: the paper's Fig. 7 on a simulated goniometer.
+validate: setup
+	rm -rf build/validate
+	$(BIN)/ankle-kin simulate goniometer build/validate/aligned --tip-error-mm 0.5 --misalign-deg 0
+	$(BIN)/ankle-kin report build/validate/aligned/session.yaml -q
+	$(BIN)/ankle-kin simulate goniometer build/validate/misaligned --tip-error-mm 0.5 --misalign-deg 5
+	$(BIN)/ankle-kin report build/validate/misaligned/session.yaml -q
+	cp build/validate/aligned/out/report/static_theta.png docs/goniometer_theta.png
+	cp build/validate/misaligned/out/report/static_rpy.png docs/goniometer_misalign5_rpy.png
+	grep "Mean |theta error|" build/validate/*/out/report.md
 
 bench: setup
 	$(BIN)/python bench/run.py
