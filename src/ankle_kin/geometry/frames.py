@@ -46,8 +46,10 @@ def frame_from_three_points(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> tupl
     return R, p
 
 
-def fit_rigid(p_body: np.ndarray, xyz_G: np.ndarray, min_markers: int = 3):
+def fit_rigid_svd(p_body: np.ndarray, xyz_G: np.ndarray, min_markers: int = 3):
     """Least-squares rigid transform of a body's reference geometry onto each frame (Kabsch, SVD).
+
+    The straightforward reference for :func:`fit_rigid`, which gives the same answer much faster.
 
     Minimizes ``sum_m |R_G_body @ p_body[m] + t_G_body - xyz_G[f, m]|^2`` over the markers visible
     in frame f. Frames with fewer than ``min_markers`` visible markers, or whose visible markers are
@@ -98,6 +100,71 @@ def fit_rigid(p_body: np.ndarray, xyz_G: np.ndarray, min_markers: int = 3):
     with np.errstate(invalid="ignore", divide="ignore"):
         rms = np.sqrt(sq.sum(axis=1) / n_visible)
     rms[bad] = np.nan
+    return R, t, rms, n_visible, degenerate
+
+
+def fit_rigid(p_body: np.ndarray, xyz_G: np.ndarray, min_markers: int = 3):
+    """Least-squares rigid transform of a body's reference geometry onto each frame.
+
+    The same minimisation and returns as :func:`fit_rigid_svd` (Kabsch with the determinant constraint),
+    solved in closed form: frames are grouped by which markers are visible (a loop over visibility
+    patterns, not frames); exactly three visible markers use :class:`~.kernels.PlanarBody`, four or more
+    the QCP eigenvalue method (:mod:`.qcp`). Collinear visible subsets are flagged degenerate.
+
+    Parameters
+    ----------
+    p_body : array_like, shape (M, 3)
+    xyz_G : array_like, shape (F, M, 3); NaN where missing
+
+    Returns
+    -------
+    R_G_body (F, 3, 3), t_G_body (F, 3), rms_mm (F,), n_visible (F,), degenerate (F,)
+    """
+    from .kernels import CHUNK, PlanarBody
+    from .qcp import rotation_from_correlation
+
+    p_body = np.asarray(p_body, dtype=float)
+    xyz_G = np.asarray(xyz_G, dtype=float)
+    F, M = xyz_G.shape[:2]
+    seen = np.isfinite(xyz_G).all(axis=-1)
+    n_visible = seen.sum(axis=1)
+    R = np.full((F, 3, 3), np.nan)
+    t = np.full((F, 3), np.nan)
+    rms = np.full(F, np.nan)
+    degenerate = np.zeros(F, dtype=bool)
+    code = seen.astype(np.int64) @ (1 << np.arange(M, dtype=np.int64)) if M else np.zeros(F, np.int64)
+    for pattern in np.unique(code):
+        cols = [m for m in range(M) if (pattern >> m) & 1]
+        if len(cols) < min_markers:
+            continue
+        rows = np.flatnonzero(code == pattern)
+        sub = p_body[cols]
+        centred = sub - sub.mean(axis=0)
+        sv = np.linalg.svd(centred, compute_uv=False)
+        if not sv[1] > COLLINEAR_RTOL * sv[0]:
+            degenerate[rows] = True
+            continue
+        planar = PlanarBody(sub) if len(cols) == 3 else None
+        for start in range(0, len(rows), CHUNK):
+            r = rows[start : start + CHUNK]
+            G = np.ascontiguousarray(xyz_G[r][:, cols].transpose(1, 2, 0))  # (k, 3, n)
+            if planar is not None:
+                Rn, c_G, e = planar.fit(G)
+                Rr = np.array(Rn).transpose(2, 0, 1)
+                c_G = np.array(c_G).T
+            else:
+                c_G = G.mean(axis=0).T  # (n, 3)
+                dG = G - c_G.T[None]
+                H = np.einsum("mi,mjn->nij", centred, dG)
+                E0 = 0.5 * (float((centred**2).sum()) + (dG**2).sum(axis=(0, 1)))
+                Rr = rotation_from_correlation(H, E0)
+                pred = np.einsum("nij,mj->min", Rr, centred)
+                e = np.sqrt(((pred - dG) ** 2).sum(axis=(0, 1)) / len(cols))
+            R[r] = Rr
+            t[r] = c_G - np.einsum("nij,j->ni", Rr, sub.mean(axis=0))
+            rms[r] = e
+    bad = ~np.isfinite(R).all(axis=(1, 2))
+    R[bad], t[bad], rms[bad] = np.nan, np.nan, np.nan
     return R, t, rms, n_visible, degenerate
 
 

@@ -85,13 +85,37 @@ def mat2rpy(R: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return alpha, beta, gamma
 
 
+def mat2quat(R: np.ndarray) -> np.ndarray:
+    """Unit quaternions (w, x, y, z) with w >= 0 of rotation matrices (Shepperd's method), shape (..., 4).
+
+    Each frame uses the largest of (trace, r00, r11, r22) as the pivot, so no branch divides by a small
+    number, near 0 or 180 degrees alike.
+    """
+    R = np.asarray(R, dtype=float)
+    r00, r11, r22 = R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]
+    tr = r00 + r11 + r22
+    d21, d02, d10 = R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]
+    s01, s02, s12 = R[..., 0, 1] + R[..., 1, 0], R[..., 0, 2] + R[..., 2, 0], R[..., 1, 2] + R[..., 2, 1]
+    pivot = np.argmax(np.stack([tr, r00, r11, r22]), axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        k = [np.sqrt(np.maximum(1.0 + v, 0.0)) * 0.5 for v in (tr, r00 - r11 - r22, r11 - r00 - r22, r22 - r00 - r11)]
+        cand = [
+            (k[0], d21 / (4 * k[0]), d02 / (4 * k[0]), d10 / (4 * k[0])),
+            (d21 / (4 * k[1]), k[1], s01 / (4 * k[1]), s02 / (4 * k[1])),
+            (d02 / (4 * k[2]), s01 / (4 * k[2]), k[2], s12 / (4 * k[2])),
+            (d10 / (4 * k[3]), s02 / (4 * k[3]), s12 / (4 * k[3]), k[3]),
+        ]
+    q = np.stack([np.choose(pivot, [c[i] for c in cand]) for i in range(4)], axis=-1)
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    return np.where(q[..., :1] < 0, -q, q)
+
+
 def mat2axangle(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Helical (screw) axis and angle of rotation matrices, robust over the whole range 0 to pi.
 
     The paper's ``theta = acos((tr - 1) / 2)`` loses half the digits near 0 and pi, and its
     sqrt-and-sign axis formulas divide by ``1 - cos theta`` and by components that can vanish.
-    Here theta = atan2(|w|, (tr - 1)/2) with w the antisymmetric part, and the axis comes from
-    scipy's quaternion conversion (Shepperd's method), which stays accurate near pi.
+    Here both come from the quaternion (Shepperd's method): ``theta = 2 atan2(|v|, w)``, axis ``v / |v|``.
 
     Parameters
     ----------
@@ -104,23 +128,14 @@ def mat2axangle(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     theta : ndarray, shape (...)
         Angle in [0, pi].
     """
-    from scipy.spatial.transform import Rotation
-
-    R = np.asarray(R, dtype=float)
-    lead = R.shape[:-2]
-    flat = R.reshape(-1, 3, 3)
-    axis = np.full(flat.shape[:-1], np.nan)
-    w = np.stack([flat[:, 2, 1] - flat[:, 1, 2], flat[:, 0, 2] - flat[:, 2, 0], flat[:, 1, 0] - flat[:, 0, 1]], -1)
-    theta = np.arctan2(0.5 * np.linalg.norm(w, axis=-1), 0.5 * (np.trace(flat, axis1=1, axis2=2) - 1.0))
-    ok = np.isfinite(flat).all(axis=(1, 2))
-    if ok.any():
-        rotvec = Rotation.from_matrix(flat[ok]).as_rotvec()
-        norm = np.linalg.norm(rotvec, axis=-1)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            unit = rotvec / norm[:, None]
-        unit[norm == 0] = np.nan
-        axis[ok] = unit
-    return axis.reshape(lead + (3,)), theta.reshape(lead)
+    q = mat2quat(R)
+    v = q[..., 1:]
+    norm = np.linalg.norm(v, axis=-1)
+    theta = 2.0 * np.arctan2(norm, q[..., 0])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        axis = v / norm[..., None]
+    axis = np.where((norm == 0)[..., None], np.nan, axis)
+    return axis, theta
 
 
 def axangle2mat(axis: np.ndarray, theta: np.ndarray) -> np.ndarray:
@@ -150,10 +165,11 @@ def axangle2mat(axis: np.ndarray, theta: np.ndarray) -> np.ndarray:
 
 
 def mean_rotation(R: np.ndarray) -> np.ndarray:
-    """Chordal L2 mean of rotations (the quaternion eigenvector method; scipy ``Rotation.mean``).
+    """Chordal L2 mean of rotations: the rotation nearest (Frobenius) to their arithmetic mean.
 
-    A plain mean of matrices is not a rotation; this is the rotation closest to it. Frames holding
-    NaN are ignored.
+    The same minimiser as the quaternion eigenvector method (Markley et al. 2007; scipy's
+    ``Rotation.mean``). A plain mean of matrices is not a rotation; this is the rotation closest to it.
+    Frames holding NaN are ignored.
 
     Parameters
     ----------
@@ -163,13 +179,20 @@ def mean_rotation(R: np.ndarray) -> np.ndarray:
     -------
     R_mean : ndarray, shape (3, 3), NaN when no frame is finite.
     """
-    from scipy.spatial.transform import Rotation
-
     R = np.asarray(R, dtype=float)
     ok = np.isfinite(R).all(axis=(1, 2))
     if not ok.any():
         return np.full((3, 3), np.nan)
-    return Rotation.from_matrix(R[ok]).mean().as_matrix()
+    return polar_rotation(R[ok].mean(axis=0))
+
+
+def polar_rotation(M: np.ndarray) -> np.ndarray:
+    """The rotation nearest to each (..., 3, 3) matrix (SVD, with the determinant constraint)."""
+    U, _, Vt = np.linalg.svd(np.asarray(M, dtype=float))
+    d = np.sign(np.linalg.det(U @ Vt))
+    U = U.copy()
+    U[..., :, 2] *= np.where(d == 0, 1.0, d)[..., None]
+    return U @ Vt
 
 
 def is_rotation(R: np.ndarray, atol: float = 1e-9) -> np.ndarray:
