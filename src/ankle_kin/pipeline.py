@@ -21,8 +21,9 @@ from .config import NeutralSpec, PointSpec, Session
 from .errors import AnkleKinError, AnkleKinWarning, DegenerateGeometryError, TrialReadError
 from .geometry.frames import fit_eq1, fit_rigid, geometric_median, reference_geometry
 from .geometry.rotations import mean_rotation
-from .model.angles import R_V_B_from_poses, decompose, net_rotation_paper, net_rotation_relative
+from .model.angles import decompose
 from .model.virtual import origin_fraction, virtual_frame
+from .table import Categorical, Table
 from .trial import Trial
 
 GIMBAL_WARN_DEG = 5.0
@@ -32,9 +33,13 @@ TABLE_COLUMNS = [
 ]
 
 
+# Status codes of one body in one frame; a row's status joins the reference's and the moving body's.
+OK, FEW0, FEW1, FEW2, COLLINEAR, FAILED = range(6)
+
+
 @dataclass
 class Pose:
-    """A body's pose over a trial: ``R_G_body`` (F, 3, 3), ``t_G_body`` (F, 3), quality (F,)."""
+    """A body's pose over frames: ``R_G_body`` (F, 3, 3), ``t_G_body`` (F, 3), quality (F,)."""
 
     R: np.ndarray
     t: np.ndarray
@@ -47,25 +52,49 @@ class Pose:
     def ok(self) -> np.ndarray:
         return np.isfinite(self.R).all(axis=(1, 2))
 
-    def status(self, role: str) -> np.ndarray:
-        """Why each frame has no pose ('' where it has one), shape (F,)."""
-        out = np.full(self.R.shape[0], "", dtype=object)
+    def codes(self) -> np.ndarray:
+        """Why each frame has no pose: OK, FEW0..FEW2 (0-2 markers visible), COLLINEAR or FAILED; (F,) int8."""
+        code = np.where(self.ok, OK, FAILED).astype(np.int8)
         few = self.n_visible < 3
-        out[few] = [f"{role}: {n} of {self.n_markers} markers visible" for n in self.n_visible[few]]
-        out[self.degenerate] = f"{role}: visible markers collinear"
-        missing_first = ~self.ok & ~few & ~self.degenerate
-        out[missing_first] = f"{role}: one of the first three markers missing (fit: eq1)"
-        return out
+        code[few] = FEW0 + self.n_visible[few]
+        code[self.degenerate] = COLLINEAR
+        return code
+
+
+def _status_text(role: str, code: int, n_markers: int, fit: str) -> str:
+    if code == OK:
+        return ""
+    if code == COLLINEAR:
+        return f"{role}: visible markers collinear"
+    if code == FAILED:
+        return (f"{role}: one of the first three markers missing (fit: eq1)" if fit == "eq1"
+                else f"{role}: observed markers collinear")
+    return f"{role}: {code - FEW0} of {n_markers} markers visible"
 
 
 @dataclass
 class RunResult:
-    tables: dict[str, Any]  # trial stem -> pandas.DataFrame
+    """What a run computed. ``columns``/``summary_table``: the raw tables; ``tables``/``summary``: pandas
+    views of them (pandas is imported only when these are used)."""
+
+    columns: dict[str, Table]  # trial stem -> per-frame table
     record: dict[str, Any]
-    R_net: dict[str, np.ndarray] = field(default_factory=dict)  # trial stem -> (F, 3, 3), NaN where invalid
-    summary: Any = None  # pandas.DataFrame, one row per trial
+    summary_table: Table | None = None
     warnings: list[str] = field(default_factory=list)
     written: list[Path] = field(default_factory=list)
+    _pandas: dict[str, Any] = field(default_factory=dict, repr=False)
+
+    @property
+    def tables(self) -> dict[str, Any]:
+        if "tables" not in self._pandas:
+            self._pandas["tables"] = {k: t.to_pandas() for k, t in self.columns.items()}
+        return self._pandas["tables"]
+
+    @property
+    def summary(self):
+        if "summary" not in self._pandas:
+            self._pandas["summary"] = self.summary_table.to_pandas()
+        return self._pandas["summary"]
 
 
 class _Trials:
@@ -114,11 +143,13 @@ class _Model:
         return self.geometry[body]
 
     def pose(self, trial: Trial, body: str) -> Pose:
-        p_body = self.body_geometry(body)
-        xyz = trial.markers(self.s.rigid_bodies[body])
+        return self.fit(trial.markers(self.s.rigid_bodies[body]), body)
+
+    def fit(self, xyz_G: np.ndarray, body: str) -> Pose:
+        """Pose of ``body`` from its markers' positions, shape (F, M, 3)."""
         fit = fit_eq1 if self.s.fit == "eq1" else fit_rigid
-        R, t, rms, n, degenerate = fit(p_body, xyz)
-        return Pose(R, t, rms, n, degenerate, xyz.shape[1])
+        R, t, rms, n, degenerate = fit(self.body_geometry(body), xyz_G)
+        return Pose(R, t, rms, n, degenerate, xyz_G.shape[1])
 
 
 def _to_A(pose_A: Pose, p_G: np.ndarray) -> np.ndarray:
@@ -186,11 +217,22 @@ def _neutral(s: Session, model: _Model, trials: _Trials, R_A_V: np.ndarray) -> d
     }
 
 
-def _neutral_in_trial(spec: NeutralSpec, trial: Trial, ok: np.ndarray, A: Pose, B: Pose, R_A_V: np.ndarray):
+TRIAL_CHUNK = 65536  # frames per pass over a trial: bounds the memory of long trials
+
+
+def _neutral_in_trial(s: Session, model: "_Model", trial: Trial, cols_A, cols_B, R_A_V: np.ndarray):
+    """The neutral of ``neutral: first`` or ``{frame: N}`` in one trial, or None when no frame qualifies."""
+    spec = s.neutral
     if spec.kind == "first":
-        if not ok.any():
+        for start in range(0, trial.n_frames, TRIAL_CHUNK):
+            sl = slice(start, start + TRIAL_CHUNK)
+            A, B = model.fit(trial.xyz[sl][:, cols_A], s.reference), model.fit(trial.xyz[sl][:, cols_B], s.moving)
+            ok = np.flatnonzero(A.ok & B.ok)
+            if len(ok):
+                i = int(ok[0])
+                break
+        else:
             return None
-        i = int(np.flatnonzero(ok)[0])
     else:
         hits = np.flatnonzero(trial.frames == spec.frame)
         if not len(hits):
@@ -198,94 +240,127 @@ def _neutral_in_trial(spec: NeutralSpec, trial: Trial, ok: np.ndarray, A: Pose, 
                 f"{trial.source}: neutral frame {spec.frame} is not in the trial (frames {trial.frames[0]} to "
                 f"{trial.frames[-1]}); choose a frame number from the output's frame column"
             )
-        i = int(hits[0])
-        if not ok[i]:
+        sl = slice(int(hits[0]), int(hits[0]) + 1)
+        A, B = model.fit(trial.xyz[sl][:, cols_A], s.reference), model.fit(trial.xyz[sl][:, cols_B], s.moving)
+        i = 0
+        if not (A.ok & B.ok)[0]:
             raise AnkleKinError(
                 f"{trial.source}: at the neutral frame {spec.frame} a body cannot be fitted; choose a frame where "
                 "both bodies are visible"
             )
     R_A_B0 = A.R[i].T @ B.R[i]
-    return {"kind": spec.kind, "frame": int(trial.frames[i]), "R_A_B": R_A_B0, "R_V_B": R_A_V.T @ R_A_B0, "R_G_B": B.R[i]}
+    return {"kind": spec.kind, "frame": int(trial.frames[sl][i]), "R_A_B": R_A_B0, "R_V_B": R_A_V.T @ R_A_B0,
+            "R_G_B": B.R[i]}
 
 
-def trial_table(s: Session, model: _Model, trial: Trial, R_A_V: np.ndarray, neutral: dict | None):
-    """Per-frame angles and quality of one trial (a pandas DataFrame) and the neutral used."""
-    import pandas as pd
+ANGLE_COLUMNS = ["alpha_deg", "beta_deg", "gamma_deg", "theta_deg", "axis_x", "axis_y", "axis_z"]
 
-    A, B = model.pose(trial, s.reference), model.pose(trial, s.moving)
-    ok = B.ok if s.net_rotation == "paper" else A.ok & B.ok
+
+def trial_table(s: Session, model: "_Model", trial: Trial, R_A_V: np.ndarray, neutral: dict | None):
+    """Per-frame angles and quality of one trial, in chunks of frames.
+
+    Returns the :class:`Table`, the neutral used, and ``(sum of R_net_V over valid frames, their count)``
+    for the trial's mean pose.
+    """
+    from .geometry.kernels import angles_T, net_rotation_T
+
+    cols_A = [trial.marker_index(m) for m in s.rigid_bodies[s.reference]]
+    cols_B = [trial.marker_index(m) for m in s.rigid_bodies[s.moving]]
     if neutral is None:
-        neutral = _neutral_in_trial(s.neutral, trial, A.ok & B.ok, A, B, R_A_V)
+        neutral = _neutral_in_trial(s, model, trial, cols_A, cols_B, R_A_V)
     F = trial.n_frames
+    out = {c: np.full(F, np.nan) for c in ANGLE_COLUMNS + ["reference_rms_mm", "moving_rms_mm"]}
+    n_A, n_B = np.zeros(F, np.int64), np.zeros(F, np.int64)
+    code_A, code_B = np.zeros(F, np.int8), np.zeros(F, np.int8)
+    R_sum, n_valid = np.zeros((3, 3)), 0
+    paper = s.net_rotation == "paper"
+    for start in range(0, F, TRIAL_CHUNK):
+        sl = slice(start, min(start + TRIAL_CHUNK, F))
+        A = model.fit(trial.xyz[sl][:, cols_A], s.reference)
+        B = model.fit(trial.xyz[sl][:, cols_B], s.moving)
+        out["reference_rms_mm"][sl], out["moving_rms_mm"][sl] = A.rms_mm, B.rms_mm
+        n_A[sl], n_B[sl] = A.n_visible, B.n_visible
+        code_A[sl], code_B[sl] = A.codes(), B.codes()
+        if neutral is None:
+            continue
+        R_G_B = B.R.transpose(1, 2, 0)  # frames-last views for the kernels
+        if paper:  # R_V_B0 (R_G_B0^T R_G_B) R_V_B0^T: the paper's global form
+            R_net = net_rotation_T(neutral["R_G_B"], R_G_B, neutral["R_V_B"].T, neutral["R_V_B"])
+            valid = B.ok
+        else:  # R_A_V^T (R_G_A^T R_G_B) R_V_B0^T
+            R_net = net_rotation_T(A.R.transpose(1, 2, 0), R_G_B, R_A_V, neutral["R_V_B"])
+            valid = A.ok & B.ok
+        alpha, beta, gamma, theta, axis = angles_T(R_net)
+        valid = valid & np.isfinite(theta)
+        for name, v in zip(ANGLE_COLUMNS, (alpha, beta, gamma, theta, axis[0], axis[1], axis[2])):
+            out[name][sl] = np.where(valid, np.degrees(v) if name.endswith("_deg") else v, np.nan)
+        R_sum += np.array([[np.sum(R_net[i][j][valid]) for j in range(3)] for i in range(3)])
+        n_valid += int(valid.sum())
+    if paper:
+        code_A[:] = OK  # the paper's form does not need the reference body in each frame
+    combined = code_A.astype(np.int64) * 8 + code_B
+    uniq, inverse = np.unique(combined, return_inverse=True)
+    texts = []
+    for u in uniq:  # a loop over the few distinct statuses, not over frames
+        parts = [_status_text("reference", int(u) // 8, len(cols_A), s.fit),
+                 _status_text("moving", int(u) % 8, len(cols_B), s.fit)]
+        texts.append("; ".join(p for p in parts if p) or "ok")
     if neutral is None:
-        R_net = np.full((F, 3, 3), np.nan)
-    elif s.net_rotation == "paper":
-        R_net = net_rotation_paper(B.R, neutral["R_G_B"], neutral["R_V_B"])
-    else:
-        R_net = net_rotation_relative(R_V_B_from_poses(R_A_V, A.R, B.R), neutral["R_V_B"])
-    ang = decompose(R_net)
-    status_A = A.status("reference") if s.net_rotation != "paper" else np.full(F, "", dtype=object)
-    status_B = B.status("moving")
-    status = np.array(["; ".join(x for x in (a, b) if x) or "ok" for a, b in zip(status_A, status_B)], dtype=object)
-    if neutral is None:
-        status[:] = "no neutral: no frame with both bodies visible"
-    deg = np.degrees
-    df = pd.DataFrame({
-        "frame": trial.frames.astype(np.int64),
-        "time_s": trial.time_s,
-        "alpha_deg": deg(ang["alpha"]), "beta_deg": deg(ang["beta"]), "gamma_deg": deg(ang["gamma"]),
-        "theta_deg": deg(ang["theta"]),
-        "axis_x": ang["axis_V"][:, 0], "axis_y": ang["axis_V"][:, 1], "axis_z": ang["axis_V"][:, 2],
-        "reference_rms_mm": A.rms_mm, "moving_rms_mm": B.rms_mm,
-        "reference_markers": A.n_visible.astype(np.int64), "moving_markers": B.n_visible.astype(np.int64),
-        "status": status,
-    }, columns=TABLE_COLUMNS)
-    valid = ok & np.isfinite(R_net).all(axis=(1, 2))
-    df.loc[~valid, ["alpha_deg", "beta_deg", "gamma_deg", "theta_deg", "axis_x", "axis_y", "axis_z"]] = np.nan
-    R_net[~valid] = np.nan
-    beta = df["beta_deg"].to_numpy()
-    near = np.abs(np.abs(beta) - 90.0) < GIMBAL_WARN_DEG
+        texts = ["no neutral: no frame with both bodies visible" for _ in texts]
+    status = Categorical(inverse.reshape(-1).astype(np.int32), texts)
+    table = Table({
+        "frame": trial.frames.astype(np.int64), "time_s": trial.time_s,
+        **{c: out[c] for c in ANGLE_COLUMNS},
+        "reference_rms_mm": out["reference_rms_mm"], "moving_rms_mm": out["moving_rms_mm"],
+        "reference_markers": n_A, "moving_markers": n_B, "status": status,
+    })
+    beta = out["beta_deg"]
+    with np.errstate(invalid="ignore"):
+        near = np.abs(np.abs(beta) - 90.0) < GIMBAL_WARN_DEG
     if near.any():
         warnings.warn(AnkleKinWarning(
             f"{trial.source}: beta is within {GIMBAL_WARN_DEG:g} deg of +-90 in {int(near.sum())} frames (gimbal "
             "lock): alpha and gamma are ill-defined there; theta stays valid"), stacklevel=2)
-    for role, pose in (("reference", A), ("moving", B)):
-        big = pose.rms_mm > s.warn_residual_mm
+    for role, rms in (("reference", out["reference_rms_mm"]), ("moving", out["moving_rms_mm"])):
+        with np.errstate(invalid="ignore"):
+            big = rms > s.warn_residual_mm
         if big.any():
             warnings.warn(AnkleKinWarning(
                 f"{trial.source}: {role} body fit residual above {s.warn_residual_mm:g} mm in {int(big.sum())} frames "
-                f"(max {np.nanmax(pose.rms_mm):.2f} mm): loose cluster or swapped markers?"), stacklevel=2)
-    return df, neutral, R_net
+                f"(max {np.nanmax(rms):.2f} mm): loose cluster or swapped markers?"), stacklevel=2)
+    return table, neutral, (R_sum, n_valid)
 
 
-def summary_table(s: Session, result: "RunResult"):
+def summary_table(s: Session, tables: dict[str, Table], sums: dict[str, tuple], points: dict) -> Table:
     """One row per trial: the angles of the trial's mean pose (a rotation mean over valid frames, relative to
     neutral), their per-frame SDs, mean fit residuals, and the spread of each digitization.
 
     This is the number a static-position experiment reports; a mean of per-frame theta is biased near 0.
     """
-    import pandas as pd
+    from .geometry.rotations import polar_rotation
 
     rows = []
-    spread = {k: v.get("spread_rms_mm") for k, v in result.record["virtual_points_A_mm"].items()}
-    for stem, df in result.tables.items():
-        valid = df["theta_deg"].notna().to_numpy()
-        row = {"trial": stem, "frames": len(df), "valid_frac": float(valid.mean()) if len(df) else 0.0}
+    for stem, t in tables.items():
+        theta = t["theta_deg"]
+        valid = ~np.isnan(theta)
+        row: dict[str, Any] = {"trial": stem, "frames": len(t), "valid_frac": float(valid.mean()) if len(t) else 0.0}
         if s.nominal_deg:
             row["nominal_deg"] = s.nominal_deg.get(stem, np.nan)
-        mean = decompose(mean_rotation(result.R_net[stem][valid])[None])
+        R_sum, n = sums[stem]
+        mean = decompose(polar_rotation(R_sum / n)[None]) if n else None
         for k in ("alpha", "beta", "gamma", "theta"):
-            row[f"{k}_deg"] = float(np.degrees(mean[k][0])) if valid.any() else np.nan
+            row[f"{k}_deg"] = float(np.degrees(mean[k][0])) if n else np.nan
         for k in ("alpha", "beta", "gamma", "theta"):
-            col = df[f"{k}_deg"].to_numpy()[valid]
+            col = t[f"{k}_deg"][valid]
             row[f"{k}_sd_deg"] = float(np.std(col, ddof=1)) if len(col) > 1 else np.nan
         for k in ("reference_rms_mm", "moving_rms_mm"):
-            col = df[k].to_numpy()[valid]
+            col = t[k][valid]
             row[k] = float(np.mean(col)) if len(col) else np.nan
         for name in "PQR":
-            row[f"{name}_spread_mm"] = np.nan if spread.get(name) is None else spread[name]
+            v = points[name].get("spread_rms_mm")
+            row[f"{name}_spread_mm"] = np.nan if v is None else v
         rows.append(row)
-    return pd.DataFrame(rows)
+    return Table.from_rows(rows)
 
 
 def _sha256(path: Path) -> str:
@@ -325,7 +400,7 @@ def _versions() -> dict[str, str]:
     import importlib.metadata as md
 
     out = {"ankle-kin": __version__, "python": platform.python_version()}
-    for pkg in ("numpy", "scipy", "pandas", "ezc3d", "PyYAML"):
+    for pkg in ("numpy", "pyarrow", "ezc3d", "PyYAML"):
         try:
             out[pkg] = md.version(pkg)
         except md.PackageNotFoundError:
@@ -393,15 +468,14 @@ def _run(s: Session) -> RunResult:
     prep = prepare(s)
     trials, model, points, neutral = prep.trials, prep.model, prep.points, prep.neutral
     O_A, R_A_V, frac = prep.O_A, prep.R_A_V, prep.O_fraction
-    tables: dict[str, Any] = {}
-    R_nets: dict[str, np.ndarray] = {}
+    tables: dict[str, Table] = {}
+    sums: dict[str, tuple] = {}
     per_trial = []
     for path in s.trials:
         trial = trials.get(path)
-        df, used, R_net = trial_table(s, model, trial, R_A_V, neutral)
-        tables[path.stem] = df
-        R_nets[path.stem] = R_net
-        valid = int(np.isfinite(df["theta_deg"]).sum())
+        table, used, sums[path.stem] = trial_table(s, model, trial, R_A_V, neutral)
+        tables[path.stem] = table
+        valid = int(np.isfinite(table["theta_deg"]).sum())
         per_trial.append({
             "trial": path.stem, "file": _rel(path, s.path.parent), "frames": trial.n_frames, "valid_frames": valid,
             "valid_frac": valid / trial.n_frames if trial.n_frames else 0.0, "rate_hz": trial.rate_hz,
@@ -424,9 +498,7 @@ def _run(s: Session) -> RunResult:
         "neutral": None if neutral is None else {**neutral, "trial": _rel(neutral["trial"], base)},
         "trials": per_trial,
     }
-    result = RunResult(tables=tables, record=_clean(record), R_net=R_nets)
-    result.summary = summary_table(s, result)
-    return result
+    return RunResult(columns=tables, record=_clean(record), summary_table=summary_table(s, tables, sums, points))
 
 
 def write_result(result: RunResult, out_dir: Path, fmt: str = "csv", session: Session | None = None,
@@ -438,9 +510,9 @@ def write_result(result: RunResult, out_dir: Path, fmt: str = "csv", session: Se
     from .io.writers import StagedOutputs
 
     with StagedOutputs(out_dir) as staged:
-        for stem, df in result.tables.items():
-            staged.write_table(f"{stem}.{fmt}", df, fmt)
-        staged.write_table(f"summary.{fmt}", result.summary, fmt)
+        for stem, table in result.columns.items():
+            staged.write_table(f"{stem}.{fmt}", table, fmt)
+        staged.write_table(f"summary.{fmt}", result.summary_table, fmt)
         for name, df in (extra or {}).items():
             staged.write_table(name, df, "parquet" if name.endswith(".parquet") else "csv")
         if report:

@@ -52,6 +52,28 @@ def _split_header(text: str, path: Path) -> tuple[dict[str, str], str, int]:
     )
 
 
+def _read_header(path: Path, max_lines: int = 200) -> tuple[dict[str, str], str, int, int, str]:
+    """Header key/values, the column-name line, the number of lines before the data, the byte offset of the
+    data and the text encoding; only the first lines of the file are read."""
+    with open(path, "rb") as fh:
+        head = fh.read(1 << 16)
+    if b"\x00" in head[:4096]:
+        raise TrialReadError(f"{path}: binary data, not an NDI text export; export the trial as text or C3D")
+    encoding = "utf-8-sig"
+    try:
+        text = head.decode(encoding)
+    except UnicodeDecodeError as err:
+        if err.start < len(head) - 4:  # not just a character cut by the 64 KiB window
+            encoding = "latin-1"
+        text = head[: err.start].decode(encoding) if encoding != "latin-1" else head.decode("latin-1")
+    meta, header_line, first_data = _split_header(text, path)
+    lines = text.splitlines(keepends=True)
+    offset = len("".join(lines[:first_data]).encode(encoding if encoding != "utf-8-sig" else "utf-8"))
+    if head.startswith(b"\xef\xbb\xbf"):
+        offset += 3
+    return meta, header_line, first_data, offset, encoding
+
+
 def read_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float | None = None) -> Trial:
     """Read an NDI First Principles text export.
 
@@ -68,17 +90,11 @@ def read_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float 
     Trial
         xyz (F, M, 3) in mm; frames from the Frame column.
     """
-    import pandas as pd
+    import pyarrow as pa
+    import pyarrow.csv as pv
 
     path = Path(path)
-    raw = path.read_bytes()
-    if b"\x00" in raw[:4096]:
-        raise TrialReadError(f"{path}: binary data, not an NDI text export; export the trial as text or C3D")
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        text = raw.decode("latin-1")
-    meta, header_line, first_data = _split_header(text, path)
+    meta, header_line, first_data, offset, encoding = _read_header(path)
     counts = {d: header_line.count(d) for d in _DELIMS}
     delim = max(counts, key=counts.get)
     if counts[delim] == 0:
@@ -103,22 +119,38 @@ def read_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float 
     if incomplete:
         raise TrialReadError(f"{path}: marker {incomplete[0]!r} lacks an x, y or z column; check the export")
 
-    body = "\n".join(text.splitlines()[first_data:])
+    col_names = [f"c{i}" for i in range(len(names))]
+    with open(path, "rb") as fh:  # rows may end with the delimiter (an empty extra field) or not
+        fh.seek(offset)
+        first_row = fh.readline().decode("latin-1").rstrip("\r\n")
+    extra = first_row.count(delim) - (len(names) - 1)
+    read_names = col_names + [f"extra{i}" for i in range(max(extra, 0))]
     try:
-        df = pd.read_csv(
-            io.StringIO(body), sep=delim, header=None, names=list(range(len(names))), usecols=range(len(names)),
-            index_col=False, na_values=_NA, keep_default_na=False, dtype=float, engine="c", skip_blank_lines=True,
-        )
-    except (ValueError, pd.errors.ParserError) as err:
-        detail = str(err).splitlines()[0]
+        with open(path, "rb") as fh:
+            fh.seek(offset)
+            table = pv.read_csv(
+                fh,
+                read_options=pv.ReadOptions(column_names=read_names, encoding="utf8" if encoding != "latin-1" else "latin1"),
+                parse_options=pv.ParseOptions(delimiter=delim, ignore_empty_lines=True),
+                convert_options=pv.ConvertOptions(
+                    column_types={c: pa.float64() for c in col_names}, include_columns=col_names,
+                    null_values=_NA, strings_can_be_null=True, quoted_strings_can_be_null=True),
+            )
+    except (pa.ArrowInvalid, pa.ArrowTypeError, ValueError) as err:
+        detail = " ".join(str(err).split())[:160]
         raise TrialReadError(f"{path}: malformed data rows ({detail}); numbers, blanks or MISSING expected") from err
-    values = df.to_numpy(dtype=float)
-    frame_col = values[:, 0]
+    F = table.num_rows
+    frame_col = _column(table, 0)
     if np.isnan(frame_col).any():
         row = int(np.flatnonzero(np.isnan(frame_col))[0]) + first_data + 1
         raise TrialReadError(f"{path}: line {row} has no frame number; every data row needs one")
-    xyz = values[:, np.asarray(columns, dtype=int)] if columns else np.zeros((len(values), 0, 3))
-    xyz[xyz < BAD_FLOAT_LIMIT] = np.nan
+    xyz = np.empty((F, len(columns), 3))
+    for m, triple in enumerate(columns):  # a loop over markers, filling one preallocated array
+        for k, c in enumerate(triple):
+            xyz[:, m, k] = _column(table, c)
+    del table
+    with np.errstate(invalid="ignore"):
+        xyz[xyz < BAD_FLOAT_LIMIT] = np.nan
     xyz[~np.isfinite(xyz).all(axis=-1)] = np.nan
 
     unit = meta.get("units")
@@ -133,7 +165,8 @@ def read_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float 
                 "set `units: mm` (or cm, m) in the session file"
             )
         unit = str(units)
-    xyz *= scale
+    if scale != 1.0:
+        xyz *= scale
     rate = None
     if "frequency" in meta:
         try:
@@ -171,3 +204,10 @@ def format_ndi_text(labels: list[str], xyz_mm: np.ndarray, rate_hz: float, *, de
     body = df.to_csv(sep=delimiter, header=False, index=False, float_format="%.9f", na_rep="", lineterminator=delimiter + "\n")
     out.write(body)
     return out.getvalue()
+
+
+def _column(table, i: int) -> np.ndarray:
+    """Column i of a pyarrow table as float64 with NaN for nulls."""
+    from .arrow import to_float64
+
+    return to_float64(table.column(i))

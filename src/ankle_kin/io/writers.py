@@ -27,27 +27,20 @@ class StagedOutputs:
         if exc_type is not None:
             self.discard()
 
-    def _tmp(self, final: Path) -> Path:
-        return final.with_name(f".{final.name}.tmp-{os.getpid()}")
-
     def path_for(self, name: str) -> Path:
         """A temporary path to write ``name`` to; it becomes ``folder/name`` on commit."""
         final = self.folder / name
         final.parent.mkdir(parents=True, exist_ok=True)
-        tmp = self._tmp(final)
+        tmp = final.with_name(f".{final.name}.tmp-{os.getpid()}")
         self._staged.append((tmp, final))
         return tmp
 
-    def write_table(self, name: str, df, fmt: str = "csv") -> None:
-        tmp = self.path_for(name)
-        if fmt == "parquet":
-            df.to_parquet(tmp, index=False)
-        else:
-            df.to_csv(tmp, index=False, float_format="%.10g", lineterminator="\n")
+    def write_table(self, name: str, table, fmt: str = "csv") -> None:
+        """Write a :class:`~ankle_kin.table.Table` (or a pandas DataFrame) as CSV or Parquet."""
+        write_table(self.path_for(name), table, fmt)
 
     def write_json(self, name: str, obj: Any) -> None:
-        tmp = self.path_for(name)
-        tmp.write_text(json.dumps(obj, indent=2, sort_keys=False, default=_json_default) + "\n")
+        self.path_for(name).write_text(json.dumps(obj, indent=2) + "\n")
 
     def write_text(self, name: str, text: str) -> None:
         self.path_for(name).write_text(text)
@@ -69,13 +62,30 @@ class StagedOutputs:
         self._staged = []
 
 
-def _json_default(obj):
-    import numpy as np
+def write_table(path: Path, table, fmt: str = "csv") -> None:
+    """CSV (header unquoted, empty cell for NaN, shortest round-trip floats) or Parquet, via pyarrow."""
+    import pyarrow as pa
 
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, (np.floating, np.integer)):
-        return obj.item()
-    if isinstance(obj, Path):
-        return str(obj)
-    raise TypeError(f"not JSON serialisable: {type(obj).__name__}")
+    if isinstance(table, pa.Table):
+        arrow = table
+    elif hasattr(table, "to_arrow"):
+        arrow = table.to_arrow()
+    else:  # a pandas DataFrame
+        arrow = pa.Table.from_pandas(table, preserve_index=False)
+    if fmt == "parquet":
+        import pyarrow.parquet as pq
+
+        pq.write_table(arrow, path)
+        return
+    import pyarrow.csv as pv
+
+    quoting = "none"
+    for name, col in zip(arrow.column_names, arrow.columns):
+        if pa.types.is_dictionary(col.type) or pa.types.is_string(col.type):
+            strings = table.columns[name].categories if hasattr(table, "columns") and pa.types.is_dictionary(
+                col.type) else col.to_pylist()
+            if any(("," in str(v) or '"' in str(v) or "\n" in str(v)) for v in strings if v is not None):
+                quoting = "needed"
+    with open(path, "wb") as fh:
+        fh.write((",".join(arrow.column_names) + "\n").encode())
+        pv.write_csv(arrow, fh, pv.WriteOptions(include_header=False, quoting_style=quoting))

@@ -1,0 +1,84 @@
+"""A light column table: what the pipeline produces and the writers write. Named numpy columns of equal
+length, in order; ``status``-like columns are categorical (integer codes and their strings), so that no
+per-frame Python string is ever built. pandas is only imported by :meth:`Table.to_pandas`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class Categorical:
+    """Integer ``codes`` (n,) into ``categories`` (list of str)."""
+
+    codes: np.ndarray
+    categories: list[str]
+
+    def __len__(self) -> int:
+        return len(self.codes)
+
+    def to_numpy(self) -> np.ndarray:
+        return np.asarray(self.categories, dtype=object)[self.codes]
+
+
+class Table:
+    """Ordered, named columns of equal length: numpy arrays or :class:`Categorical`."""
+
+    def __init__(self, columns: dict):
+        self.columns = dict(columns)
+        lengths = {len(v) for v in self.columns.values()}
+        if len(lengths) > 1:
+            raise ValueError(f"columns of unequal length: {sorted(lengths)}")
+
+    @property
+    def names(self) -> list[str]:
+        return list(self.columns)
+
+    def __len__(self) -> int:
+        return len(next(iter(self.columns.values()))) if self.columns else 0
+
+    def __getitem__(self, name: str):
+        value = self.columns[name]
+        return value.to_numpy() if isinstance(value, Categorical) else value
+
+    def to_arrow(self):
+        import pyarrow as pa
+
+        from .io.arrow import dictionary_array, float_array, int_array, string_array
+
+        arrays = []
+        for v in self.columns.values():
+            if isinstance(v, Categorical):
+                arrays.append(dictionary_array(v.codes, v.categories))
+            elif v.dtype.kind == "f":
+                arrays.append(float_array(v))
+            elif v.dtype.kind in "iub":
+                arrays.append(int_array(v))
+            else:
+                arrays.append(string_array([str(x) for x in v]))
+        return pa.Table.from_arrays(arrays, names=self.names)
+
+    def to_pandas(self):
+        import pandas as pd
+
+        data = {}
+        for name, v in self.columns.items():
+            data[name] = pd.Categorical.from_codes(v.codes, v.categories) if isinstance(v, Categorical) else v
+        return pd.DataFrame(data, columns=self.names)
+
+    @classmethod
+    def from_rows(cls, rows: list[dict]) -> "Table":
+        """A small table (e.g. one row per trial) from dicts with the same keys."""
+        if not rows:
+            return cls({})
+        names = list(rows[0])
+        cols = {}
+        for n in names:
+            values = [r.get(n) for r in rows]
+            if all(isinstance(x, str) for x in values):
+                cols[n] = np.asarray(values, dtype=object)
+            else:
+                cols[n] = np.asarray([np.nan if x is None else x for x in values])
+        return cls(cols)
