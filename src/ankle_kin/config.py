@@ -27,7 +27,7 @@ from .errors import AnkleKinWarning, ConfigError, close_matches
 TOP_KEYS = {
     "specimen", "units", "rate_hz", "rigid_bodies", "probe", "reference", "moving", "virtual_points",
     "neutral", "trials", "output", "fit", "net_rotation", "geometry_trial", "warn_tip_spread_mm",
-    "warn_residual_mm",
+    "warn_residual_mm", "processing",
 }
 FIT_MODES = ("svd", "eq1")
 NET_MODES = ("relative", "paper")
@@ -73,6 +73,8 @@ class Session:
     warn_tip_spread_mm: float = 1.0
     warn_residual_mm: float = 1.0
     nominal_deg: dict[str, float] = field(default_factory=dict)
+    gap_fill_max_frames: int | None = None
+    lowpass_hz: float | None = None
     raw: dict[str, Any] = field(default_factory=dict)
 
     def input_files(self) -> list[Path]:
@@ -301,7 +303,19 @@ def session_from_dict(data: dict, path: Path) -> Session:
     if net not in NET_MODES:
         raise c.fail("net_rotation", f"expected one of {', '.join(NET_MODES)}, got {net!r}")
     geometry_trial = c.resolve(c.string(data["geometry_trial"], "geometry_trial")) if data.get("geometry_trial") else None
+    gap_fill = lowpass_hz = None
+    if data.get("processing") is not None:
+        proc = c.mapping(data["processing"], "processing")
+        c.unknown(proc, {"gap_fill_max_frames", "lowpass_hz"}, "processing.")
+        if proc.get("gap_fill_max_frames") is not None:
+            g = proc["gap_fill_max_frames"]
+            if isinstance(g, bool) or not isinstance(g, int) or g < 1:
+                raise c.fail("processing.gap_fill_max_frames", f"expected a whole number of frames >= 1, got {_show(g)}")
+            gap_fill = int(g)
+        if proc.get("lowpass_hz") is not None:
+            lowpass_hz = c.number(proc["lowpass_hz"], "processing.lowpass_hz", positive=True)
     return Session(
+        gap_fill_max_frames=gap_fill, lowpass_hz=lowpass_hz,
         path=path, specimen=specimen, units=units, rate_hz=rate, rigid_bodies=bodies, probe_body=probe_body,
         probe_tip=probe_tip, reference=reference, moving=moving, virtual_points=points, neutral=neutral,
         trials=trials, output=output, fit=fit, net_rotation=net, geometry_trial=geometry_trial,

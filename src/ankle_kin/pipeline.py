@@ -18,7 +18,7 @@ import numpy as np
 
 from . import __version__
 from .config import NeutralSpec, PointSpec, Session
-from .errors import AnkleKinError, AnkleKinWarning, DegenerateGeometryError, TrialReadError
+from .errors import AnkleKinError, AnkleKinWarning, ConfigError, DegenerateGeometryError, TrialReadError
 from .geometry.frames import fit_eq1, fit_rigid, geometric_median, reference_geometry
 from .geometry.rotations import mean_rotation
 from .model.angles import decompose
@@ -29,7 +29,8 @@ from .trial import Trial
 GIMBAL_WARN_DEG = 5.0
 TABLE_COLUMNS = [
     "frame", "time_s", "alpha_deg", "beta_deg", "gamma_deg", "theta_deg", "axis_x", "axis_y", "axis_z",
-    "reference_rms_mm", "moving_rms_mm", "reference_markers", "moving_markers", "status",
+    "reference_rms_mm", "moving_rms_mm", "reference_markers", "moving_markers", "reference_filled",
+    "moving_filled", "status",
 ]
 
 
@@ -108,7 +109,16 @@ class _Trials:
         if path not in self._cache:
             from .io import read_trial
 
-            self._cache[path] = read_trial(path, units=self.session.units, rate_hz=self.session.rate_hz)
+            trial = read_trial(path, units=self.session.units, rate_hz=self.session.rate_hz)
+            s = self.session
+            if s.gap_fill_max_frames or s.lowpass_hz:
+                from . import processing
+
+                try:
+                    trial = processing.apply(trial, s.gap_fill_max_frames, s.lowpass_hz)
+                except ValueError as err:
+                    raise ConfigError(f"{s.path}: at key processing: {err}; lower the cutoff") from err
+            self._cache[path] = trial
         return self._cache[path]
 
 
@@ -272,6 +282,7 @@ def trial_table(s: Session, model: "_Model", trial: Trial, R_A_V: np.ndarray, ne
     out = {c: np.full(F, np.nan) for c in ANGLE_COLUMNS + ["reference_rms_mm", "moving_rms_mm"]}
     n_A, n_B = np.zeros(F, np.int64), np.zeros(F, np.int64)
     code_A, code_B = np.zeros(F, np.int8), np.zeros(F, np.int8)
+    fill_A, fill_B = np.zeros(F, np.int64), np.zeros(F, np.int64)
     R_sum, n_valid = np.zeros((3, 3)), 0
     paper = s.net_rotation == "paper"
     for start in range(0, F, TRIAL_CHUNK):
@@ -279,6 +290,8 @@ def trial_table(s: Session, model: "_Model", trial: Trial, R_A_V: np.ndarray, ne
         A = model.fit(trial.xyz[sl][:, cols_A], s.reference)
         B = model.fit(trial.xyz[sl][:, cols_B], s.moving)
         out["reference_rms_mm"][sl], out["moving_rms_mm"][sl] = A.rms_mm, B.rms_mm
+        if trial.filled is not None:
+            fill_A[sl], fill_B[sl] = trial.filled[sl][:, cols_A].sum(axis=1), trial.filled[sl][:, cols_B].sum(axis=1)
         n_A[sl], n_B[sl] = A.n_visible, B.n_visible
         code_A[sl], code_B[sl] = A.codes(), B.codes()
         if neutral is None:
@@ -312,7 +325,8 @@ def trial_table(s: Session, model: "_Model", trial: Trial, R_A_V: np.ndarray, ne
         "frame": trial.frames.astype(np.int64), "time_s": trial.time_s,
         **{c: out[c] for c in ANGLE_COLUMNS},
         "reference_rms_mm": out["reference_rms_mm"], "moving_rms_mm": out["moving_rms_mm"],
-        "reference_markers": n_A, "moving_markers": n_B, "status": status,
+        "reference_markers": n_A, "moving_markers": n_B, "reference_filled": fill_A, "moving_filled": fill_B,
+        "status": status,
     })
     beta = out["beta_deg"]
     with np.errstate(invalid="ignore"):
@@ -487,7 +501,8 @@ def _run(s: Session) -> RunResult:
         "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "session": {"file": str(s.path), "sha256": _sha256(s.path), "specimen": s.specimen},
         "settings": {"fit": s.fit, "net_rotation": s.net_rotation, "units": s.units, "rate_hz": s.rate_hz,
-                     "neutral": s.neutral.kind, "probe_tip_mm": s.probe_tip},
+                     "neutral": s.neutral.kind, "probe_tip_mm": s.probe_tip,
+                     "processing": {"gap_fill_max_frames": s.gap_fill_max_frames, "lowpass_hz": s.lowpass_hz}},
         "inputs": [{"file": _rel(p, base), "sha256": _sha256(p), "bytes": p.stat().st_size} for p in s.input_files()],
         "bodies": {name: {"markers": s.rigid_bodies[name], "geometry_mm": g,
                           "geometry_trials": [_rel(p, base) for p in model.geometry_source[name]]}

@@ -41,6 +41,7 @@ class Trial:
     source: Path
     units: str = "mm"
     notes: list[str] = field(default_factory=list)
+    filled: np.ndarray | None = None  # (F, M) bool: samples filled by gap filling, None when none were
 
     @property
     def n_frames(self) -> int:
