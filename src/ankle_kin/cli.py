@@ -3,6 +3,7 @@ so that ``ankle-kin --help`` stays fast."""
 
 from __future__ import annotations
 
+import os
 import sys
 from enum import Enum
 from pathlib import Path
@@ -213,6 +214,88 @@ def compare(
     if bad:
         _fail(f"{actual_dir}: {len(bad)} of {len(diffs)} tables differ from {expected_dir} beyond tolerance")
     typer.echo(f"all {len(diffs)} tables match within {atol_deg:g} deg")
+
+
+@app.command()
+def batch(
+    paths: list[Path] = typer.Argument(..., help="Session files, or folders to search for them."),
+    jobs: Optional[int] = typer.Option(None, "--jobs", "-j", min=1, help="Worker processes [one per core]."),
+    out_root: Optional[Path] = typer.Option(
+        None, "--out-root", help="Write each specimen under DIR (by its session's folder) and DIR/batch_summary.csv; "
+        "default: each session's `output`, and ./batch_summary.csv."),
+    skip_existing: bool = typer.Option(False, "--skip-existing", help="Skip specimens whose outputs are newer than "
+                                       "every input and whose run record matches the inputs' hashes and settings."),
+    fail_fast: bool = typer.Option(False, "--fail-fast", help="Stop at the first failed specimen."),
+    fmt: TableFormat = typer.Option(TableFormat.csv, "--format", "-f", help="Table format."),
+) -> None:
+    """Process many specimens in a process pool; one bad specimen never stops the others (unless --fail-fast).
+
+    Writes batch_summary.csv (specimen, session, trial, frames, valid_frac, status, error, seconds) and exits 1
+    if any specimen failed. Ctrl-C stops cleanly: finished specimens are kept whole, nothing is half-written.
+    """
+    import concurrent.futures as cf
+    import time
+
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+    from .batch import _ignore_sigint, find_sessions, output_folder, run_one, write_summary
+
+    sessions = find_sessions(paths)
+    missing = [p for p in sessions if not p.is_file()]
+    if missing:
+        _fail(f"{missing[0]}: no such session file or folder; give session .yaml files or folders holding them")
+    if not sessions:
+        _fail(f"{paths[0]}: no session files (YAML with a `rigid_bodies:` key) found; check the folder")
+    workers = jobs or os.cpu_count() or 1
+    summary_path = (out_root or Path(".")) / "batch_summary.csv"
+    results: list[dict] = []
+    console = Console(stderr=True)
+    interrupted = False
+    started = time.perf_counter()
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+               TextColumn("failed {task.fields[failed]}"), TimeRemainingColumn())
+    with Progress(*columns, console=console, transient=False) as progress:
+        task = progress.add_task("specimens", total=len(sessions), failed=0)
+        pool = cf.ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
+        futures: list = []
+        try:
+            futures = [pool.submit(run_one, str(s), None if out_root is None else
+                                   str(output_folder(s, sessions, out_root)), fmt.value, skip_existing)
+                       for s in sessions]
+            for fut in cf.as_completed(futures):
+                r = fut.result()
+                results.append(r)
+                failed = sum(x["status"] == "failed" for x in results)
+                progress.update(task, advance=1, failed=failed)
+                if r["status"] == "failed":
+                    progress.console.print(f"failed: {r['session']}: {r['error']}", markup=False, highlight=False, soft_wrap=True)
+                    if fail_fast:
+                        for f in futures:
+                            f.cancel()
+                        break
+        except KeyboardInterrupt:
+            interrupted = True
+            for f in futures:
+                f.cancel()
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+        seen = {r["session"] for r in results}
+        for f in futures:  # specimens that were running at Ctrl-C or --fail-fast finished whole: keep them
+            if f.done() and not f.cancelled() and f.exception() is None and f.result()["session"] not in seen:
+                results.append(f.result())
+    order = {str(s): i for i, s in enumerate(sessions)}
+    results.sort(key=lambda r: order.get(r["session"], 0))
+    write_summary(summary_path, results)
+    counts = {k: sum(r["status"] == k for r in results) for k in ("ok", "skipped", "failed")}
+    typer.echo(f"{counts['ok']} processed, {counts['skipped']} skipped, {counts['failed']} failed, "
+               f"{len(sessions) - len(results)} not run, of {len(sessions)} specimens in "
+               f"{time.perf_counter() - started:.1f} s with {workers} workers; summary: {summary_path}")
+    if interrupted:
+        typer.echo("Error: interrupted; finished specimens are complete, the rest did not start", err=True)
+        raise typer.Exit(code=130)
+    if counts["failed"] or len(results) < len(sessions):
+        raise typer.Exit(code=1)
 
 
 def main() -> None:

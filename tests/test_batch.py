@@ -1,0 +1,125 @@
+"""ankle-kin batch: pool, failures, summary, --skip-existing, --fail-fast, Ctrl-C."""
+
+import csv
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from ankle_kin.batch import find_sessions, output_folder, run_one
+from ankle_kin.simulate import write_ankle_specimen
+
+
+def cli(*args):
+    proc = subprocess.run([sys.executable, "-m", "ankle_kin.cli", *map(str, args)], capture_output=True, text=True)
+    return proc.returncode, proc.stdout, proc.stderr
+
+
+@pytest.fixture
+def specimens(tmp_path):
+    root = tmp_path / "specimens"
+    for i in range(4):
+        write_ankle_specimen(root / f"S{i:02d}", seed=i, frames=60)
+    return root
+
+
+def read_summary(path):
+    with open(path) as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_finds_sessions_and_maps_output_folders(specimens, tmp_path):
+    (specimens / "notes.yaml").write_text("just: notes\n")
+    sessions = find_sessions([specimens])
+    assert [s.parent.name for s in sessions] == ["S00", "S01", "S02", "S03"]
+    assert output_folder(sessions[1], sessions, tmp_path / "o") == tmp_path / "o" / "S01"
+    assert output_folder(sessions[1], sessions, None) is None
+
+
+def test_batch_runs_all_and_records_a_failure_without_stopping(specimens, tmp_path):
+    bad = specimens / "S02" / "session.yaml"
+    bad.write_text(bad.read_text().replace("walk_02.csv", "walk_99.csv"))
+    rc, out, err = cli("batch", specimens, "--out-root", tmp_path / "out", "--jobs", "2")
+    assert rc == 1
+    assert "3 processed, 0 skipped, 1 failed, 0 not run, of 4 specimens" in out
+    assert f"failed: {bad}: {specimens / 'S02' / 'walk_99.csv'}: trial file not found" in err
+    rows = read_summary(tmp_path / "out" / "batch_summary.csv")
+    assert [r["status"] for r in rows] == ["ok", "ok", "ok", "ok", "failed", "ok", "ok"]
+    assert rows[0]["trial"] == "walk_01" and rows[0]["frames"] == "60" and float(rows[0]["seconds"]) > 0
+    assert (tmp_path / "out" / "S00" / "walk_01.csv").is_file()
+    assert not (tmp_path / "out" / "S02").exists()
+
+
+def test_all_good_exits_0_and_skip_existing_skips_only_what_is_current(specimens, tmp_path):
+    out = tmp_path / "out"
+    assert cli("batch", specimens, "--out-root", out)[0] == 0
+    rc, stdout, _ = cli("batch", specimens, "--out-root", out, "--skip-existing")
+    assert rc == 0 and "0 processed, 4 skipped" in stdout
+    time.sleep(0.05)
+    (specimens / "S01" / "walk_01.c3d").touch()  # newer input, same content: reprocessed
+    session = specimens / "S03" / "session.yaml"
+    session.write_text(session.read_text() + "fit: eq1\n")  # another setting: reprocessed
+    rc, stdout, _ = cli("batch", specimens, "--out-root", out, "--skip-existing")
+    assert rc == 0 and "2 processed, 2 skipped" in stdout
+    rows = {r["session"].split(os.sep)[-2]: r["status"] for r in read_summary(out / "batch_summary.csv")}
+    assert rows == {"S00": "skipped", "S01": "ok", "S02": "skipped", "S03": "ok"}
+
+
+def test_skip_existing_notices_changed_content(specimens, tmp_path):
+    out = tmp_path / "out"
+    target = str(out / "S00")
+    session = str(specimens / "S00" / "session.yaml")
+    assert run_one(session, target)["status"] == "ok"
+    assert run_one(session, target, skip_existing=True)["status"] == "skipped"
+    record = Path(target) / "run.json"
+    record.write_text(record.read_text().replace('"sha256": "', '"sha256": "0', 1))  # hashes no longer match
+    os.utime(record, None)
+    assert run_one(session, target, skip_existing=True)["status"] == "ok"
+
+
+def test_fail_fast_stops_early(tmp_path):
+    root = tmp_path / "specimens"
+    for i in range(6):
+        write_ankle_specimen(root / f"S{i:02d}", seed=i, frames=3000)
+    p = root / "S00" / "session.yaml"
+    p.write_text(p.read_text().replace("walk_02.csv", "walk_99.csv"))
+    rc, out, _ = cli("batch", root, "--out-root", tmp_path / "out", "--jobs", "1", "--fail-fast")
+    assert rc == 1
+    not_run = int(out.split(" not run")[0].split(", ")[-1])
+    assert "1 failed" in out and not_run >= 2  # the pool had already handed out a couple
+
+
+def test_nothing_to_do_is_a_clear_error(tmp_path):
+    rc, _, err = cli("batch", tmp_path)
+    assert rc == 1 and f"Error: {tmp_path}: no session files" in err
+    rc, _, err = cli("batch", tmp_path / "nope.yaml")
+    assert rc == 1 and "no such session file or folder" in err
+
+
+def test_ctrl_c_keeps_finished_specimens_whole(tmp_path):
+    root = tmp_path / "many"
+    for i in range(16):
+        write_ankle_specimen(root / f"S{i:02d}", seed=i, frames=2000)
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "ankle_kin.cli", "batch", str(root), "--out-root", str(out),
+                             "--jobs", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    deadline = time.time() + 60
+    while time.time() < deadline and not list(out.glob("*/run.json")):
+        time.sleep(0.02)
+    os.killpg(proc.pid, signal.SIGINT)  # Ctrl-C reaches the whole process group
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode in (130, 0), stderr
+    assert "Traceback" not in stderr
+    assert not list(out.rglob("*.tmp-*"))  # nothing half-written
+    done = sorted(p.parent.name for p in out.glob("*/run.json"))
+    for name in done:  # every specimen that has a record is complete
+        assert {p.name for p in (out / name).iterdir()} == {"run.json", "summary.csv", "walk_01.csv", "walk_02.csv"}
+    rows = read_summary(out / "batch_summary.csv")
+    assert sorted(r["session"].split(os.sep)[-2] for r in rows if r["trial"] == "walk_01") == done
+    if proc.returncode == 130:
+        assert "interrupted" in stderr and len(done) < 16
