@@ -124,6 +124,15 @@ def test_real_c3d_shank_foot_clusters(name):
     assert np.isfinite(foot).all() and np.isnan(trial.xyz).any()  # gaps are elsewhere (README facts)
 
 
-def test_real_c3d_sgi_is_refused_clearly():
-    with pytest.raises(TrialReadError, match="SGI/MIPS"):
-        read_trial(shared("c3dorg/sample_01/Eb015si.c3d"))
+def test_real_c3d_sgi_mips_reads_like_the_intel_encoding():
+    """ezc3d refuses SGI/MIPS (big-endian) files; the reader takes them, and gets the same numbers."""
+    sgi = read_trial(shared("c3dorg/sample_01/Eb015si.c3d"))
+    pc = read_trial(shared("c3dorg/sample_01/Eb015pi.c3d"))
+    assert sgi.labels == pc.labels and sgi.rate_hz == pc.rate_hz
+    np.testing.assert_array_equal(np.isnan(sgi.xyz), np.isnan(pc.xyz))
+    np.testing.assert_allclose(sgi.xyz, pc.xyz, atol=1e-3)
+
+
+def test_real_c3d_with_a_broken_parameter_chain_is_refused_clearly():
+    with pytest.raises(TrialReadError, match=r"corrupt C3D file \(the chain of parameter records is broken"):
+        read_trial(shared("c3dorg/sample_02/sgi_real.c3d"))

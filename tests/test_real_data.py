@@ -11,7 +11,7 @@ from ankle_kin.pipeline import run_session
 
 from conftest import angles_close, shared
 
-ENCODINGS = ["Eb015pi.c3d", "Eb015pr.c3d", "Eb015vi.c3d", "Eb015vr.c3d"]
+ENCODINGS = ["Eb015pi.c3d", "Eb015pr.c3d", "Eb015vi.c3d", "Eb015vr.c3d", "Eb015si.c3d"]
 
 
 def session_for(tmp_path, trials):
@@ -40,7 +40,7 @@ def test_real_trial_runs_and_is_plausible(tmp_path):
     assert np.nanmedian(table["reference_rms_mm"]) < 3 and np.nanmedian(table["moving_rms_mm"]) < 3
 
 
-def test_real_trial_in_four_binary_encodings_gives_the_same_angles(tmp_path):
+def test_real_trial_in_five_binary_encodings_gives_the_same_angles(tmp_path):
     paths = [shared(f"c3dorg/sample_01/{n}") for n in ENCODINGS]
     result = session_for(tmp_path, paths)
     base = result.tables["Eb015pi"]

@@ -11,6 +11,7 @@ import hashlib
 import platform
 import warnings
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +20,7 @@ import numpy as np
 from . import __version__
 from .config import NeutralSpec, PointSpec, Session
 from .errors import AnkleKinError, AnkleKinWarning, ConfigError, DegenerateGeometryError, TrialReadError
-from .geometry.frames import fit_eq1, fit_rigid, geometric_median, reference_geometry
+from .geometry.frames import GEOMETRY_MAX_FRAMES, fit_eq1, fit_rigid, geometric_median, reference_geometry
 from .geometry.rotations import mean_rotation
 from .model.angles import decompose
 from .model.virtual import origin_fraction, virtual_frame
@@ -49,9 +50,14 @@ class Pose:
     degenerate: np.ndarray
     n_markers: int
 
-    @property
+    @cached_property
     def ok(self) -> np.ndarray:
-        return np.isfinite(self.R).all(axis=(1, 2))
+        return np.isfinite(self.rms_mm) & np.isfinite(self.R[:, 0, 0])  # fit_rigid NaNs whole failed frames
+
+    @cached_property
+    def R_T(self) -> np.ndarray:
+        """The rotations frames-last and contiguous, (3, 3, F), for the kernels."""
+        return np.ascontiguousarray(self.R.transpose(1, 2, 0))
 
     def codes(self) -> np.ndarray:
         """Why each frame has no pose: OK, FEW0..FEW2 (0-2 markers visible), COLLINEAR or FAILED; (F,) int8."""
@@ -104,12 +110,14 @@ class _Trials:
     def __init__(self, session: Session):
         self.session = session
         self._cache: dict[Path, Trial] = {}
+        self.keep = {m for labels in session.rigid_bodies.values() for m in labels}
+        self.keep |= {spec.marker for spec in session.virtual_points.values() if spec.marker}
 
     def get(self, path: Path) -> Trial:
         if path not in self._cache:
             from .io import read_trial
 
-            trial = read_trial(path, units=self.session.units, rate_hz=self.session.rate_hz)
+            trial = read_trial(path, units=self.session.units, rate_hz=self.session.rate_hz, keep=self.keep)
             s = self.session
             if s.gap_fill_max_frames or s.lowpass_hz:
                 from . import processing
@@ -147,7 +155,18 @@ class _Model:
         if body not in self.geometry:
             paths = self.geometry_trials(body)
             labels = self.s.rigid_bodies[body]
-            xyz = np.concatenate([self.trials.get(p).markers(labels) for p in paths], axis=0)
+            parts = []
+            for p in paths:  # only the frames that show the whole cluster, at most GEOMETRY_MAX_FRAMES of them
+                trial = self.trials.get(p)
+                cols = [trial.marker_index(m) for m in labels]
+                full = np.ones(trial.n_frames, dtype=bool)
+                for c in cols:
+                    full &= np.isfinite(trial.xyz[:, c, 0]) & np.isfinite(trial.xyz[:, c, 1]) & np.isfinite(trial.xyz[:, c, 2])
+                rows = np.flatnonzero(full)
+                if len(rows) > GEOMETRY_MAX_FRAMES:
+                    rows = rows[np.linspace(0, len(rows) - 1, GEOMETRY_MAX_FRAMES).round().astype(int)]
+                parts.append(trial.xyz[rows][:, cols])
+            xyz = np.concatenate(parts, axis=0) if parts else np.zeros((0, len(labels), 3))
             self.geometry[body] = reference_geometry(xyz, body, ", ".join(str(p) for p in paths))
             self.geometry_source[body] = [str(p) for p in paths]
         return self.geometry[body]
@@ -227,15 +246,18 @@ def _neutral(s: Session, model: _Model, trials: _Trials, R_A_V: np.ndarray) -> d
     }
 
 
-TRIAL_CHUNK = 65536  # frames per pass over a trial: bounds the memory of long trials
+TRIAL_CHUNK = 16384  # frames per pass over a trial: bounds the memory of long trials
 
 
 def _neutral_in_trial(s: Session, model: "_Model", trial: Trial, cols_A, cols_B, R_A_V: np.ndarray):
     """The neutral of ``neutral: first`` or ``{frame: N}`` in one trial, or None when no frame qualifies."""
     spec = s.neutral
-    if spec.kind == "first":
-        for start in range(0, trial.n_frames, TRIAL_CHUNK):
-            sl = slice(start, start + TRIAL_CHUNK)
+    if spec.kind == "first":  # windows of growing length: usually the first few frames settle it
+        starts = [0, 64] + list(range(4096, max(trial.n_frames, 4096), TRIAL_CHUNK))
+        for start, stop in zip(starts, starts[1:] + [trial.n_frames]):
+            if start >= trial.n_frames:
+                break
+            sl = slice(start, stop)
             A, B = model.fit(trial.xyz[sl][:, cols_A], s.reference), model.fit(trial.xyz[sl][:, cols_B], s.moving)
             ok = np.flatnonzero(A.ok & B.ok)
             if len(ok):
@@ -280,9 +302,9 @@ def trial_table(s: Session, model: "_Model", trial: Trial, R_A_V: np.ndarray, ne
         neutral = _neutral_in_trial(s, model, trial, cols_A, cols_B, R_A_V)
     F = trial.n_frames
     out = {c: np.full(F, np.nan) for c in ANGLE_COLUMNS + ["reference_rms_mm", "moving_rms_mm"]}
-    n_A, n_B = np.zeros(F, np.int64), np.zeros(F, np.int64)
+    n_A, n_B = np.zeros(F, np.int16), np.zeros(F, np.int16)
     code_A, code_B = np.zeros(F, np.int8), np.zeros(F, np.int8)
-    fill_A, fill_B = np.zeros(F, np.int64), np.zeros(F, np.int64)
+    fill_A, fill_B = np.zeros(F, np.int16), np.zeros(F, np.int16)
     R_sum, n_valid = np.zeros((3, 3)), 0
     paper = s.net_rotation == "paper"
     for start in range(0, F, TRIAL_CHUNK):
@@ -296,12 +318,12 @@ def trial_table(s: Session, model: "_Model", trial: Trial, R_A_V: np.ndarray, ne
         code_A[sl], code_B[sl] = A.codes(), B.codes()
         if neutral is None:
             continue
-        R_G_B = B.R.transpose(1, 2, 0)  # frames-last views for the kernels
+        R_G_B = B.R_T
         if paper:  # R_V_B0 (R_G_B0^T R_G_B) R_V_B0^T: the paper's global form
             R_net = net_rotation_T(neutral["R_G_B"], R_G_B, neutral["R_V_B"].T, neutral["R_V_B"])
             valid = B.ok
         else:  # R_A_V^T (R_G_A^T R_G_B) R_V_B0^T
-            R_net = net_rotation_T(A.R.transpose(1, 2, 0), R_G_B, R_A_V, neutral["R_V_B"])
+            R_net = net_rotation_T(A.R_T, R_G_B, R_A_V, neutral["R_V_B"])
             valid = A.ok & B.ok
         alpha, beta, gamma, theta, axis = angles_T(R_net)
         valid = valid & np.isfinite(theta)
@@ -311,7 +333,7 @@ def trial_table(s: Session, model: "_Model", trial: Trial, R_A_V: np.ndarray, ne
         n_valid += int(valid.sum())
     if paper:
         code_A[:] = OK  # the paper's form does not need the reference body in each frame
-    combined = code_A.astype(np.int64) * 8 + code_B
+    combined = code_A.astype(np.int16) * 8 + code_B
     uniq, inverse = np.unique(combined, return_inverse=True)
     texts = []
     for u in uniq:  # a loop over the few distinct statuses, not over frames
@@ -411,14 +433,17 @@ def _clean(obj):
 
 
 def _versions() -> dict[str, str]:
-    import importlib.metadata as md
+    """Versions of what computed the result (module attributes: importlib.metadata costs ~40 ms)."""
+    import sys
 
-    out = {"ankle-kin": __version__, "python": platform.python_version()}
-    for pkg in ("numpy", "pyarrow", "ezc3d", "PyYAML"):
-        try:
-            out[pkg] = md.version(pkg)
-        except md.PackageNotFoundError:
-            out[pkg] = "unknown"
+    import yaml
+
+    out = {"ankle-kin": __version__, "python": platform.python_version(), "numpy": np.__version__,
+           "PyYAML": getattr(yaml, "__version__", "unknown")}
+    for name in ("pyarrow", "scipy"):  # recorded when this run used them
+        mod = sys.modules.get(name)
+        if mod is not None:
+            out[name] = getattr(mod, "__version__", "unknown")
     return out
 
 

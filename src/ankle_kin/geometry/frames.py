@@ -132,26 +132,37 @@ def fit_rigid(p_body: np.ndarray, xyz_G: np.ndarray, min_markers: int = 3):
     t = np.full((F, 3), np.nan)
     rms = np.full(F, np.nan)
     degenerate = np.zeros(F, dtype=bool)
-    code = seen.astype(np.int64) @ (1 << np.arange(M, dtype=np.int64)) if M else np.zeros(F, np.int64)
-    for pattern in np.unique(code):
+    code = (seen * (1 << np.arange(M, dtype=np.int64))).sum(axis=1) if M else np.zeros(F, np.int64)
+    counts = np.bincount(code, minlength=1 << M) if M <= 16 else None
+    patterns = np.flatnonzero(counts) if counts is not None else np.unique(code)
+    for pattern in patterns:
         cols = [m for m in range(M) if (pattern >> m) & 1]
         if len(cols) < min_markers:
             continue
-        rows = np.flatnonzero(code == pattern)
+        rows = np.flatnonzero(code == pattern) if counts is None or counts[pattern] != F else None
         sub = p_body[cols]
         centred = sub - sub.mean(axis=0)
         sv = np.linalg.svd(centred, compute_uv=False)
         if not sv[1] > COLLINEAR_RTOL * sv[0]:
-            degenerate[rows] = True
+            degenerate[slice(None) if rows is None else rows] = True
             continue
         planar = PlanarBody(sub) if len(cols) == 3 else None
-        for start in range(0, len(rows), CHUNK):
-            r = rows[start : start + CHUNK]
-            G = np.ascontiguousarray(xyz_G[r][:, cols].transpose(1, 2, 0))  # (k, 3, n)
+        n_rows = F if rows is None else len(rows)
+        for start in range(0, n_rows, CHUNK):
+            if rows is None:  # every frame shows this pattern: slices, no gathering
+                r = slice(start, min(start + CHUNK, F))
+                X = xyz_G[r] if len(cols) == M else xyz_G[r][:, cols]
+            else:
+                r = rows[start : start + CHUNK]
+                X = xyz_G[np.ix_(r, cols)]
+            G = np.ascontiguousarray(X.transpose(1, 2, 0))  # (k, 3, n)
             if planar is not None:
                 Rn, c_G, e = planar.fit(G)
-                Rr = np.array(Rn).transpose(2, 0, 1)
-                c_G = np.array(c_G).T
+                Rr = np.empty((G.shape[2], 3, 3))
+                for i in range(3):
+                    for j in range(3):
+                        Rr[:, i, j] = Rn[i][j]
+                c_G = np.stack(c_G, axis=-1)
             else:
                 c_G = G.mean(axis=0).T  # (n, 3)
                 dG = G - c_G.T[None]
@@ -161,10 +172,11 @@ def fit_rigid(p_body: np.ndarray, xyz_G: np.ndarray, min_markers: int = 3):
                 pred = np.einsum("nij,mj->min", Rr, centred)
                 e = np.sqrt(((pred - dG) ** 2).sum(axis=(0, 1)) / len(cols))
             R[r] = Rr
-            t[r] = c_G - np.einsum("nij,j->ni", Rr, sub.mean(axis=0))
+            t[r] = c_G - Rr @ sub.mean(axis=0)
             rms[r] = e
-    bad = ~np.isfinite(R).all(axis=(1, 2))
-    R[bad], t[bad], rms[bad] = np.nan, np.nan, np.nan
+    bad = ~(np.isfinite(rms) & np.isfinite(R.reshape(F, 9)).all(axis=1))
+    if bad.any():
+        R[bad], t[bad], rms[bad] = np.nan, np.nan, np.nan
     return R, t, rms, n_visible, degenerate
 
 
@@ -185,14 +197,19 @@ def fit_eq1(p_body: np.ndarray, xyz_G: np.ndarray):
     return R, t, rms, n_visible, degenerate
 
 
-def reference_geometry(xyz_G: np.ndarray, name: str, source: str, iterations: int = 3) -> np.ndarray:
+GEOMETRY_MAX_FRAMES = 2000
+
+
+def reference_geometry(xyz_G: np.ndarray, name: str, source: str, iterations: int = 3,
+                       max_frames: int = GEOMETRY_MAX_FRAMES) -> np.ndarray:
     """A body's marker coordinates in its own eq. 1 frame, averaged over the frames of a trial.
 
     Each frame where every marker is visible is taken into that frame's eq. 1 frame and the
     coordinates are averaged (not the lab positions: the body may move). A few Procrustes passes
     (fit each frame to the mean, re-average) then make the mean independent of which three markers
     came first, and the result is re-expressed in the eq. 1 frame of the mean geometry, so that a
-    probe tip offset given in the paper's frame keeps its meaning.
+    probe tip offset given in the paper's frame keeps its meaning. At most ``max_frames`` frames are
+    used, evenly spaced over the trial.
 
     Parameters
     ----------
@@ -221,7 +238,10 @@ def reference_geometry(xyz_G: np.ndarray, name: str, source: str, iterations: in
             f"{source}: rigid body {name!r} has no frame with all {M} markers visible, so its reference "
             "geometry cannot be measured; use a trial where the whole cluster is seen"
         )
-    X = xyz_G[full]
+    rows = np.flatnonzero(full)
+    if len(rows) > max_frames:  # a long trial: evenly spaced frames are as good a sample, and much cheaper
+        rows = rows[np.linspace(0, len(rows) - 1, max_frames).round().astype(int)]
+    X = xyz_G[rows]
     R, t = frame_from_three_points(X[:, 0], X[:, 1], X[:, 2])
     ok = np.isfinite(R).all(axis=(1, 2))
     if not ok.any():

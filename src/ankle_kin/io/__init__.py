@@ -11,7 +11,8 @@ C3D_SUFFIXES = {".c3d"}
 TEXT_SUFFIXES = {".csv", ".tsv", ".txt", ".xls"}
 
 
-def read_trial(path: str | Path, *, units: str | None = None, rate_hz: float | None = None) -> Trial:
+def read_trial(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
+               keep: set[str] | None = None) -> Trial:
     """Read a C3D file or an NDI text export into a :class:`Trial` (mm, NaN for missing).
 
     Parameters
@@ -21,6 +22,8 @@ def read_trial(path: str | Path, *, units: str | None = None, rate_hz: float | N
         Unit of a text export that has no ``Units:`` line (or of a C3D file with empty POINT:UNITS).
     rate_hz : float, optional
         Rate for a file that does not state its own.
+    keep : set of str, optional
+        The markers that will be used: a text export loads only those (when all are present).
 
     Raises
     ------
@@ -45,7 +48,7 @@ def read_trial(path: str | Path, *, units: str | None = None, rate_hz: float | N
     if suffix in TEXT_SUFFIXES or head[:1].isalpha():
         from .ndi_text import read_ndi_text
 
-        return read_ndi_text(path, units=units, rate_hz=rate_hz)
+        return read_ndi_text(path, units=units, rate_hz=rate_hz, keep=keep)
     raise TrialReadError(
         f"{path}: not a C3D file or an NDI text export (unknown type {suffix or 'without suffix'}); "
         "export the trial as .c3d or as First Principles .csv/.tsv"

@@ -20,10 +20,14 @@ def float_array(values: np.ndarray):
 
 
 def int_array(values: np.ndarray):
+    """An integer pyarrow array of the same width (int16 stays int16)."""
     import pyarrow as pa
 
-    v = np.ascontiguousarray(values, dtype=np.int64)
-    return pa.Array.from_buffers(pa.int64(), len(v), [None, pa.py_buffer(v)])
+    v = np.ascontiguousarray(values)
+    kinds = {1: pa.int8(), 2: pa.int16(), 4: pa.int32(), 8: pa.int64()}
+    if v.dtype.kind == "u" or v.dtype.kind == "b":
+        v = v.astype(np.int64)
+    return pa.Array.from_buffers(kinds[v.dtype.itemsize], len(v), [None, pa.py_buffer(v)])
 
 
 def string_array(strings: list[str]):

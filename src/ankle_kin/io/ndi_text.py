@@ -22,6 +22,7 @@ import numpy as np
 
 from ..errors import TrialReadError
 from ..trial import Trial
+from .arrow import to_float64
 from .units import mm_per_unit
 
 BAD_FLOAT_LIMIT = -3.0e28
@@ -74,8 +75,12 @@ def _read_header(path: Path, max_lines: int = 200) -> tuple[dict[str, str], str,
     return meta, header_line, first_data, offset, encoding
 
 
-def read_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float | None = None) -> Trial:
+def read_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
+                  keep: set[str] | None = None) -> Trial:
     """Read an NDI First Principles text export.
+
+    The rows are streamed in blocks into one preallocated array, so a long trial costs little more
+    memory than its coordinates.
 
     Parameters
     ----------
@@ -84,6 +89,9 @@ def read_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float 
         Used when the file has no ``Units:`` line.
     rate_hz : float, optional
         Used when the file has no ``Frequency:`` line.
+    keep : set of str, optional
+        Load only these markers (when every one of them is in the file; otherwise all, so that a
+        missing marker's error can list the file's markers).
 
     Returns
     -------
@@ -119,36 +127,53 @@ def read_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float 
     if incomplete:
         raise TrialReadError(f"{path}: marker {incomplete[0]!r} lacks an x, y or z column; check the export")
 
+    if keep is not None and set(keep) <= set(labels):
+        chosen = [i for i, lab in enumerate(labels) if lab in keep]
+        labels, columns = [labels[i] for i in chosen], [columns[i] for i in chosen]
     col_names = [f"c{i}" for i in range(len(names))]
+    wanted = [col_names[0]] + [col_names[c] for triple in columns for c in triple]
     with open(path, "rb") as fh:  # rows may end with the delimiter (an empty extra field) or not
         fh.seek(offset)
         first_row = fh.readline().decode("latin-1").rstrip("\r\n")
     extra = first_row.count(delim) - (len(names) - 1)
     read_names = col_names + [f"extra{i}" for i in range(max(extra, 0))]
     try:
+        n_hint = int(meta.get("number of frames", "0").split()[0])
+    except ValueError:
+        n_hint = 0
+    frames_parts: list[np.ndarray] = []
+    xyz = np.empty((max(n_hint, 0), len(columns), 3))
+    filled = 0
+    try:
         with open(path, "rb") as fh:
             fh.seek(offset)
-            table = pv.read_csv(
+            reader = pv.open_csv(
                 fh,
-                read_options=pv.ReadOptions(column_names=read_names, encoding="utf8" if encoding != "latin-1" else "latin1"),
+                read_options=pv.ReadOptions(column_names=read_names, block_size=1 << 20, use_threads=False,
+                                            encoding="utf8" if encoding != "latin-1" else "latin1"),
                 parse_options=pv.ParseOptions(delimiter=delim, ignore_empty_lines=True),
                 convert_options=pv.ConvertOptions(
-                    column_types={c: pa.float64() for c in col_names}, include_columns=col_names,
+                    column_types={c: pa.float64() for c in wanted}, include_columns=wanted,
                     null_values=_NA, strings_can_be_null=True, quoted_strings_can_be_null=True),
+                memory_pool=pa.system_memory_pool(),  # malloc hands the parser's blocks back; mimalloc keeps them
             )
+            for batch in reader:  # blocks of rows into the preallocated array: a loop over blocks, not rows
+                n = batch.num_rows
+                if filled + n > len(xyz):
+                    xyz = np.concatenate([xyz[:filled], np.empty((max(n, filled), len(columns), 3))])
+                frames_parts.append(to_float64(batch.column(0)))
+                for m, triple in enumerate(columns):
+                    for k, c in enumerate(triple):
+                        xyz[filled : filled + n, m, k] = to_float64(batch.column(1 + 3 * m + k))
+                filled += n
     except (pa.ArrowInvalid, pa.ArrowTypeError, ValueError) as err:
         detail = " ".join(str(err).split())[:160]
         raise TrialReadError(f"{path}: malformed data rows ({detail}); numbers, blanks or MISSING expected") from err
-    F = table.num_rows
-    frame_col = _column(table, 0)
+    xyz = xyz[:filled]
+    frame_col = np.concatenate(frames_parts) if frames_parts else np.zeros(0)
     if np.isnan(frame_col).any():
         row = int(np.flatnonzero(np.isnan(frame_col))[0]) + first_data + 1
         raise TrialReadError(f"{path}: line {row} has no frame number; every data row needs one")
-    xyz = np.empty((F, len(columns), 3))
-    for m, triple in enumerate(columns):  # a loop over markers, filling one preallocated array
-        for k, c in enumerate(triple):
-            xyz[:, m, k] = _column(table, c)
-    del table
     with np.errstate(invalid="ignore"):
         xyz[xyz < BAD_FLOAT_LIMIT] = np.nan
     xyz[~np.isfinite(xyz).all(axis=-1)] = np.nan
@@ -206,8 +231,3 @@ def format_ndi_text(labels: list[str], xyz_mm: np.ndarray, rate_hz: float, *, de
     return out.getvalue()
 
 
-def _column(table, i: int) -> np.ndarray:
-    """Column i of a pyarrow table as float64 with NaN for nulls."""
-    from .arrow import to_float64
-
-    return to_float64(table.column(i))

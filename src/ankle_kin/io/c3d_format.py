@@ -1,0 +1,267 @@
+"""A numpy reader for C3D files: header, parameter section and POINT data, checked against the file size.
+
+ezc3d is slow to hand over large trials (about 0.4 s for 60,000 frames) and can hang, allocate for
+seconds or crash on malformed files, so the tool reads C3D itself: every size and count is checked
+before anything is read, and the data are mapped straight into numpy. Intel (84), DEC (85) and
+SGI/MIPS (86, big-endian) files; integer and floating-point storage. ``tests/test_c3d_format.py`` checks
+it against ezc3d on every real file ezc3d can open.
+
+C3D layout: 512-byte blocks. Block 1 is the header (16-bit words); the parameter section starts at the
+block named in byte 0; the data at POINT:DATA_START. Each frame holds, per point, x y z and a residual
+word (float32, or int16 scaled by POINT:SCALE), then the analog samples. A negative residual means the
+point is missing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+BLOCK = 512
+INTEL, DEC, MIPS = 84, 85, 86
+
+
+class C3DFormatError(ValueError):
+    """The file is not a readable C3D file; the message says why (without the file name)."""
+
+
+@dataclass
+class Parameter:
+    type: int  # -1 char, 1 byte, 2 int16, 4 float32
+    dims: tuple[int, ...]
+    raw: bytes
+
+    def values(self, processor: int) -> np.ndarray:
+        n = int(np.prod(self.dims)) if self.dims else 1
+        if self.type == -1:
+            return np.frombuffer(self.raw, dtype=np.uint8, count=n)
+        if self.type == 1:
+            return np.frombuffer(self.raw, dtype=np.int8, count=n)
+        if self.type == 2:
+            return np.frombuffer(self.raw, dtype=">i2" if processor == MIPS else "<i2", count=n)
+        if self.type == 4:
+            return _floats(self.raw[: 4 * n], processor)
+        raise C3DFormatError(f"parameter of unknown type {self.type}")
+
+    def strings(self) -> list[str]:
+        """A char parameter as a list of stripped strings (dims: length, count)."""
+        if self.type != -1:
+            return []
+        text = self.raw.decode("latin-1")
+        if len(self.dims) <= 1:
+            return [text.strip()]
+        width = self.dims[0]
+        count = int(np.prod(self.dims[1:]))
+        return [text[i * width : (i + 1) * width].strip() for i in range(count)]
+
+
+@dataclass
+class C3DFile:
+    processor: int
+    params: dict[tuple[str, str], Parameter]
+    header_first: int  # 1-based
+    header_last: int
+    header_points: int
+    header_rate: float
+    header_scale: float
+    header_data_start: int
+    analog_per_frame: int
+    notes: list[str] = field(default_factory=list)
+
+    def get(self, group: str, name: str) -> Parameter | None:
+        return self.params.get((group.upper(), name.upper()))
+
+    def number(self, group: str, name: str, default=None):
+        p = self.get(group, name)
+        if p is None or p.type == -1:
+            return default
+        v = p.values(self.processor)
+        return v[0].item() if len(v) else default
+
+
+def _floats(raw: bytes, processor: int) -> np.ndarray:
+    if processor == MIPS:
+        return np.frombuffer(raw, dtype=">f4").astype(np.float32)
+    if processor == DEC:  # VAX F-float: 16-bit halves swapped relative to IEEE, exponent bias 2 higher
+        words = np.frombuffer(raw, dtype="<u2").reshape(-1, 2)[:, ::-1].copy()
+        return (words.view("<f4").reshape(-1) / 4.0).astype(np.float32)
+    return np.frombuffer(raw, dtype="<f4")
+
+
+def _s8(byte: int) -> int:
+    return byte - 256 if byte > 127 else byte
+
+
+def _i16(buf: bytes, offset: int, processor: int) -> int:
+    return int(np.frombuffer(buf, dtype=">i2" if processor == MIPS else "<i2", count=1, offset=offset)[0])
+
+
+def _u16(buf: bytes, offset: int, processor: int) -> int:
+    return int(np.frombuffer(buf, dtype=">u2" if processor == MIPS else "<u2", count=1, offset=offset)[0])
+
+
+def parse(path: Path) -> C3DFile:
+    """Header and parameters of a C3D file, every offset checked against the file size."""
+    size = path.stat().st_size
+    with open(path, "rb") as fh:
+        header = fh.read(BLOCK)
+        if len(header) < BLOCK or header[1] != 0x50:
+            raise C3DFormatError("no C3D header signature (byte 2 is not 0x50)")
+        pblock = header[0]
+        if pblock < 2 or (pblock - 1) * BLOCK + 4 > size:
+            raise C3DFormatError(f"the header puts the parameter section at block {pblock}, "
+                                 f"but the file has {size // BLOCK} blocks")
+        fh.seek((pblock - 1) * BLOCK)
+        start = fh.read(4)
+        processor = start[3]
+        if processor not in (INTEL, DEC, MIPS):
+            raise C3DFormatError(f"unknown processor type {processor} in the parameter section")
+        n_blocks = start[2]
+        data_start = _u16(header, 16, processor)
+        if n_blocks == 0:  # no parameters at all: no points can be described (ezc3d: 0 points)
+            return C3DFile(processor, {}, _u16(header, 6, processor), _u16(header, 8, processor), 0,
+                           float(_floats(header[20:24], processor)[0]), float(_floats(header[12:16], processor)[0]),
+                           data_start, 0, ["the parameter section is empty: the file describes no points"])
+        # some writers understate the section's block count: read on to the data section if it is later
+        stop = (data_start - 1) * BLOCK if pblock < data_start and (data_start - 1) * BLOCK <= size else 0
+        stop = max(stop, (pblock - 1 + n_blocks) * BLOCK)
+        if stop <= (pblock - 1) * BLOCK or stop > size:
+            raise C3DFormatError(f"the parameter section claims {n_blocks} blocks, more than the file holds")
+        fh.seek((pblock - 1) * BLOCK)
+        section = fh.read(stop - (pblock - 1) * BLOCK)
+    words = lambda i: _u16(header, 2 * i, processor)  # noqa: E731  (1-based C3D word i+1)
+    groups: dict[int, str] = {}
+    raw_params: list[tuple[int, str, Parameter]] = []
+    pos = 4
+    end = len(section)
+    for _ in range(100_000):  # a bound on records, so a corrupt chain cannot loop for ever
+        if pos + 2 > end:
+            break
+        nchar = abs(_s8(section[pos]))
+        gid = _s8(section[pos + 1])
+        if nchar == 0:
+            break
+        name_end = pos + 2 + nchar
+        if name_end + 2 > end:
+            raise C3DFormatError("a parameter record runs past the parameter section")
+        name = section[pos + 2 : name_end].decode("latin-1").strip().upper()
+        offset = _i16(section, name_end, processor)
+        body = name_end + 2
+        if gid < 0:
+            groups[-gid] = name
+        elif gid > 0:
+            if body + 2 > end:
+                raise C3DFormatError(f"parameter {name} runs past the parameter section")
+            ptype = _s8(section[body])
+            ndims = section[body + 1]
+            if ptype not in (-1, 1, 2, 4) or ndims > 7 or body + 2 + ndims > end:
+                raise C3DFormatError(f"parameter {name} has a malformed type or shape")
+            dims = tuple(section[body + 2 : body + 2 + ndims])
+            nbytes = abs(ptype) * (int(np.prod(dims)) if ndims else 1)
+            data_start = body + 2 + ndims
+            if data_start + nbytes > end:
+                raise C3DFormatError(f"parameter {name} claims {nbytes} bytes, past the parameter section")
+            raw_params.append((gid, name, Parameter(ptype, dims, section[data_start : data_start + nbytes])))
+        if offset == 0:
+            break
+        nxt = name_end + offset
+        if nxt <= pos or nxt > end:
+            if offset < 0 or nxt > end + BLOCK:
+                raise C3DFormatError(f"the chain of parameter records is broken (at {name})")
+            break
+        pos = nxt
+    params = {}
+    for gid, name, p in raw_params:
+        params[(groups.get(gid, f"GROUP{gid}"), name)] = p
+    rate_raw = header[20:24]
+    return C3DFile(
+        processor=processor, params=params,
+        header_first=words(3), header_last=words(4), header_points=words(1),
+        header_rate=float(_floats(rate_raw, processor)[0]),
+        header_scale=float(_floats(header[12:16], processor)[0]),
+        header_data_start=words(8), analog_per_frame=words(2),
+    )
+
+
+def read_points(path: Path, info: C3DFile):
+    """POINT data: xyz (F, M, 3) float64 in the file's units, NaN where the residual is negative, the
+    1-based first frame, and notes (truncation and other repairs)."""
+    notes: list[str] = []
+    size = path.stat().st_size
+    used = info.number("POINT", "USED", info.header_points)
+    used = int(used) & 0xFFFF if used is not None else info.header_points
+    scale = info.number("POINT", "SCALE", info.header_scale)
+    scale = info.header_scale if scale is None else float(scale)
+    data_start = info.number("POINT", "DATA_START", info.header_data_start)
+    data_start = int(data_start) & 0xFFFF if data_start else info.header_data_start
+    if data_start < 2 or (data_start - 1) * BLOCK > size:
+        raise C3DFormatError(f"the data section starts at block {data_start}, past the end of the file")
+    is_float = scale < 0
+    word = 4 if is_float else 2
+    # analog samples per frame: ANALOG:USED x (ANALOG:RATE / POINT:RATE), or header word 3; where they
+    # disagree, the one that accounts for the data section's size exactly wins
+    candidates = []
+    a_used, a_rate = info.number("ANALOG", "USED"), info.number("ANALOG", "RATE")
+    p_rate = info.number("POINT", "RATE", info.header_rate)
+    if a_used is not None and a_rate and p_rate and float(p_rate) > 0:
+        candidates.append((int(a_used) & 0xFFFF) * int(round(float(a_rate) / float(p_rate))))
+    candidates.append(max(info.analog_per_frame, 0))
+    first = info.header_first
+    header_frames = info.header_last - info.header_first + 1 if info.header_last >= info.header_first else 0
+    data_bytes = size - (data_start - 1) * BLOCK
+    analog = candidates[0]
+    for a in candidates:
+        fb = (4 * used + a) * word
+        if fb and header_frames and 0 <= data_bytes - header_frames * fb < BLOCK:
+            analog = a
+            break
+    per_frame = 4 * used + analog
+    frame_bytes = per_frame * word
+    promised = info.header_last - info.header_first + 1 if info.header_last >= info.header_first else 0
+    frames_param = info.number("POINT", "FRAMES")
+    if frames_param is not None:
+        frames_param = int(frames_param) & 0xFFFF
+    long_frames = info.number("POINT", "LONG_FRAMES")
+    end_field = info.get("TRIAL", "ACTUAL_END_FIELD")
+    start_field = info.get("TRIAL", "ACTUAL_START_FIELD")
+    if end_field is not None and start_field is not None and end_field.type == 2 and len(end_field.values(info.processor)) >= 2:
+        e = end_field.values(info.processor).astype(np.int64) & 0xFFFF
+        s0 = start_field.values(info.processor).astype(np.int64) & 0xFFFF
+        last32, first32 = int(e[0] + (e[1] << 16)), int(s0[0] + (s0[1] << 16))
+        if last32 >= first32 > 0 and last32 - first32 + 1 > promised:
+            promised, first = last32 - first32 + 1, first32
+    elif long_frames is not None and float(long_frames) > promised:
+        promised = int(float(long_frames))
+    elif frames_param is not None and frames_param > promised:
+        promised = frames_param
+    available = data_bytes // frame_bytes if frame_bytes else 0
+    frames = promised
+    if used and available < promised:
+        source = "the header" if promised == header_frames else "the parameters (POINT:FRAMES or TRIAL)"
+        notes.append(f"truncated: {source} promise {promised} frames but the file holds {available}")
+        frames = available
+    if used == 0:
+        return np.zeros((frames, 0, 3)), first, notes
+    count = frames * per_frame
+    offset = (data_start - 1) * BLOCK
+    with open(path, "rb") as fh:
+        fh.seek(offset)
+        raw = fh.read(count * word)
+    if is_float:
+        data = _floats(raw, info.processor).reshape(frames, per_frame)
+    else:
+        data = np.frombuffer(raw, dtype=">i2" if info.processor == MIPS else "<i2").reshape(frames, per_frame)
+    pts = data[:, : 4 * used].reshape(frames, used, 4)
+    xyz = pts[..., :3].astype(np.float64)
+    if not is_float:
+        xyz *= abs(scale)
+    residual = pts[..., 3].astype(np.float64)
+    if is_float:
+        # the residual word holds an int16 (cameras << 8 | residual) stored as a float: negative = missing
+        missing = residual < 0
+    else:
+        missing = residual < 0
+    xyz[missing] = np.nan
+    return xyz, first, notes
