@@ -88,3 +88,13 @@ def test_kernels_equal_the_straightforward_chain():
         d = np.abs(got - ref[key])
         np.testing.assert_allclose(np.minimum(d, 2 * np.pi - d), 0, atol=1e-9)
     np.testing.assert_allclose(axis.T, ref["axis_V"], atol=1e-8)
+
+
+def test_planar_shortcut_for_a_geometry_in_its_own_eq1_frame():
+    """A reference geometry in its eq. 1 frame lets the kernel reorder columns instead of multiplying."""
+    from ankle_kin.geometry.frames import reference_geometry
+
+    xyz = noisy_trial(BODY4[:3], 500, 9, noise=0.5)
+    body = reference_geometry(xyz, "b", "t")
+    assert PlanarBody(body).perm is not None and PlanarBody(BODY4[:3]).perm is None
+    assert_same_fit(fit_rigid(body, xyz), fit_rigid_svd(body, xyz))

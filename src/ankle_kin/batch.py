@@ -120,6 +120,11 @@ def run_one(session_path: str, out_dir: str | None, fmt: str = "csv", skip_exist
     return result
 
 
+def run_many(jobs: list[tuple]) -> list[dict]:
+    """:func:`run_one` over a few specimens: one task per few specimens keeps the pool's traffic small."""
+    return [run_one(*job) for job in jobs]
+
+
 def summary_rows(results: list[dict]) -> list[dict]:
     rows = []
     for r in results:
@@ -152,3 +157,19 @@ def _ignore_sigint() -> None:
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def preload() -> None:
+    """Import everything a worker needs, so that forked workers start with it loaded."""
+    from . import pipeline  # noqa: F401
+    from .geometry import kernels, qcp  # noqa: F401
+    from .io import arrow, c3d, ndi_text, writers  # noqa: F401
+
+    import pyarrow.csv  # noqa: F401
+
+
+def _fork_context():
+    """The fork start method where the platform has it (cheap workers that inherit preloaded modules)."""
+    import multiprocessing as mp
+
+    return mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None

@@ -239,7 +239,7 @@ def batch(
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
-    from .batch import _ignore_sigint, find_sessions, output_folder, run_one, write_summary
+    from .batch import _fork_context, _ignore_sigint, find_sessions, output_folder, preload, run_many, write_summary
 
     sessions = find_sessions(paths)
     missing = [p for p in sessions if not p.is_file()]
@@ -248,6 +248,7 @@ def batch(
     if not sessions:
         _fail(f"{paths[0]}: no session files (YAML with a `rigid_bodies:` key) found; check the folder")
     workers = jobs or os.cpu_count() or 1
+    preload()  # import the pipeline once here: forked workers inherit it instead of importing it each
     summary_path = (out_root or Path(".")) / "batch_summary.csv"
     results: list[dict] = []
     console = Console(stderr=True)
@@ -255,25 +256,28 @@ def batch(
     started = time.perf_counter()
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                TextColumn("failed {task.fields[failed]}"), TimeRemainingColumn())
-    with Progress(*columns, console=console, transient=False) as progress:
+    with Progress(*columns, console=console, transient=False, refresh_per_second=4) as progress:
         task = progress.add_task("specimens", total=len(sessions), failed=0)
-        pool = cf.ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
+        pool = cf.ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint, mp_context=_fork_context())
         futures: list = []
         try:
-            futures = [pool.submit(run_one, str(s), None if out_root is None else
-                                   str(output_folder(s, sessions, out_root)), fmt.value, skip_existing)
-                       for s in sessions]
+            jobs_list = [(str(s), None if out_root is None else str(output_folder(s, sessions, out_root)), fmt.value,
+                          skip_existing) for s in sessions]
+            per_task = 1 if fail_fast else max(1, min(8, len(jobs_list) // (8 * workers)))
+            futures = [pool.submit(run_many, jobs_list[i : i + per_task]) for i in range(0, len(jobs_list), per_task)]
+            stop = False
             for fut in cf.as_completed(futures):
-                r = fut.result()
-                results.append(r)
-                failed = sum(x["status"] == "failed" for x in results)
-                progress.update(task, advance=1, failed=failed)
-                if r["status"] == "failed":
-                    progress.console.print(f"failed: {r['session']}: {r['error']}", markup=False, highlight=False, soft_wrap=True)
-                    if fail_fast:
-                        for f in futures:
-                            f.cancel()
-                        break
+                for r in fut.result():
+                    results.append(r)
+                    if r["status"] == "failed":
+                        progress.console.print(f"failed: {r['session']}: {r['error']}", markup=False,
+                                               highlight=False, soft_wrap=True)
+                        stop = stop or fail_fast
+                progress.update(task, completed=len(results), failed=sum(x["status"] == "failed" for x in results))
+                if stop:
+                    for f in futures:
+                        f.cancel()
+                    break
         except KeyboardInterrupt:
             interrupted = True
             for f in futures:
@@ -282,8 +286,8 @@ def batch(
             pool.shutdown(wait=True, cancel_futures=True)
         seen = {r["session"] for r in results}
         for f in futures:  # specimens that were running at Ctrl-C or --fail-fast finished whole: keep them
-            if f.done() and not f.cancelled() and f.exception() is None and f.result()["session"] not in seen:
-                results.append(f.result())
+            if f.done() and not f.cancelled() and f.exception() is None:
+                results.extend(r for r in f.result() if r["session"] not in seen)
     order = {str(s): i for i, s in enumerate(sessions)}
     results.sort(key=lambda r: order.get(r["session"], 0))
     write_summary(summary_path, results)

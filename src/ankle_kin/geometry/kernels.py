@@ -44,6 +44,13 @@ class PlanarBody:
         e2 = np.cross(nB, e1)
         self.E = np.stack([e1, e2, nB], axis=-1)  # columns: the body's in-plane basis and normal
         self.u = d @ self.E[:, :2]  # (3, 2): in-plane coordinates of the centred markers
+        self.sum_u2 = float((self.u**2).sum())
+        # when E is a signed permutation (the first three markers of a geometry in its eq. 1 frame), column j of
+        # R_G_B is +-column k of [r1 r2 nG]: (k, sign) per j, no arithmetic
+        self.perm = None
+        if np.allclose(np.abs(self.E), np.round(np.abs(self.E)), atol=1e-12):
+            self.perm = [(int(np.argmax(np.abs(self.E[j]))), float(np.sign(self.E[j, np.argmax(np.abs(self.E[j]))])))
+                         for j in range(3)]
 
     def fit(self, G: np.ndarray):
         """Fit every frame: G (3 markers, 3, n) -> R_G_B (3 x 3 nested tuples of (n,) arrays), the observed
@@ -66,27 +73,38 @@ class PlanarBody:
         p1, p2, q1, q2 = _dot(P, f1), _dot(P, f2), _dot(Q, f1), _dot(Q, f2)
         A = p1 + q2
         B = p2 - q1
-        A_flip = p1 - q2
-        B_flip = -(p2 + q1)
-        flip = A_flip * A_flip + B_flip * B_flip > A * A + B * B  # mirrored triangle: flip the plane
+        # the flipped plane fits better iff (p1 - q2)^2 + (p2 + q1)^2 > A^2 + B^2, i.e. p2 q1 > p1 q2
+        flip = p2 * q1 > p1 * q2  # a mirrored triangle (swapped markers, or noise larger than the cluster)
         if flip.any():
             f2 = tuple(np.where(flip, -v, v) for v in f2)
             nG = tuple(np.where(flip, -v, v) for v in nG)
-            A = np.where(flip, A_flip, A)
-            B = np.where(flip, B_flip, B)
+            A = np.where(flip, p1 - q2, A)
+            B = np.where(flip, -(p2 + q1), B)
         h = np.sqrt(A * A + B * B)
-        cs, sn = A / h, B / h
+        inv_h = 1.0 / h
+        cs, sn = A * inv_h, B * inv_h
         r1 = (cs * f1[0] + sn * f2[0], cs * f1[1] + sn * f2[1], cs * f1[2] + sn * f2[2])
         r2 = (cs * f2[0] - sn * f1[0], cs * f2[1] - sn * f1[1], cs * f2[2] - sn * f1[2])
         E = self.E  # R_G_B = [r1 r2 nG] E^T
-        R = tuple(tuple(r1[i] * E[j, 0] + r2[i] * E[j, 1] + nG[i] * E[j, 2] for j in range(3)) for i in range(3))
-        # residual of marker i: (g_i - c) - (u_x,i r1 + u_y,i r2), computed directly (no cancellation)
-        ssr = 0.0
-        for i, g in enumerate((g1, g2, g3)):
-            for k in range(3):
-                e = g[k] - c[k] - ux[i] * r1[k] - uy[i] * r2[k]
-                ssr = ssr + e * e
-        rms = np.sqrt(ssr / 3.0)
+        Fc = (r1, r2, nG)
+        if self.perm is not None:  # the body's own eq. 1 triangle: E^T only reorders and flips columns
+            R = tuple(tuple(Fc[k][i] if sign > 0 else -Fc[k][i] for k, sign in self.perm) for i in range(3))
+        else:
+            R = tuple(tuple(r1[i] * E[j, 0] + r2[i] * E[j, 1] + nG[i] * E[j, 2] for j in range(3)) for i in range(3))
+        # residual: sum |d_i|^2 + sum |u_i|^2 - 2 h, where sum |d_i|^2 = (|a|^2 + |b|^2 + |a - b|^2) / 3 for
+        # three points. Its terms cancel when the fit is nearly exact (about 1e-12 mm^2 of rounding), so
+        # frames with a tiny residual are recomputed marker by marker.
+        amb = (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+        ssr = (aa + _dot(b, b) + _dot(amb, amb)) * (1.0 / 3.0) + (self.sum_u2 - 2.0 * h)
+        tiny = ssr < 1e-8 * self.sum_u2
+        if tiny.any():
+            exact = 0.0
+            for i, g in enumerate((g1, g2, g3)):
+                for k in range(3):
+                    e = g[k][tiny] - c[k][tiny] - ux[i] * r1[k][tiny] - uy[i] * r2[k][tiny]
+                    exact = exact + e * e
+            ssr[tiny] = exact
+        rms = np.sqrt(np.maximum(ssr, 0.0) * (1.0 / 3.0))
         return R, c, rms
 
 
