@@ -112,7 +112,7 @@ def test_files_that_are_not_trials(tmp_path):
         read_trial(junk)
     bin_ = tmp_path / "x.bin"
     bin_.write_bytes(b"\x00\x01\x02")
-    with pytest.raises(TrialReadError, match="not a C3D file or an NDI text export"):
+    with pytest.raises(TrialReadError, match="not a C3D file or an NDI export"):
         read_trial(bin_)
 
 

@@ -27,7 +27,7 @@ from .errors import AnkleKinWarning, ConfigError, close_matches
 TOP_KEYS = {
     "specimen", "units", "rate_hz", "rigid_bodies", "probe", "reference", "moving", "virtual_points",
     "neutral", "trials", "output", "fit", "net_rotation", "geometry_trial", "warn_tip_spread_mm",
-    "warn_residual_mm", "processing",
+    "warn_residual_mm", "processing", "marker_names", "zeros_are_missing",
 }
 FIT_MODES = ("svd", "eq1")
 NET_MODES = ("relative", "paper")
@@ -75,6 +75,10 @@ class Session:
     nominal_deg: dict[str, float] = field(default_factory=dict)
     gap_fill_max_frames: int | None = None
     lowpass_hz: float | None = None
+    marker_names: list[str] | None = None  # NDI binary items, in order, for every such trial
+    trial_marker_names: dict[Path, list[str]] = field(default_factory=dict)
+    zeros_are_missing: bool = False
+    rig_files: dict[str, Path] = field(default_factory=dict)  # body -> .rig reference geometry
     raw: dict[str, Any] = field(default_factory=dict)
 
     def input_files(self) -> list[Path]:
@@ -188,8 +192,16 @@ def session_from_dict(data: dict, path: Path) -> Session:
 
     bodies_raw = c.mapping(data["rigid_bodies"], "rigid_bodies")
     bodies: dict[str, list[str]] = {}
+    rigs: dict[str, Path] = {}
     for name, labels in bodies_raw.items():
         key = f"rigid_bodies.{name}"
+        if isinstance(labels, dict):  # {markers: [...], rig: FILE.rig}
+            c.unknown(labels, {"markers", "rig"}, f"{key}.")
+            if "markers" not in labels:
+                raise c.fail(key, "expected a list of marker labels or {markers: [...], rig: FILE.rig}")
+            if labels.get("rig") is not None:
+                rigs[str(name)] = c.resolve(c.string(labels["rig"], f"{key}.rig"))
+            labels = labels["markers"]
         if not isinstance(labels, list) or not all(isinstance(s, (str, int)) for s in labels):
             raise c.fail(key, f"expected a list of marker labels, got {_show(labels)}")
         labels = [str(s) for s in labels]
@@ -268,17 +280,28 @@ def session_from_dict(data: dict, path: Path) -> Session:
         trials_raw = [trials_raw]
     if not isinstance(trials_raw, list) or not trials_raw:
         raise c.fail("trials", f"expected a list of trial files, got {_show(trials_raw)}")
+    def names(value, key):
+        if not isinstance(value, list) or not value or not all(isinstance(v, (str, int)) for v in value):
+            raise c.fail(key, f"expected a list of marker names, one per item of the file, got {_show(value)}")
+        return [str(v) for v in value]
+
     trials = []
     nominal: dict[str, float] = {}
+    trial_names: dict[Path, list[str]] = {}
     for i, t in enumerate(trials_raw):
+        names_here = None
         if isinstance(t, dict):
-            c.unknown(t, {"file", "nominal_deg"}, f"trials[{i}].")
+            c.unknown(t, {"file", "nominal_deg", "marker_names"}, f"trials[{i}].")
             if "file" not in t:
                 raise c.fail(f"trials[{i}]", "expected a file name or {file: FILE}")
             if t.get("nominal_deg") is not None:
                 nominal[Path(str(t["file"])).stem] = c.number(t["nominal_deg"], f"trials[{i}].nominal_deg")
+            if t.get("marker_names") is not None:
+                names_here = names(t["marker_names"], f"trials[{i}].marker_names")
             t = t["file"]
         trials.append(c.resolve(c.string(t, f"trials[{i}]")))
+        if names_here is not None:
+            trial_names[trials[-1]] = names_here
     stems = [t.stem for t in trials]
     if "summary" in stems:
         raise c.fail("trials", "a trial named 'summary' would collide with the output's summary table; rename the file")
@@ -314,8 +337,13 @@ def session_from_dict(data: dict, path: Path) -> Session:
             gap_fill = int(g)
         if proc.get("lowpass_hz") is not None:
             lowpass_hz = c.number(proc["lowpass_hz"], "processing.lowpass_hz", positive=True)
+    zeros = data.get("zeros_are_missing", False)
+    if not isinstance(zeros, bool):
+        raise c.fail("zeros_are_missing", f"expected true or false, got {_show(zeros)}")
     return Session(
-        gap_fill_max_frames=gap_fill, lowpass_hz=lowpass_hz,
+        gap_fill_max_frames=gap_fill, lowpass_hz=lowpass_hz, zeros_are_missing=zeros, rig_files=rigs,
+        marker_names=names(data["marker_names"], "marker_names") if data.get("marker_names") is not None else None,
+        trial_marker_names=trial_names,
         path=path, specimen=specimen, units=units, rate_hz=rate, rigid_bodies=bodies, probe_body=probe_body,
         probe_tip=probe_tip, reference=reference, moving=moving, virtual_points=points, neutral=neutral,
         trials=trials, output=output, fit=fit, net_rotation=net, geometry_trial=geometry_trial,

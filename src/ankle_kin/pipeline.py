@@ -117,8 +117,10 @@ class _Trials:
         if path not in self._cache:
             from .io import read_trial
 
-            trial = read_trial(path, units=self.session.units, rate_hz=self.session.rate_hz, keep=self.keep)
             s = self.session
+            trial = read_trial(path, units=s.units, rate_hz=s.rate_hz, keep=self.keep,
+                               marker_names=s.trial_marker_names.get(path, s.marker_names),
+                               zeros_are_missing=s.zeros_are_missing)
             if s.gap_fill_max_frames or s.lowpass_hz:
                 from . import processing
 
@@ -152,6 +154,16 @@ class _Model:
         return [s.trials[0]]
 
     def body_geometry(self, body: str) -> np.ndarray:
+        if body not in self.geometry and body in self.s.rig_files:
+            from .io.ndi_binary import read_rig
+
+            rig = self.s.rig_files[body]
+            p_rig = read_rig(rig)
+            if len(p_rig) != len(self.s.rigid_bodies[body]):
+                raise ConfigError(f"{rig}: the rigid-body file defines {len(p_rig)} markers but rigid_bodies.{body} "
+                                  f"lists {len(self.s.rigid_bodies[body])}; list them in the file's order")
+            self.geometry[body] = reference_geometry(p_rig[None], body, str(rig))
+            self.geometry_source[body] = [str(rig)]
         if body not in self.geometry:
             paths = self.geometry_trials(body)
             labels = self.s.rigid_bodies[body]
@@ -528,7 +540,8 @@ def _run(s: Session) -> RunResult:
         "settings": {"fit": s.fit, "net_rotation": s.net_rotation, "units": s.units, "rate_hz": s.rate_hz,
                      "neutral": s.neutral.kind, "probe_tip_mm": s.probe_tip,
                      "processing": {"gap_fill_max_frames": s.gap_fill_max_frames, "lowpass_hz": s.lowpass_hz}},
-        "inputs": [{"file": _rel(p, base), "sha256": _sha256(p), "bytes": p.stat().st_size} for p in s.input_files()],
+        "inputs": [{"file": _rel(p, base), "sha256": _sha256(p), "bytes": p.stat().st_size}
+                   for p in s.input_files() + sorted(set(s.rig_files.values()))],
         "bodies": {name: {"markers": s.rigid_bodies[name], "geometry_mm": g,
                           "geometry_trials": [_rel(p, base) for p in model.geometry_source[name]]}
                    for name, g in model.geometry.items()},

@@ -12,8 +12,9 @@ TEXT_SUFFIXES = {".csv", ".tsv", ".txt", ".xls"}
 
 
 def read_trial(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
-               keep: set[str] | None = None) -> Trial:
-    """Read a C3D file or an NDI text export into a :class:`Trial` (mm, NaN for missing).
+               keep: set[str] | None = None, marker_names: list[str] | None = None,
+               zeros_are_missing: bool = False) -> Trial:
+    """Read a C3D file, an NDI text export (First Principles or the older ASCII) or an NDI binary file.
 
     Parameters
     ----------
@@ -24,6 +25,10 @@ def read_trial(path: str | Path, *, units: str | None = None, rate_hz: float | N
         Rate for a file that does not state its own.
     keep : set of str, optional
         The markers that will be used: a text export loads only those (when all are present).
+    marker_names : list of str, optional
+        Names of an NDI binary (or old ASCII) file's items, in order.
+    zeros_are_missing : bool
+        C3D: treat exact (0, 0, 0) samples as missing.
 
     Raises
     ------
@@ -40,16 +45,34 @@ def read_trial(path: str | Path, *, units: str | None = None, rate_hz: float | N
             head = fh.read(512)
     except OSError as err:
         raise TrialReadError(f"{path}: cannot be read ({err.strerror}); check its permissions") from err
+    if not head:
+        raise TrialReadError(f"{path}: the file is empty; export the trial again")
     suffix = path.suffix.lower()
-    if suffix in C3D_SUFFIXES or (len(head) >= 2 and head[1] == 0x50):
+    if suffix in C3D_SUFFIXES or (len(head) >= 2 and head[1] == 0x50 and suffix not in TEXT_SUFFIXES):
         from .c3d import read_c3d
 
-        return read_c3d(path, units=units, rate_hz=rate_hz)
+        return read_c3d(path, units=units, rate_hz=rate_hz, zeros_are_missing=zeros_are_missing)
+    from .ndi_binary import is_old_ndi_ascii, looks_like_ndi_binary
+
+    if looks_like_ndi_binary(path, head):
+        from .ndi_binary import read_ndi_binary
+
+        return read_ndi_binary(path, marker_names=marker_names, rate_hz=rate_hz)
     if suffix in TEXT_SUFFIXES or head[:1].isalpha():
+        text_head = head.decode("latin-1")
+        if is_old_ndi_ascii(text_head) or (b"::START" in _more(path)):
+            from .ndi_binary import read_old_ndi_ascii
+
+            return read_old_ndi_ascii(path, marker_names=marker_names, units=units, rate_hz=rate_hz)
         from .ndi_text import read_ndi_text
 
         return read_ndi_text(path, units=units, rate_hz=rate_hz, keep=keep)
     raise TrialReadError(
-        f"{path}: not a C3D file or an NDI text export (unknown type {suffix or 'without suffix'}); "
-        "export the trial as .c3d or as First Principles .csv/.tsv"
+        f"{path}: not a C3D file or an NDI export (unknown type {suffix or 'without suffix'}); "
+        "export the trial as .c3d, First Principles .csv/.tsv or NDI .n3d"
     )
+
+
+def _more(path: Path, n: int = 8192) -> bytes:
+    with open(path, "rb") as fh:
+        return fh.read(n)
