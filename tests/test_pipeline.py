@@ -162,6 +162,7 @@ def test_c3d_and_text_export_of_the_same_data_agree(specimen):
     angles_close(result.tables["walk_01"], result.tables["walk_01_text"], atol=1e-6)
 
 
+@pytest.mark.filterwarnings("ignore:.*virtual point . is unsteady")  # 0.15 mm noise, 137 mm probe lever
 def test_marker_order_does_not_change_the_angles(tmp_path):
     write_ankle_specimen(tmp_path, seed=4, noise_mm=0.15)
     base = run(tmp_path)

@@ -29,6 +29,10 @@ def session_for(tmp_path, trials):
     return run_session(load_session(path))
 
 
+# the wand-mounted shank markers of this gait trial move on the skin: residuals above 1 mm are real
+pytestmark = pytest.mark.filterwarnings("ignore:.*fit residual above 1 mm")
+
+
 def test_real_trial_runs_and_is_plausible(tmp_path):
     result = session_for(tmp_path, [shared("c3dorg/sample_01/Eb015pi.c3d")])
     table = result.tables["Eb015pi"]

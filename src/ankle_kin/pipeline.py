@@ -467,16 +467,20 @@ def run_session(s: Session) -> RunResult:
     AnkleKinError
         For any bad input: the run stops before anything is written.
     """
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", AnkleKinWarning)
-        result = _run(s)
-    messages = []
-    for w in caught:
-        if issubclass(w.category, AnkleKinWarning):
-            messages.append(str(w.message))
-        else:
-            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-    result.warnings = list(dict.fromkeys(messages))
+    messages: list[str] = []
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", AnkleKinWarning)
+            result = _run(s)
+    finally:  # pass every warning on once (also when the run failed), and keep the tool's own for the record
+        for w in caught:
+            if issubclass(w.category, AnkleKinWarning):
+                if str(w.message) not in messages:
+                    messages.append(str(w.message))
+                    warnings.warn(w.message, stacklevel=2)
+            else:
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    result.warnings = messages
     result.record["warnings"] = result.warnings
     return result
 

@@ -11,9 +11,23 @@ C3D_SUFFIXES = {".c3d"}
 TEXT_SUFFIXES = {".csv", ".tsv", ".txt", ".xls"}
 
 
-def read_trial(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
-               keep: set[str] | None = None, marker_names: list[str] | None = None,
-               zeros_are_missing: bool = False) -> Trial:
+def read_trial(path: str | Path, **options) -> Trial:
+    """Read a trial file (see :func:`_read_trial` for the options); any failure caused by the file's content
+    becomes a :class:`TrialReadError` naming the file."""
+    import struct
+
+    try:
+        return _read_trial(path, **options)
+    except TrialReadError:
+        raise
+    except (ValueError, IndexError, KeyError, OverflowError, UnicodeDecodeError, MemoryError, struct.error) as err:
+        detail = " ".join(str(err).split())[:120] or type(err).__name__
+        raise TrialReadError(f"{path}: corrupt or unreadable trial file ({detail}); re-export the trial") from err
+
+
+def _read_trial(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
+                keep: set[str] | None = None, marker_names: list[str] | None = None,
+                zeros_are_missing: bool = False) -> Trial:
     """Read a C3D file, an NDI text export (First Principles or the older ASCII) or an NDI binary file.
 
     Parameters

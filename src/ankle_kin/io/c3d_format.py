@@ -51,10 +51,10 @@ class Parameter:
             return []
         text = self.raw.decode("latin-1")
         if len(self.dims) <= 1:
-            return [text.strip()]
+            return [text.replace("\x00", " ").strip()]
         width = self.dims[0]
         count = int(np.prod(self.dims[1:]))
-        return [text[i * width : (i + 1) * width].strip() for i in range(count)]
+        return [text[i * width : (i + 1) * width].replace("\x00", " ").strip() for i in range(count)]
 
 
 @dataclass
@@ -239,8 +239,8 @@ def read_points(path: Path, info: C3DFile):
     available = data_bytes // frame_bytes if frame_bytes else 0
     frames = promised
     if used and available < promised:
-        source = "the header" if promised == header_frames else "the parameters (POINT:FRAMES or TRIAL)"
-        notes.append(f"truncated: {source} promise {promised} frames but the file holds {available}")
+        source = "the header says" if promised == header_frames else "the parameters (POINT:FRAMES or TRIAL) say"
+        notes.append(f"truncated: {source} {promised} frames but the file holds {available}; reading those")
         frames = available
     if used == 0:
         return np.zeros((frames, 0, 3)), first, notes

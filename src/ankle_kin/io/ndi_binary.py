@@ -24,7 +24,9 @@ _CNUMBER = re.compile(r"^C#\d+\.", re.IGNORECASE)
 
 def looks_like_ndi_binary(path: Path, head: bytes) -> bool:
     """An NDI binary file: its suffix or C#nnn name, or a header whose sizes match the file exactly."""
-    if path.suffix.lower() in NDI_BINARY_SUFFIXES or _CNUMBER.match(path.name):
+    if path.suffix.lower() in NDI_BINARY_SUFFIXES:
+        return True
+    if _CNUMBER.match(path.name) and head[:1] == b"\x20" and b"::START" not in head:
         return True
     if len(head) >= 13 and head[0] == 32:
         items, subitems = np.frombuffer(head, "<i2", 2, 1)
@@ -192,3 +194,21 @@ def read_rig(path: str | Path) -> np.ndarray:
     if len(coords) != n:
         raise TrialReadError(f"{path}: the rigid-body file promises {n} markers but lists {len(coords)}")
     return np.array(coords)
+
+
+def write_ndi_binary(path: str | Path, xyz_mm: np.ndarray, rate_hz: float) -> None:
+    """Write (F, M, 3) mm as an NDI binary 3D file (NaN -> BAD_FLOAT), for tests and simulations."""
+    xyz = np.asarray(xyz_mm, dtype=np.float64)
+    F, M, _ = xyz.shape
+    head = bytearray(HEADER)
+    head[0] = 32
+    head[1:3] = np.int16(M).tobytes()
+    head[3:5] = np.int16(3).tobytes()
+    head[5:9] = np.int32(F).tobytes()
+    head[9:13] = np.float32(rate_hz).tobytes()
+    head[189:191] = np.int16(12345).tobytes()
+    head[197:199] = np.int16(12).tobytes()
+    data = np.where(np.isnan(xyz), -3.697314e28, xyz).astype("<f4")
+    with open(path, "wb") as fh:
+        fh.write(bytes(head))
+        fh.write(data.tobytes())

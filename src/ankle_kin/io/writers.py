@@ -19,6 +19,7 @@ class StagedOutputs:
     def __init__(self, folder: str | Path):
         self.folder = Path(folder)
         self._staged: list[tuple[Path, Path]] = []
+        remove_stale_temporaries(self.folder)
 
     def __enter__(self) -> "StagedOutputs":
         return self
@@ -89,3 +90,22 @@ def write_table(path: Path, table, fmt: str = "csv") -> None:
     with open(path, "wb") as fh:
         fh.write((",".join(arrow.column_names) + "\n").encode())
         pv.write_csv(arrow, fh, pv.WriteOptions(include_header=False, quoting_style=quoting))
+
+
+def remove_stale_temporaries(folder: Path) -> None:
+    """Delete ``.*.tmp-PID`` files left in ``folder`` by a run that was killed (its PID no longer runs)."""
+    if not folder.is_dir():
+        return
+    for tmp in folder.rglob(".*.tmp-*"):
+        try:
+            pid = int(tmp.name.rsplit("-", 1)[1])
+        except ValueError:
+            continue
+        if pid == os.getpid():
+            continue
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            tmp.unlink(missing_ok=True)
+        except PermissionError:
+            pass

@@ -1,0 +1,156 @@
+"""Every real recording in ../shared/data opens, or fails with a clear message (skipped when absent)."""
+
+import time
+import warnings
+
+import numpy as np
+import pytest
+
+from ankle_kin.errors import AnkleKinWarning, MarkerNotFoundError, TrialReadError
+from ankle_kin.io import read_trial
+
+from conftest import SHARED_DATA, shared
+
+# file -> (frames, points, units) as the data README states them (for files ezc3d misreads, what the file holds)
+OPENS = {
+    "c3dorg/sample_00/Codamotion/codamotion_gaitwands_19970212.c3d": (512, 24, "mm"),
+    "c3dorg/sample_00/Codamotion/codamotion_gaitwands_20150204.c3d": (2001, 23, "mm"),
+    "c3dorg/sample_00/Innovative Sports Training/Gait with EMG.c3d": (134, 24, "m"),
+    "c3dorg/sample_00/Motion Analysis Corporation/Walk1.c3d": (151, 49, "mm"),
+    "c3dorg/sample_00/Vicon Motion Systems/pyCGM2 lower limb CGM24 Walking01.c3d": (493, 171, "mm"),
+    "c3dorg/sample_01/Eb015pi.c3d": (450, 26, "mm"),
+    "c3dorg/sample_01/Eb015pr.c3d": (450, 26, "mm"),
+    "c3dorg/sample_01/Eb015vi.c3d": (450, 26, "mm"),
+    "c3dorg/sample_01/Eb015vr.c3d": (450, 26, "mm"),
+    "c3dorg/sample_01/Eb015si.c3d": (450, 26, "mm"),  # SGI/MIPS: ezc3d refuses, we read it
+    "c3dorg/sample_02/dec_real.c3d": (89, 36, "mm"),
+    "c3dorg/sample_02/pc_int.c3d": (89, 36, "mm"),
+    "c3dorg/sample_02/pc_real.c3d": (89, 36, "mm"),
+    "c3dorg/sample_06/MACsample.c3d": (180, 33, None),  # SGI/MIPS
+    "c3dorg/sample_13/Dance.c3d": (499, 40, "mm"),  # ezc3d: ValueError; POINT:FRAMES says 500
+    "c3dorg/sample_15/FP1.C3D": (480, 8, "mete"),
+    "c3dorg/sample_16/basketball.c3d": (34, 22, "mm"),  # empty units: the session's
+    "c3dorg/sample_18/bad_parameter_section.c3d": (332, 45, "mm"),  # ezc3d: OSError; our parse reads POINT
+    "c3dorg/sample_20/phasespace_sample.c3d": (701, 0, "mm"),  # no parameters: no points
+    "c3dorg/sample_21/sample21.c3d": (574, 14, "mm"),
+    "c3dorg/sample_22/BKINtechnologies.c3d": (5065, 2, "m"),  # ezc3d: OSError
+    "c3dorg/sample_24/MotionMonitorC3D.c3d": (840, 8, "m"),
+    "c3dorg/sample_26/Standing_Hybrid_1.c3d": (1200, 37, "mm"),
+    "c3dorg/sample_26/Walking_Hybrid_1_1.c3d": (672, 25, "mm"),
+    "c3dorg/sample_28/dynamic.C3D": (296, 34, "mm"),  # empty units; ezc3d ignores 6 analog words per frame
+    "ktk/duplicate_labels.c3d": (1050, 48, "mm"),
+    "ktk/kinematics_basket_sprint.c3d": (3678, 26, "m"),
+    "ktk/kinematics_tennis_serve_nan.c3d": (1092, 39, "m"),
+    "optotrak-fp/test_optotrak.tsv": (10, 2, "mm"),
+}
+REFUSED = {
+    "c3dorg/sample_02/sgi_real.c3d": r"corrupt C3D file \(the chain of parameter records is broken \(at LABELS\)\)",
+}
+N3D = "ktk/kinematics_sample_optotrak.n3d"
+
+
+def read(rel, **kw):
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        start = time.perf_counter()
+        trial = read_trial(shared(rel), units="mm", **kw)
+        elapsed = time.perf_counter() - start
+    return trial, [str(w.message) for w in caught if issubclass(w.category, AnkleKinWarning)], elapsed
+
+
+def test_every_file_is_listed():
+    if not SHARED_DATA.exists():
+        pytest.skip("shared data not available")
+    files = {p.relative_to(SHARED_DATA).as_posix() for p in SHARED_DATA.rglob("*")
+             if p.suffix.lower() in (".c3d", ".n3d", ".tsv", ".csv")}
+    assert files == set(OPENS) | set(REFUSED) | {N3D}
+
+
+@pytest.mark.parametrize("rel", sorted(OPENS), ids=lambda r: r.split("/")[-1])
+def test_file_opens(rel):
+    trial, notes, elapsed = read(rel)
+    frames, points, units = OPENS[rel]
+    assert trial.xyz.shape == (frames, points, 3)
+    if units:
+        assert trial.units == units
+    assert elapsed < 2.0
+    assert len(trial.labels) == points and len(trial.frames) == frames
+    if points:
+        finite = trial.xyz[np.isfinite(trial.xyz).all(axis=-1)]
+        assert (np.abs(finite) < 1e5).all()  # millimetres within 100 m: no garbage, no sentinel
+    if rel.endswith("Dance.c3d"):
+        assert any("say 500 frames but the file holds 499" in n for n in notes)
+
+
+@pytest.mark.parametrize("rel", sorted(REFUSED), ids=lambda r: r.split("/")[-1])
+def test_file_is_refused_clearly_and_fast(rel):
+    start = time.perf_counter()
+    with pytest.raises(TrialReadError, match=REFUSED[rel]):
+        read_trial(shared(rel))
+    assert time.perf_counter() - start < 1.0
+
+
+def test_bad_parameter_section_is_refused_or_read_in_well_under_a_second():
+    """ezc3d spends ~19 s allocating before it fails on this file; the own parser checks sizes first."""
+    trial, _, elapsed = read("c3dorg/sample_18/bad_parameter_section.c3d")
+    assert elapsed < 0.5
+    steps = np.linalg.norm(np.diff(trial.xyz, axis=0), axis=-1)
+    assert np.nanmedian(steps) < 50  # smooth trajectories, not misaligned words
+
+
+def test_dynamic_c3d_is_read_with_its_analog_words():
+    trial, _, _ = read("c3dorg/sample_28/dynamic.C3D")
+    steps = np.linalg.norm(np.diff(trial.xyz, axis=0), axis=-1)
+    assert np.nanmedian(steps) < 50  # ezc3d's reading of this file jumps ~1.2 m per frame
+
+
+def test_n3d_needs_marker_names():
+    with pytest.raises(TrialReadError, match=r"an NDI binary file holds no marker names; list its 41 items"):
+        read_trial(shared(N3D))
+    with pytest.raises(TrialReadError, match=r"the file has 41 items but `marker_names` lists 2"):
+        read_trial(shared(N3D), marker_names=["a", "b"])
+    trial, _, _ = read(N3D, marker_names=[f"M{i}" for i in range(41)])
+    assert trial.xyz.shape == (140, 41, 3) and trial.rate_hz == 70
+    assert np.isnan(trial.xyz).any(axis=-1).sum() == 4242 // 3
+
+
+def test_units_empty_need_the_session():
+    with pytest.raises(TrialReadError, match="POINT:UNITS is empty, so the marker units cannot be known"):
+        read_trial(shared("c3dorg/sample_16/basketball.c3d"))
+
+
+def test_mete_is_metres():
+    trial, _, _ = read("c3dorg/sample_15/FP1.C3D")
+    finite = trial.xyz[np.isfinite(trial.xyz)]
+    assert np.abs(finite).max() > 100  # converted from metres to mm
+
+
+def test_subject_prefixes_blank_and_duplicate_labels():
+    tennis, _, _ = read("ktk/kinematics_tennis_serve_nan.c3d")
+    assert tennis.labels[0] == "Derrick:C7" and tennis.marker_index("C7") == 0
+    assert tennis.marker_index("Derrick:C7") == 0
+    blank, _, _ = read("c3dorg/sample_24/MotionMonitorC3D.c3d")
+    assert blank.labels[0] == "" and blank.marker_index("M1") == 1
+    dup, _, _ = read("ktk/duplicate_labels.c3d")
+    with pytest.raises(MarkerNotFoundError, match=r"marker 'CLAVD' is ambiguous: 4 points carry that label"):
+        dup.marker_index("CLAVD")
+    assert dup.marker_index("FRM") == 1  # unique labels still work
+
+
+def test_zeros_as_missing_when_the_session_says_so():
+    plain, _, _ = read("c3dorg/sample_26/Walking_Hybrid_1_1.c3d")
+    zeros = (plain.xyz == 0).all(axis=-1).sum()
+    assert zeros == 3902 // 3 or zeros > 0
+    masked, _, _ = read("c3dorg/sample_26/Walking_Hybrid_1_1.c3d", zeros_are_missing=True)
+    assert not (masked.xyz == 0).all(axis=-1).any()
+    assert np.isnan(masked.xyz).any(axis=-1).sum() == zeros
+
+
+def test_labels_longer_than_used_are_truncated():
+    trial, _, _ = read("c3dorg/sample_01/Eb015pi.c3d")  # LABELS has 48 entries, USED = 26
+    assert len(trial.labels) == 26 and trial.labels[:3] == ["RFT1", "RFT2", "RFT3"]
+
+
+def test_non_marker_points_are_carried_but_unused():
+    trial, _, _ = read("c3dorg/sample_00/Vicon Motion Systems/pyCGM2 lower limb CGM24 Walking01.c3d")
+    assert trial.frames[0] == 63 and "LTIO" in trial.labels

@@ -1,0 +1,104 @@
+"""Warnings that do not stop a run: O outside PQ, unsteady probe, gimbal lock, large residuals, truncation;
+and the degenerate-cluster error."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from ankle_kin.io import read_trial
+from ankle_kin.io.c3d import write_c3d
+
+from conftest import edit_session
+
+
+def cli(*args):
+    proc = subprocess.run([sys.executable, "-m", "ankle_kin.cli", *map(str, args)], capture_output=True, text=True)
+    return proc.returncode, proc.stdout, proc.stderr
+
+
+def warnings_of(stderr):
+    return [l for l in stderr.splitlines() if l.startswith("Warning: ")]
+
+
+def test_clean_specimen_has_no_warnings(specimen):
+    rc, _, err = cli("process", specimen / "session.yaml")
+    assert rc == 0 and warnings_of(err) == []
+
+
+def test_origin_outside_segment_pq(specimen):
+    path = edit_session(specimen, virtual_points={"P": [40, 0, 0], "Q": [-30, 0, 0], "R": [90, 100, 0]})
+    rc, _, err = cli("process", path)
+    assert rc == 0
+    assert f"Warning: {path}: the origin O of V lies outside segment PQ (at -0.71 of the way from P to Q)" in err
+
+
+def test_unsteady_probe(specimen):
+    trial = read_trial(specimen / "digitize_R.c3d")
+    xyz = trial.xyz.copy()
+    probe = [trial.labels.index(m) for m in ("PR1", "PR2", "PR3")]
+    xyz[30:, probe] += np.array([4.0, 0.0, 0.0])  # the tip slipped 4 mm half-way through
+    write_c3d(specimen / "digitize_R.c3d", trial.labels, xyz, trial.rate_hz)
+    rc, _, err = cli("process", specimen / "session.yaml")
+    assert rc == 0
+    line = [w for w in warnings_of(err) if "virtual point R is unsteady" in w]
+    assert line and "check the digitization" in line[0]
+
+
+def test_large_residuals_name_the_body(specimen):
+    trial = read_trial(specimen / "walk_01.c3d")
+    xyz = trial.xyz.copy()
+    xyz[50:60, trial.labels.index("FT1")] += 8.0  # a loose marker
+    write_c3d(specimen / "walk_01.c3d", trial.labels, xyz, trial.rate_hz)
+    rc, _, err = cli("process", specimen / "session.yaml")
+    assert rc == 0
+    assert any("walk_01.c3d: moving body fit residual above 1 mm in 10 frames" in w for w in warnings_of(err))
+
+
+def test_gimbal_lock_warning_keeps_theta(tmp_path):
+    """A foot pitched to 89 deg about V's y: a warning, alpha/gamma ill-defined, theta still right."""
+    from scipy.spatial.transform import Rotation
+
+    from ankle_kin.simulate import AnkleSpecimen, write_ankle_specimen
+
+    write_ankle_specimen(tmp_path, frames=50)
+    spec = AnkleSpecimen()
+    n = 100
+    beta = np.linspace(0, 89.0, n)
+    R_net = Rotation.from_euler("y", beta[:, None], degrees=True).as_matrix()
+    R_G_V = np.broadcast_to(spec.R_G_V0, (n, 3, 3))
+    t_G_V = np.broadcast_to(spec.t_G_V0, (n, 3))
+    labels, xyz = spec.markers(R_G_V, t_G_V, R_net)
+    write_c3d(tmp_path / "pitch.c3d", labels, xyz, 100.0)
+    path = edit_session(tmp_path, trials=["pitch.c3d"], neutral="first")
+    rc, _, err = cli("process", path, "--out", tmp_path / "o")
+    assert rc == 0
+    assert any("pitch.c3d: beta is within 5 deg of +-90 in" in w and "theta stays valid" in w for w in warnings_of(err))
+    table = np.genfromtxt(tmp_path / "o" / "pitch.csv", delimiter=",", names=True, dtype=None, encoding=None)
+    np.testing.assert_allclose(table["theta_deg"], beta, atol=0.01)  # V = the intended V: misalignment 4 deg
+    # is about x, so the pitch stays a rotation about V's y; theta never depends on V
+
+
+def test_degenerate_cluster_is_a_clear_error(tmp_path):
+    from ankle_kin.simulate import write_ankle_specimen
+
+    write_ankle_specimen(tmp_path, frames=50)
+    for name in ("static.c3d", "walk_01.c3d"):
+        trial = read_trial(tmp_path / name)
+        xyz = trial.xyz.copy()
+        a, b = trial.labels.index("FT1"), trial.labels.index("FT2")
+        xyz[:, trial.labels.index("FT3")] = 2 * xyz[:, b] - xyz[:, a]  # FT3 on the line FT1-FT2
+        write_c3d(tmp_path / name, trial.labels, xyz, trial.rate_hz)
+    rc, _, err = cli("process", tmp_path / "session.yaml")
+    assert rc == 1
+    assert "rigid body 'foot' are collinear or coincident (degenerate frame)" in err and "Traceback" not in err
+
+
+def test_truncated_c3d_warns_with_both_numbers(specimen):
+    data = (specimen / "walk_01.c3d").read_bytes()
+    (specimen / "walk_01.c3d").write_bytes(data[: len(data) - 40 * 7 * 16])  # drop the last 40 frames
+    rc, _, err = cli("process", specimen / "session.yaml")
+    assert rc == 0
+    assert any("walk_01.c3d: truncated: the header says 400 frames but the file holds 362; reading those" in w
+               for w in warnings_of(err))  # 362: the last data block was partly kept
