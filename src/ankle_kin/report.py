@@ -56,24 +56,22 @@ def static_figures(summary, theta_path: Path, rpy_path: Path) -> None:
     fig, ax = plt.subplots(figsize=FIG_SIZE_IN, dpi=DPI)
     ax.plot(nominal, np.abs(nominal), "k--", lw=1, label="|nominal|")
     ax.errorbar(nominal, s["theta_deg"], yerr=s["theta_sd_deg"], fmt="o", capsize=3, label="theta (mean pose)")
-    ax.set_xlabel("nominal angle (deg)")
-    ax.set_ylabel("net rotation theta (deg)")
-    ax.set_title("Net rotation against the nominal angle (cf. Pontius & Kim 2021, Fig. 7A)")
-    ax.legend()
-    ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(theta_path, format="png")
-    plt.close(fig)
+    _finish(plt, fig, ax, "net rotation theta (deg)",
+            "Net rotation against the nominal angle (cf. Pontius & Kim 2021, Fig. 7A)", theta_path)
     fig, ax = plt.subplots(figsize=FIG_SIZE_IN, dpi=DPI)
     for col, marker in (("alpha_deg", "o"), ("beta_deg", "s"), ("gamma_deg", "^")):
         ax.plot(nominal, s[col], marker=marker, label=col.replace("_deg", ""))
+    _finish(plt, fig, ax, "angle in V (deg)", "RPY angles in V against the nominal angle (cf. Fig. 7B)", rpy_path)
+
+
+def _finish(plt, fig, ax, ylabel: str, title: str, path: Path) -> None:
     ax.set_xlabel("nominal angle (deg)")
-    ax.set_ylabel("angle in V (deg)")
-    ax.set_title("RPY angles in V against the nominal angle (cf. Fig. 7B)")
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
     ax.legend()
     ax.grid(alpha=0.3)
     fig.tight_layout()
-    fig.savefig(rpy_path, format="png")
+    fig.savefig(path, format="png")
     plt.close(fig)
 
 

@@ -66,24 +66,18 @@ def rotation_from_correlation(H: np.ndarray, E0: np.ndarray, iterations: int = 6
     a21, a22, a23, a24 = SyzmSzy, SxxmSyy - Szz - lam, SxypSyx, SxzpSzx
     a31, a32, a33, a34 = a13, a23, Syy - Sxx - Szz - lam, SyzpSzy
     a41, a42, a43, a44 = a14, a24, a34, Szz - SxxpSyy - lam
-    a3344_4334 = a33 * a44 - a43 * a34
-    a3244_4234 = a32 * a44 - a42 * a34
-    a3243_4233 = a32 * a43 - a42 * a33
-    a3143_4133 = a31 * a43 - a41 * a33
-    a3144_4134 = a31 * a44 - a41 * a34
-    a3142_4132 = a31 * a42 - a41 * a32
+    a = (a11, a12, a13, a14, a21, a22, a23, a24, a31, a32, a33, a34, a41, a42, a43, a44)
     # a column of adj(K - lambda I) is proportional to the eigenvector; the first one unless it vanishes
     # (rotations near 180 deg), then the longest of the four
-    q = np.stack([a22 * a3344_4334 - a23 * a3244_4234 + a24 * a3243_4233,
-                  -a21 * a3344_4334 + a23 * a3144_4134 - a24 * a3143_4133,
-                  a21 * a3244_4234 - a22 * a3144_4134 + a24 * a3142_4132,
-                  -a21 * a3243_4233 + a22 * a3143_4133 - a23 * a3142_4132])
+    q = _adjugate_columns(*a, first_only=True)[0]
     qsqr = (q * q).sum(axis=0)
     weak = ~(qsqr > 1e-6)
     if weak.any():
-        a = [v[weak] if np.ndim(v) else v for v in (a11, a12, a13, a14, a21, a22, a23, a24, a31, a32, a33, a34,
-                                                    a41, a42, a43, a44)]
-        q[:, weak], qsqr[weak] = _longest_column(*a)
+        cols = _adjugate_columns(*[v[weak] if np.ndim(v) else v for v in a])
+        norms = (cols * cols).sum(axis=1)
+        best = np.argmax(np.nan_to_num(norms, nan=-1.0), axis=0)
+        q[:, weak] = np.take_along_axis(cols, best[None, None, :], axis=0)[0]
+        qsqr[weak] = np.take_along_axis(norms, best[None, :], axis=0)[0]
     q = q / np.sqrt(qsqr)
     q1, q2, q3, q4 = q
     a2, x2, y2, z2 = q1 * q1, q2 * q2, q3 * q3, q4 * q4
@@ -104,25 +98,29 @@ def _newton(lam, c0, c1, c2):
     return lam - (a * lam + c0) / (2.0 * x2 * lam + b + a)
 
 
-def _longest_column(a11, a12, a13, a14, a21, a22, a23, a24, a31, a32, a33, a34, a41, a42, a43, a44):
-    """The longest of the four columns of adj(K - lambda I): (4, n) and its squared norm (n,)."""
+def _adjugate_columns(a11, a12, a13, a14, a21, a22, a23, a24, a31, a32, a33, a34, a41, a42, a43, a44,
+                      first_only: bool = False) -> np.ndarray:
+    """Columns of adj(K - lambda I) (Liu et al.'s cofactor expansions): (1 or 4 columns, 4, n)."""
     a3344_4334 = a33 * a44 - a43 * a34
     a3244_4234 = a32 * a44 - a42 * a34
     a3243_4233 = a32 * a43 - a42 * a33
     a3143_4133 = a31 * a43 - a41 * a33
     a3144_4134 = a31 * a44 - a41 * a34
     a3142_4132 = a31 * a42 - a41 * a32
+    first = np.stack([a22 * a3344_4334 - a23 * a3244_4234 + a24 * a3243_4233,
+                      -a21 * a3344_4334 + a23 * a3144_4134 - a24 * a3143_4133,
+                      a21 * a3244_4234 - a22 * a3144_4134 + a24 * a3142_4132,
+                      -a21 * a3243_4233 + a22 * a3143_4133 - a23 * a3142_4132])
+    if first_only:
+        return first[None]
     a1324_1423 = a13 * a24 - a14 * a23
     a1224_1422 = a12 * a24 - a14 * a22
     a1223_1322 = a12 * a23 - a13 * a22
     a1124_1421 = a11 * a24 - a14 * a21
     a1123_1321 = a11 * a23 - a13 * a21
     a1122_1221 = a11 * a22 - a12 * a21
-    cols = np.stack([
-        np.stack([a22 * a3344_4334 - a23 * a3244_4234 + a24 * a3243_4233,
-                  -a21 * a3344_4334 + a23 * a3144_4134 - a24 * a3143_4133,
-                  a21 * a3244_4234 - a22 * a3144_4134 + a24 * a3142_4132,
-                  -a21 * a3243_4233 + a22 * a3143_4133 - a23 * a3142_4132]),
+    return np.stack([
+        first,
         np.stack([a12 * a3344_4334 - a13 * a3244_4234 + a14 * a3243_4233,
                   -a11 * a3344_4334 + a13 * a3144_4134 - a14 * a3143_4133,
                   a11 * a3244_4234 - a12 * a3144_4134 + a14 * a3142_4132,
@@ -135,8 +133,4 @@ def _longest_column(a11, a12, a13, a14, a21, a22, a23, a24, a31, a32, a33, a34, 
                   -a31 * a1324_1423 + a33 * a1124_1421 - a34 * a1123_1321,
                   a31 * a1224_1422 - a32 * a1124_1421 + a34 * a1122_1221,
                   -a31 * a1223_1322 + a32 * a1123_1321 - a33 * a1122_1221]),
-    ])  # (4 columns, 4 components, n)
-    norms = (cols * cols).sum(axis=1)
-    best = np.argmax(np.nan_to_num(norms, nan=-1.0), axis=0)
-    q = np.take_along_axis(cols, best[None, None, :], axis=0)[0]
-    return q, np.take_along_axis(norms, best[None, :], axis=0)[0]
+    ])
