@@ -48,3 +48,10 @@ output: out/S01           # default output folder; `ankle-kin process --out DIR`
 #                             # trial, else the first trial; the probe's: its digitization trials)
 # warn_tip_spread_mm: 1.0     # warn when a digitized point wanders more than this (RMS) over its trial
 # warn_residual_mm: 1.0       # warn when a body fit's RMS residual exceeds this
+# marker_names: [...]          # names of the items of NDI binary (.n3d) trials, in order
+# zeros_are_missing: false     # true: exact (0, 0, 0) C3D samples are gaps
+# processing:                  # off by default
+#   gap_fill_max_frames: 10    # cubic-spline fill of marker gaps up to 10 frames
+#   lowpass_hz: 6              # zero-lag 4th-order Butterworth on the marker trajectories
+# Trial entries may also be {file: F, nominal_deg: N} (a static series) or
+# {file: x.n3d, marker_names: [...]}; a body may be {markers: [...], rig: body.rig}.
