@@ -154,3 +154,20 @@ def test_labels_longer_than_used_are_truncated():
 def test_non_marker_points_are_carried_but_unused():
     trial, _, _ = read("c3dorg/sample_00/Vicon Motion Systems/pyCGM2 lower limb CGM24 Walking01.c3d")
     assert trial.frames[0] == 63 and "LTIO" in trial.labels
+
+
+def test_more_than_65535_frames_and_labels2(tmp_path):
+    """An independent writer (tests/c3d_writer.py): 70,000 frames (TRIAL fields) and 300 points (LABELS2)."""
+    import c3d_writer
+
+    rng = np.random.default_rng(0)
+    xyz = rng.normal(0, 100, (70_000, 3, 3))
+    xyz[10:20, 1] = np.nan
+    c3d_writer.write(tmp_path / "long.c3d", ["A", "B", "C"], xyz, 200.0)
+    trial = read_trial(tmp_path / "long.c3d")
+    assert trial.xyz.shape == (70_000, 3, 3) and trial.frames[-1] == 70_000
+    np.testing.assert_allclose(trial.xyz, xyz.astype(np.float32), equal_nan=True)
+    labels = [f"P{i}" for i in range(300)]
+    c3d_writer.write(tmp_path / "wide.c3d", labels, rng.normal(0, 100, (5, 300, 3)), 100.0, units="m")
+    wide = read_trial(tmp_path / "wide.c3d")
+    assert wide.labels == labels and wide.units == "m"

@@ -1,0 +1,65 @@
+"""A minimal, independent C3D writer for tests (Intel, float storage): edge cases ezc3d cannot write,
+such as more than 65535 frames (TRIAL:ACTUAL_START_FIELD / ACTUAL_END_FIELD) or LABELS2."""
+
+from __future__ import annotations
+
+import struct
+
+import numpy as np
+
+
+def _param(group_id: int, name: str, ptype: int, dims: tuple, data: bytes) -> bytes:
+    body = struct.pack("<bB", ptype, len(dims)) + bytes(dims) + data + b"\x00"  # description length 0
+    nm = name.encode()
+    return struct.pack("<bb", len(nm), group_id) + nm + struct.pack("<h", len(body) + 2) + body
+
+
+def _group(group_id: int, name: str) -> bytes:
+    nm = name.encode()
+    return struct.pack("<bb", len(nm), -group_id) + nm + struct.pack("<h", 3) + b"\x00"
+
+
+def _chars(strings: list[str]) -> tuple[tuple, bytes]:
+    width = max([len(s) for s in strings] + [1])
+    return (width, len(strings)), b"".join(s.ljust(width).encode() for s in strings)
+
+
+def write(path, labels: list[str], xyz: np.ndarray, rate: float, units: str = "mm", first_frame: int = 1,
+          labels_per_param: int = 255) -> None:
+    xyz = np.asarray(xyz, dtype=np.float64)
+    F, M, _ = xyz.shape
+    params = [_group(1, "POINT"), _group(2, "TRIAL")]
+    params.append(_param(1, "USED", 2, (), struct.pack("<h", M)))
+    params.append(_param(1, "SCALE", 4, (), struct.pack("<f", -1.0)))
+    params.append(_param(1, "RATE", 4, (), struct.pack("<f", rate)))
+    params.append(_param(1, "FRAMES", 2, (), struct.pack("<H", min(F, 65535))))
+    for k in range(0, max(M, 1), labels_per_param):
+        dims, data = _chars(labels[k : k + labels_per_param])
+        params.append(_param(1, "LABELS" if k == 0 else f"LABELS{k // labels_per_param + 1}", -1, dims, data))
+    dims, data = _chars([units])
+    params.append(_param(1, "UNITS", -1, dims, data))
+    last = first_frame + F - 1
+    params.append(_param(2, "ACTUAL_START_FIELD", 2, (2,), struct.pack("<HH", first_frame & 0xFFFF, first_frame >> 16)))
+    params.append(_param(2, "ACTUAL_END_FIELD", 2, (2,), struct.pack("<HH", last & 0xFFFF, last >> 16)))
+    section = b"".join(params) + b"\x00\x00"
+    n_blocks = (4 + len(section) + 511) // 512
+    data_start = 2 + n_blocks + 1  # 1-based block number
+    params_dsb = _param(1, "DATA_START", 2, (), struct.pack("<h", data_start))
+    section = b"".join(params[:3]) + params_dsb + b"".join(params[3:]) + b"\x00\x00"
+    n_blocks = (4 + len(section) + 511) // 512
+    assert 2 + n_blocks <= data_start
+    header = bytearray(512)
+    header[0], header[1] = 2, 0x50
+    struct.pack_into("<HHHH", header, 2, M, 0, min(first_frame, 65535), min(last, 65535))
+    struct.pack_into("<f", header, 12, -1.0)
+    struct.pack_into("<H", header, 16, data_start)
+    struct.pack_into("<f", header, 20, rate)
+    psec = bytearray(n_blocks * 512)
+    psec[0:4] = bytes([1, 80, n_blocks, 84])
+    psec[4 : 4 + len(section)] = section
+    pad = bytes((data_start - 1) * 512 - 512 - len(psec))
+    frames = np.zeros((F, M, 4), dtype="<f4")
+    frames[..., :3] = np.nan_to_num(xyz, nan=0.0)
+    frames[..., 3] = np.where(np.isnan(xyz).any(-1), -1.0, 0.0)
+    with open(path, "wb") as fh:
+        fh.write(bytes(header) + bytes(psec) + pad + frames.tobytes())
