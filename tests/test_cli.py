@@ -189,3 +189,30 @@ def test_run_record_is_valid_json_with_nan_as_null(specimen, tmp_path):
     assert "NaN" not in text
     rec = json.loads(text)
     assert rec["settings"]["net_rotation"] == "relative" and rec["neutral"]["trial"] == "static.c3d"
+
+
+def test_neutral_first_without_any_valid_frame_gives_rows_not_a_crash(specimen):
+    trial = read_trial(specimen / "walk_01.c3d")
+    xyz = trial.xyz[:40].copy()
+    xyz[:, trial.labels.index("FT1")] = np.nan
+    write_c3d(specimen / "short.c3d", trial.labels, xyz, trial.rate_hz)
+    path = edit_session(specimen, trials=["short.c3d"], neutral="first", geometry_trial="static.c3d")
+    rc, _, err = cli("process", path, "--out", specimen / "o")
+    assert rc == 0, err
+    rows = (specimen / "o" / "short.csv").read_text().splitlines()
+    assert len(rows) == 41 and all(r.endswith("no neutral: no frame with both bodies visible") for r in rows[1:])
+
+
+def test_simulate_into_an_unwritable_place(tmp_path):
+    (tmp_path / "file").write_text("x")
+    rc, _, err = cli("simulate", "ankle", tmp_path / "file" / "sub")
+    assert rc == 1 and one_error(err).startswith(f"Error: {tmp_path / 'file'}")
+
+
+def test_compare_reports_an_unreadable_table(tmp_path):
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    (tmp_path / "a" / "t.csv").write_text("x,y\n1,2\n")
+    (tmp_path / "b" / "t.csv").write_bytes(b'"x,y\n1,2\n\xff\xfe')
+    rc, out, err = cli("compare", tmp_path / "a", tmp_path / "b")
+    assert rc == 1 and "cannot read a table" in out and "Traceback" not in err

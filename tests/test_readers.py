@@ -136,3 +136,24 @@ def test_real_c3d_sgi_mips_reads_like_the_intel_encoding():
 def test_real_c3d_with_a_broken_parameter_chain_is_refused_clearly():
     with pytest.raises(TrialReadError, match=r"corrupt C3D file \(the chain of parameter records is broken"):
         read_trial(shared("c3dorg/sample_02/sgi_real.c3d"))
+
+
+@pytest.mark.parametrize("text,expected", [
+    ("Frame,A x,A y,A z,\n\n1,1,2,3,\n2, MiSsInG ,null,NA,\n3,4,5,6,\n", [[1, 2, 3], [np.nan] * 3, [4, 5, 6]]),
+    ("Frame,A x,A y,A z\r1,1,2,3\r2,4,5,6\r", [[1, 2, 3], [4, 5, 6]]),  # old-Mac line ends
+])
+def test_text_unusual_missing_words_blank_lines_and_cr(tmp_path, text, expected):
+    header = HEADER.replace("\n", "\r") if "\r" in text else HEADER
+    trial = read_trial(write(tmp_path, "odd.csv", header + text))
+    np.testing.assert_array_equal(trial.xyz[:, 0], np.array(expected, dtype=float))
+
+
+def test_text_header_oddities(tmp_path):
+    huge = read_trial(write(tmp_path, "h.csv", "Number of frames: 99999999999999\nFrequency: 10\nUnits: mm\n\n"
+                            "Frame,A x,A y,A z\n1,1,2,3\n"))
+    assert huge.xyz.shape == (1, 1, 3)  # the header's frame count is a hint, never an allocation
+    lead = read_trial(write(tmp_path, "l.csv", "  Frequency: 10\nUnits: mm\n\nFrame,A x,A y,A z\n1,1,2,3\n"))
+    assert lead.labels == ["A"]  # a leading space is not an NDI binary header
+    dup = read_trial(write(tmp_path, "d.csv", HEADER + "Frame,A x,A y,A z,A x,A y,A z\n1,1,2,3,4,5,6\n"))
+    with pytest.raises(MarkerNotFoundError, match="ambiguous: 2 points"):
+        dup.marker_index("A")

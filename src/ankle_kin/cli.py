@@ -185,7 +185,10 @@ def simulate(
         kw["fmt"] = fmt.value
     if frames is not None:
         kw["frames"] = frames
-    info = (write_goniometer if kind == Specimen.goniometer else write_ankle_specimen)(out_dir, **kw)
+    try:
+        info = (write_goniometer if kind == Specimen.goniometer else write_ankle_specimen)(out_dir, **kw)
+    except OSError as err:
+        _fail(f"{out_dir}: cannot write the specimen ({err.strerror or err}); choose a writable OUT_DIR")
     typer.echo(f"wrote {kind.value} specimen ({len(info['trials'])} trials) to {out_dir}; "
                f"run: ankle-kin process {info['session']}")
 

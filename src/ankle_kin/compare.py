@@ -68,7 +68,13 @@ def compare_dirs(expected_dir: str | Path, actual_dir: str | Path, atol_deg: flo
         if not other.is_file():
             diffs.append(TableDiff(path.stem, [f"missing table {other}"]))
             continue
-        diffs.append(compare_tables(_read(path), _read(other), path.stem, atol_deg))
+        try:
+            tables = _read(path), _read(other)
+        except Exception as err:  # unreadable: report it as this table's problem (pandas raises many kinds)
+            detail = " ".join(str(err).split())[:120] or type(err).__name__
+            diffs.append(TableDiff(path.stem, [f"cannot read a table ({type(err).__name__}: {detail})"]))
+            continue
+        diffs.append(compare_tables(*tables, path.stem, atol_deg))
     for other in sorted(p for p in actual_dir.iterdir() if p.suffix in (".csv", ".parquet")):
         if not (expected_dir / other.name).is_file():
             diffs.append(TableDiff(other.stem, [f"extra table {other.name}"]))

@@ -268,7 +268,7 @@ def _neutral_in_trial(s: Session, model: "_Model", trial: Trial, cols_A, cols_B,
         starts = [0, 64] + list(range(4096, max(trial.n_frames, 4096), TRIAL_CHUNK))
         for start, stop in zip(starts, starts[1:] + [trial.n_frames]):
             if start >= trial.n_frames:
-                break
+                return None
             sl = slice(start, stop)
             A, B = model.fit(trial.xyz[sl][:, cols_A], s.reference), model.fit(trial.xyz[sl][:, cols_B], s.moving)
             ok = np.flatnonzero(A.ok & B.ok)
@@ -280,9 +280,10 @@ def _neutral_in_trial(s: Session, model: "_Model", trial: Trial, cols_A, cols_B,
     else:
         hits = np.flatnonzero(trial.frames == spec.frame)
         if not len(hits):
+            held = f"frames {trial.frames[0]} to {trial.frames[-1]}" if trial.n_frames else "no frames"
             raise AnkleKinError(
-                f"{trial.source}: neutral frame {spec.frame} is not in the trial (frames {trial.frames[0]} to "
-                f"{trial.frames[-1]}); choose a frame number from the output's frame column"
+                f"{trial.source}: neutral frame {spec.frame} is not in the trial ({held}); "
+                "choose a frame number from the output's frame column"
             )
         sl = slice(int(hits[0]), int(hits[0]) + 1)
         A, B = model.fit(trial.xyz[sl][:, cols_A], s.reference), model.fit(trial.xyz[sl][:, cols_B], s.moving)

@@ -143,11 +143,11 @@ def angles_T(R):
     theta = np.arctan2(sin2, cos2)
     with np.errstate(invalid="ignore", divide="ignore"):
         axis = w / sin2
+    axis[:, sin2 == 0] = np.nan  # theta = 0: no axis (theta = 180 deg is handled below)
     near_pi = ~(cos2 > -1.0)  # theta above 120 deg (or NaN): the symmetric-part method is more accurate
     near_pi &= np.isfinite(cos2)
     if near_pi.any():
         ax, th = mat2axangle(np.array([[R[i][j][near_pi] for j in range(3)] for i in range(3)]).transpose(2, 0, 1))
         axis[:, near_pi] = ax.T
         theta[near_pi] = th
-    axis[:, sin2 == 0] = np.nan
     return alpha, beta, gamma, theta, axis

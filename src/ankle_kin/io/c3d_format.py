@@ -4,7 +4,8 @@ ezc3d is slow to hand over large trials (about 0.4 s for 60,000 frames) and can 
 seconds or crash on malformed files, so the tool reads C3D itself: every size and count is checked
 before anything is read, and the data are mapped straight into numpy. Intel (84), DEC (85) and
 SGI/MIPS (86, big-endian) files; integer and floating-point storage. ``tests/test_c3d_format.py`` checks
-it against ezc3d on every real file ezc3d can open.
+it against ezc3d on every real file ezc3d can open (``tests/test_shared_files.py``) and fuzzes it
+(``tests/test_fuzz_and_formats.py``).
 
 C3D layout: 512-byte blocks. Block 1 is the header (16-bit words); the parameter section starts at the
 block named in byte 0; the data at POINT:DATA_START. Each frame holds, per point, x y z and a residual
@@ -54,6 +55,9 @@ class Parameter:
             return [text.replace("\x00", " ").strip()]
         width = self.dims[0]
         count = int(np.prod(self.dims[1:]))
+        if width == 0:
+            return []
+        count = min(count, len(text) // width)  # never more strings than the bytes hold
         return [text[i * width : (i + 1) * width].replace("\x00", " ").strip() for i in range(count)]
 
 
@@ -211,18 +215,19 @@ def read_points(path: Path, info: C3DFile):
     first = info.header_first
     header_frames = info.header_last - info.header_first + 1 if info.header_last >= info.header_first else 0
     data_bytes = size - (data_start - 1) * BLOCK
-    analog = candidates[0]
-    for a in candidates:
+    analog, best_slack = candidates[0], None
+    for a in candidates:  # the layout whose frames fill the data section up to its last block's padding
         fb = (4 * used + a) * word
-        if fb and header_frames and 0 <= data_bytes - header_frames * fb < BLOCK:
-            analog = a
-            break
+        slack = data_bytes - header_frames * fb if fb and header_frames else -1
+        if 0 <= slack < BLOCK and (best_slack is None or slack < best_slack):
+            analog, best_slack = a, slack
     per_frame = 4 * used + analog
     frame_bytes = per_frame * word
     promised = info.header_last - info.header_first + 1 if info.header_last >= info.header_first else 0
     frames_param = info.number("POINT", "FRAMES")
-    if frames_param is not None:
-        frames_param = int(frames_param) & 0xFFFF
+    frames_p = info.get("POINT", "FRAMES")
+    if frames_param is not None:  # an int16 word is unsigned here; a float (long trials) is taken as it is
+        frames_param = int(frames_param) & 0xFFFF if frames_p.type == 2 else int(float(frames_param))
     long_frames = info.number("POINT", "LONG_FRAMES")
     end_field = info.get("TRIAL", "ACTUAL_END_FIELD")
     start_field = info.get("TRIAL", "ACTUAL_START_FIELD")
@@ -232,9 +237,9 @@ def read_points(path: Path, info: C3DFile):
         last32, first32 = int(e[0] + (e[1] << 16)), int(s0[0] + (s0[1] << 16))
         if last32 >= first32 > 0 and last32 - first32 + 1 > promised:
             promised, first = last32 - first32 + 1, first32
-    elif long_frames is not None and float(long_frames) > promised:
+    if long_frames is not None and float(long_frames) > promised:  # the largest count any field gives
         promised = int(float(long_frames))
-    elif frames_param is not None and frames_param > promised:
+    if frames_param is not None and frames_param > promised:
         promised = frames_param
     available = data_bytes // frame_bytes if frame_bytes else 0
     frames = promised
@@ -242,8 +247,8 @@ def read_points(path: Path, info: C3DFile):
         source = "the header says" if promised == header_frames else "the parameters (POINT:FRAMES or TRIAL) say"
         notes.append(f"truncated: {source} {promised} frames but the file holds {available}; reading those")
         frames = available
-    if used == 0:
-        return np.zeros((frames, 0, 3)), first, notes
+    if used == 0:  # nothing to read: no frame count from the parameters is trusted
+        return np.zeros((header_frames, 0, 3)), first, notes
     count = frames * per_frame
     offset = (data_start - 1) * BLOCK
     with open(path, "rb") as fh:

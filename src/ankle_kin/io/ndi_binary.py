@@ -28,8 +28,8 @@ def looks_like_ndi_binary(path: Path, head: bytes) -> bool:
         return True
     if _CNUMBER.match(path.name) and head[:1] == b"\x20" and b"::START" not in head:
         return True
-    if len(head) >= 13 and head[0] == 32:
-        items, subitems = np.frombuffer(head, "<i2", 2, 1)
+    if len(head) >= 13 and head[0] == 32 and b"\x00" in head[:256]:  # real binary headers hold NUL bytes
+        items, subitems = (int(v) for v in np.frombuffer(head, "<i2", 2, 1))
         frames = int(np.frombuffer(head, "<i4", 1, 5)[0])
         return items > 0 and subitems > 0 and frames >= 0 and path.stat().st_size == HEADER + 4 * frames * items * subitems
     return False

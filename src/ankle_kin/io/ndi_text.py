@@ -119,11 +119,17 @@ def read_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float 
             raise TrialReadError(f"{path}: column {name!r} is not '<marker> x|y|z'; check the export settings")
         marker, axis = m.group("name").strip(), m.group("axis").lower()
         slot = pending.setdefault(marker, {})
+        if axis in slot:  # a repeated marker name: a second point of that name
+            if len(slot) == 3:
+                del pending[marker]
+                slot = pending.setdefault(marker, {})
+            else:
+                raise TrialReadError(f"{path}: column {name!r} appears twice; check the export")
         slot[axis] = col
         if len(slot) == 3:
             labels.append(marker)
             columns.append((slot["x"], slot["y"], slot["z"]))
-    incomplete = [k for k, v in pending.items() if len(v) != 3]
+    incomplete = [k for k, v in pending.items() if 0 < len(v) < 3]
     if incomplete:
         raise TrialReadError(f"{path}: marker {incomplete[0]!r} lacks an x, y or z column; check the export")
 
@@ -134,7 +140,8 @@ def read_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float 
     wanted = [col_names[0]] + [col_names[c] for triple in columns for c in triple]
     with open(path, "rb") as fh:  # rows may end with the delimiter (an empty extra field) or not
         fh.seek(offset)
-        first_row = fh.readline().decode("latin-1").rstrip("\r\n")
+        sample = fh.read(1 << 16).decode("latin-1")
+    first_row = next((line for line in sample.splitlines() if line.strip()), "")
     extra = first_row.count(delim) - (len(names) - 1)
     read_names = col_names + [f"extra{i}" for i in range(max(extra, 0))]
     try:
@@ -142,7 +149,8 @@ def read_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float 
     except ValueError:
         n_hint = 0
     frames_parts: list[np.ndarray] = []
-    xyz = np.empty((max(n_hint, 0), len(columns), 3))
+    n_hint = min(max(n_hint, 0), path.stat().st_size // (2 * len(wanted)) + 1)  # never more rows than bytes allow
+    xyz = np.empty((n_hint, len(columns), 3))
     filled = 0
     try:
         with open(path, "rb") as fh:
@@ -167,8 +175,8 @@ def read_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float 
                         xyz[filled : filled + n, m, k] = to_float64(batch.column(1 + 3 * m + k))
                 filled += n
     except (pa.ArrowInvalid, pa.ArrowTypeError, ValueError) as err:
-        detail = " ".join(str(err).split())[:160]
-        raise TrialReadError(f"{path}: malformed data rows ({detail}); numbers, blanks or MISSING expected") from err
+        frames_parts, xyz = _read_as_text(path, offset, read_names, wanted, columns, delim, encoding, err)
+        filled = len(xyz)
     xyz = xyz[:filled]
     frame_col = np.concatenate(frames_parts) if frames_parts else np.zeros(0)
     if np.isnan(frame_col).any():
@@ -231,3 +239,44 @@ def format_ndi_text(labels: list[str], xyz_mm: np.ndarray, rate_hz: float, *, de
     return out.getvalue()
 
 
+
+
+_MISSING_WORDS = {"", "nan", "-nan", "missing", "n/a", "na", "null", "none"}
+
+
+def _read_as_text(path, offset, read_names, wanted, columns, delim, encoding, first_error):
+    """The slow path for unusual missing-value spellings (any case, surrounding spaces): every wanted column
+    as strings, the missing words mapped to NaN, the rest converted; anything else is a malformed row."""
+    import pyarrow as pa
+    import pyarrow.csv as pv
+
+    try:
+        with open(path, "rb") as fh:
+            fh.seek(offset)
+            table = pv.read_csv(
+                fh,
+                read_options=pv.ReadOptions(column_names=read_names, use_threads=False,
+                                            encoding="utf8" if encoding != "latin-1" else "latin1"),
+                parse_options=pv.ParseOptions(delimiter=delim, ignore_empty_lines=True),
+                convert_options=pv.ConvertOptions(column_types={c: pa.string() for c in wanted},
+                                                  include_columns=wanted, strings_can_be_null=False),
+            )
+    except (pa.ArrowInvalid, pa.ArrowTypeError, ValueError) as err:
+        detail = " ".join(str(err).split())[:160]
+        raise TrialReadError(f"{path}: malformed data rows ({detail}); numbers, blanks or MISSING expected") from err
+
+    def floats(col):
+        values = np.char.lower(np.char.strip(np.asarray(table.column(col).to_pylist(), dtype=str)))
+        missing = np.isin(values, list(_MISSING_WORDS))
+        try:
+            out = np.where(missing, "nan", values).astype(float)
+        except ValueError as err:
+            detail = " ".join(str(first_error).split())[:160]
+            raise TrialReadError(f"{path}: malformed data rows ({detail}); numbers, blanks or MISSING expected") from err
+        return out
+
+    xyz = np.empty((table.num_rows, len(columns), 3))
+    for m in range(len(columns)):
+        for k in range(3):
+            xyz[:, m, k] = floats(1 + 3 * m + k)
+    return [floats(0)], xyz
