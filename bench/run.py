@@ -115,7 +115,7 @@ def main() -> None:
     batch = BENCH / "batch"
     sessions = sorted(batch.glob("S*/session.yaml"))
     t1 = t2 = np.inf
-    for _ in range(3):  # interleaved, best of 3: this machine's speed drifts by tens of percent
+    for _ in range(5):  # interleaved, best of 5: this machine's speed (and its second core) drifts by tens of percent
         for jobs in (1, 2):
             shutil.rmtree(BENCH / f"batch_out{jobs}", ignore_errors=True)
             w, _ = run([ak, "batch", str(batch), "--jobs", str(jobs), "--out-root", f"batch_out{jobs}"])
