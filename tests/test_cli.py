@@ -216,3 +216,11 @@ def test_compare_reports_an_unreadable_table(tmp_path):
     (tmp_path / "b" / "t.csv").write_bytes(b'"x,y\n1,2\n\xff\xfe')
     rc, out, err = cli("compare", tmp_path / "a", tmp_path / "b")
     assert rc == 1 and "cannot read a table" in out and "Traceback" not in err
+
+
+@pytest.mark.parametrize("command", ["process", "batch", "simulate", "report", "uncertainty", "compare"])
+def test_every_command_is_documented(command):
+    rc, out, _ = cli("--help")
+    assert rc == 0 and command in out
+    rc, out, _ = cli(command, "--help")
+    assert rc == 0 and "Usage:" in out and len(out.split()) > 25
