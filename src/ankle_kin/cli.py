@@ -266,7 +266,7 @@ def batch(
         try:
             jobs_list = [(str(s), None if out_root is None else str(output_folder(s, sessions, out_root)), fmt.value,
                           skip_existing) for s in sessions]
-            per_task = 1 if fail_fast else max(1, min(8, len(jobs_list) // (8 * workers)))
+            per_task = 1 if fail_fast else max(1, min(2, len(jobs_list) // (8 * workers)))  # small: even ends
             futures = [pool.submit(run_many, jobs_list[i : i + per_task]) for i in range(0, len(jobs_list), per_task)]
             stop = False
             for fut in cf.as_completed(futures):
