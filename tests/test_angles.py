@@ -56,7 +56,8 @@ def test_known_flexion_about_V_x():
     R_A_B0 = Rotation.from_euler("xyz", [0.3, 0.1, -0.4]).as_matrix()
     R_G_B0 = R_G_A @ R_A_B0
     R_G_B = R_G_A @ R_A_V @ flex @ R_A_V.T @ R_A_B0
-    R_V_B0 = R_A_V.T @ R_A_B0
+    R_V_B0 = R_V_B_from_poses(R_A_V, R_G_A[None], R_G_B0[None])[0]  # the neutral, as the pipeline forms it
+    np.testing.assert_allclose(R_V_B0, R_A_V.T @ R_A_B0, atol=1e-15)
     out = decompose(net_rotation_relative(R_V_B_from_poses(R_A_V, R_G_A[None], R_G_B[None]), R_V_B0))
     np.testing.assert_allclose(np.degrees([out["alpha"][0], out["beta"][0], out["gamma"][0], out["theta"][0]]),
                                [20, 0, 0, 20], atol=1e-12)

@@ -1,7 +1,6 @@
 """Malformed input never escapes as anything but the tool's own errors; the same trial in every format
 reads the same; a run killed mid-write leaves no partial table."""
 
-import os
 import re
 import signal
 import subprocess

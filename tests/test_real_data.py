@@ -1,6 +1,5 @@
 """The real recordings in ../shared/data (skipped when absent): the whole method on a real shank and foot."""
 
-import shutil
 
 import numpy as np
 import pytest

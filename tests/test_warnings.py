@@ -5,7 +5,6 @@ import subprocess
 import sys
 
 import numpy as np
-import pytest
 
 from ankle_kin.io import read_trial
 from ankle_kin.io.c3d import write_c3d

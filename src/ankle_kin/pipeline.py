@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from . import __version__
-from .config import NeutralSpec, PointSpec, Session
+from .config import PointSpec, Session
 from .errors import AnkleKinError, AnkleKinWarning, ConfigError, DegenerateGeometryError, TrialReadError
 from .geometry.frames import GEOMETRY_MAX_FRAMES, fit_eq1, fit_rigid, geometric_median, reference_geometry
 from .geometry.rotations import mean_rotation
