@@ -15,7 +15,7 @@ import numpy as np
 from ..errors import AnkleKinWarning, TrialReadError
 from ..trial import Trial
 from .c3d_format import C3DFormatError, parse, read_points
-from .units import mm_per_unit
+from .units import mm_per_unit, resolve_rate, resolve_units
 
 
 def read_c3d(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
@@ -61,17 +61,8 @@ def read_c3d(path: str | Path, *, units: str | None = None, rate_hz: float | Non
     unit_param = info.get("POINT", "UNITS")
     unit_values = unit_param.strings() if unit_param is not None else []
     unit = unit_values[0] if unit_values else ""
-    scale = mm_per_unit(unit) if unit else None
-    if scale is None:
-        if unit:
-            raise TrialReadError(f"{path}: unknown POINT:UNITS {unit!r}; expected mm, cm or m")
-        if n_markers and units is None:
-            raise TrialReadError(
-                f"{path}: POINT:UNITS is empty, so the marker units cannot be known; "
-                "set `units: mm` (or cm, m) in the session file"
-            )
-        scale = mm_per_unit(units) or 1.0
-        unit = str(units)
+    scale, unit = resolve_units(path, unit, units, unknown=f"unknown POINT:UNITS {unit!r}",
+                                missing="POINT:UNITS is empty", required=bool(n_markers))
     if scale != 1.0:
         xyz *= scale
     if zeros_are_missing:
@@ -79,10 +70,7 @@ def read_c3d(path: str | Path, *, units: str | None = None, rate_hz: float | Non
 
     rate = info.number("POINT", "RATE", None)
     rate = float(rate) if rate is not None else info.header_rate
-    if not rate > 0:
-        if rate_hz is None:
-            raise TrialReadError(f"{path}: the file gives no point rate; set `rate_hz` in the session file")
-        rate = float(rate_hz)
+    rate = resolve_rate(path, rate, rate_hz, missing="the file gives no point rate")
     for note in notes + info.notes:
         warnings.warn(AnkleKinWarning(f"{path}: {note}"), stacklevel=2)
     frames = first + np.arange(xyz.shape[0])

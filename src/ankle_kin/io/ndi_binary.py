@@ -15,9 +15,10 @@ import numpy as np
 
 from ..errors import TrialReadError
 from ..trial import Trial
+from .ndi_text import mask_missing
+from .units import resolve_rate
 
 HEADER = 256
-BAD_FLOAT_LIMIT = -3.0e28
 NDI_BINARY_SUFFIXES = {".n3d", ".dat"}
 _CNUMBER = re.compile(r"^C#\d+\.", re.IGNORECASE)
 
@@ -83,12 +84,8 @@ def read_ndi_binary(path: str | Path, *, marker_names: list[str] | None = None, 
             notes.append(f"{size - expected} bytes after the last frame ignored")
     data = np.fromfile(path, dtype="<f4", count=frames * items * 3, offset=HEADER).astype(np.float64)
     xyz = data.reshape(frames, items, 3)
-    with np.errstate(invalid="ignore"):
-        xyz[(xyz < BAD_FLOAT_LIMIT).any(axis=-1) | ~np.isfinite(xyz).all(axis=-1)] = np.nan
-    if not rate > 0:
-        if rate_hz is None:
-            raise TrialReadError(f"{path}: the header gives no frequency; set `rate_hz` in the session file")
-        rate = float(rate_hz)
+    mask_missing(xyz)
+    rate = resolve_rate(path, rate, rate_hz, missing="the header gives no frequency")
     if notes:
         import warnings
 
@@ -145,8 +142,7 @@ def read_old_ndi_ascii(path: str | Path, *, marker_names: list[str] | None = Non
             raise TrialReadError(f"{path}: line {k} is not numbers ({err}); check the export") from err
     data = np.array(rows, dtype=float).reshape(len(rows), len(header))
     xyz = np.stack([data[:, [cols[i][1], cols[i][2], cols[i][3]]] for i in items], axis=1)
-    with np.errstate(invalid="ignore"):
-        xyz[(xyz < BAD_FLOAT_LIMIT).any(axis=-1) | ~np.isfinite(xyz).all(axis=-1)] = np.nan
+    mask_missing(xyz)
     names = _names(path, marker_names, len(items)) if marker_names is not None else [str(i) for i in items]
     scale = mm_per_unit(units) if units else 1.0
     xyz *= scale or 1.0
@@ -154,10 +150,7 @@ def read_old_ndi_ascii(path: str | Path, *, marker_names: list[str] | None = Non
         rate = float(meta.get("frequency", "nan").split()[0])
     except (ValueError, IndexError):
         rate = float("nan")
-    if not rate > 0:
-        if rate_hz is None:
-            raise TrialReadError(f"{path}: no 'Frequency:' line; set `rate_hz` in the session file")
-        rate = float(rate_hz)
+    rate = resolve_rate(path, rate, rate_hz, missing="no 'Frequency:' line")
     return Trial(labels=names, xyz=xyz, frames=data[:, 0].astype(np.int64), rate_hz=rate, source=path,
                  units=units or "mm")
 

@@ -23,9 +23,15 @@ import numpy as np
 from ..errors import TrialReadError
 from ..trial import Trial
 from .arrow import to_float64
-from .units import mm_per_unit
+from .units import mm_per_unit, resolve_rate, resolve_units
 
 BAD_FLOAT_LIMIT = -3.0e28
+
+
+def mask_missing(xyz: np.ndarray) -> None:
+    """In place: a sample with any coordinate below the BAD_FLOAT limit, or not finite, becomes all NaN."""
+    with np.errstate(invalid="ignore"):
+        xyz[(xyz < BAD_FLOAT_LIMIT).any(axis=-1) | ~np.isfinite(xyz).all(axis=-1)] = np.nan
 _NA = ["", "NaN", "nan", "NAN", "MISSING", "Missing", "missing", "-nan", "N/A", "n/a"]
 _AXIS = re.compile(r"^(?P<name>.*?)[\s_.]*(?P<axis>[xyzXYZ])$")
 _DELIMS = ("\t", ",", ";", "|")
@@ -182,22 +188,10 @@ def read_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float 
     if np.isnan(frame_col).any():
         row = int(np.flatnonzero(np.isnan(frame_col))[0]) + first_data + 1
         raise TrialReadError(f"{path}: line {row} has no frame number; every data row needs one")
-    with np.errstate(invalid="ignore"):
-        xyz[xyz < BAD_FLOAT_LIMIT] = np.nan
-    xyz[~np.isfinite(xyz).all(axis=-1)] = np.nan
-
+    mask_missing(xyz)
     unit = meta.get("units")
-    scale = mm_per_unit(unit) if unit else None
-    if scale is None:
-        if unit:
-            raise TrialReadError(f"{path}: unknown 'Units: {unit}' header; expected mm, cm or m")
-        scale = mm_per_unit(units)
-        if scale is None:
-            raise TrialReadError(
-                f"{path}: the file has no 'Units:' line, so the marker units cannot be known; "
-                "set `units: mm` (or cm, m) in the session file"
-            )
-        unit = str(units)
+    scale, unit = resolve_units(path, unit, units, unknown=f"unknown 'Units: {unit}' header",
+                                missing="the file has no 'Units:' line")
     if scale != 1.0:
         xyz *= scale
     rate = None
@@ -206,10 +200,7 @@ def read_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float 
             rate = float(meta["frequency"].split()[0])
         except (ValueError, IndexError):
             rate = None
-    if rate is None or not rate > 0:
-        if rate_hz is None:
-            raise TrialReadError(f"{path}: the file gives no 'Frequency:' line; set `rate_hz` in the session file")
-        rate = float(rate_hz)
+    rate = resolve_rate(path, rate, rate_hz, missing="the file gives no 'Frequency:' line")
     return Trial(labels=labels, xyz=xyz, frames=frame_col.astype(np.int64), rate_hz=rate, source=path, units=unit)
 
 

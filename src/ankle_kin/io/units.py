@@ -17,3 +17,35 @@ def mm_per_unit(unit: str | None) -> float | None:
     if unit is None:
         return None
     return _TO_MM.get(str(unit).strip().lower())
+
+
+def resolve_units(path, file_unit: str | None, session_unit: str | None, *, unknown: str, missing: str,
+                  required: bool = True) -> tuple[float, str]:
+    """Millimetres per unit, and the unit's name, from a file's own unit or else the session's ``units``.
+
+    ``unknown`` and ``missing`` phrase the two failures for this format (e.g. "POINT:UNITS is empty").
+    Raises TrialReadError naming ``path``.
+    """
+    from ..errors import TrialReadError
+
+    scale = mm_per_unit(file_unit) if file_unit else None
+    if scale is not None:
+        return scale, str(file_unit)
+    if file_unit:
+        raise TrialReadError(f"{path}: {unknown}; expected mm, cm or m")
+    scale = mm_per_unit(session_unit)
+    if scale is None and required:
+        raise TrialReadError(f"{path}: {missing}, so the marker units cannot be known; "
+                             "set `units: mm` (or cm, m) in the session file")
+    return scale or 1.0, str(session_unit)
+
+
+def resolve_rate(path, rate: float | None, session_rate: float | None, *, missing: str) -> float:
+    """The file's rate if positive, else the session's ``rate_hz``; ``missing`` phrases the failure."""
+    from ..errors import TrialReadError
+
+    if rate is not None and rate > 0:
+        return float(rate)
+    if session_rate is None:
+        raise TrialReadError(f"{path}: {missing}; set `rate_hz` in the session file")
+    return float(session_rate)
