@@ -20,7 +20,7 @@ import numpy as np
 from . import __version__
 from .config import PointSpec, Session
 from .errors import AnkleKinError, AnkleKinWarning, ConfigError, DegenerateGeometryError, TrialReadError
-from .geometry.frames import GEOMETRY_MAX_FRAMES, fit_eq1, fit_rigid, geometric_median, reference_geometry
+from .geometry.frames import GEOMETRY_MAX_FRAMES, evenly_spaced, fit_eq1, fit_rigid, geometric_median, reference_geometry
 from .geometry.rotations import mean_rotation
 from .model.angles import decompose
 from .model.virtual import origin_fraction, virtual_frame
@@ -174,10 +174,7 @@ class _Model:
                 full = np.ones(trial.n_frames, dtype=bool)
                 for c in cols:
                     full &= np.isfinite(trial.xyz[:, c, 0]) & np.isfinite(trial.xyz[:, c, 1]) & np.isfinite(trial.xyz[:, c, 2])
-                rows = np.flatnonzero(full)
-                if len(rows) > GEOMETRY_MAX_FRAMES:
-                    rows = rows[np.linspace(0, len(rows) - 1, GEOMETRY_MAX_FRAMES).round().astype(int)]
-                parts.append(trial.xyz[rows][:, cols])
+                parts.append(trial.xyz[evenly_spaced(full, GEOMETRY_MAX_FRAMES)][:, cols])
             xyz = np.concatenate(parts, axis=0) if parts else np.zeros((0, len(labels), 3))
             self.geometry[body] = reference_geometry(xyz, body, ", ".join(str(p) for p in paths))
             self.geometry_source[body] = [str(p) for p in paths]

@@ -16,28 +16,13 @@ from __future__ import annotations
 import numpy as np
 
 from .config import Session
-from .geometry.frames import fit_rigid
-from .model.angles import decompose
+from .geometry.frames import evenly_spaced, fit_rigid
+from .geometry.rotations import polar_rotation
+from .model.angles import decompose, net_rotation_relative
 from .model.virtual import virtual_axes
 from .pipeline import Prepared, prepare
 
 ANGLE_NAMES = ("alpha", "beta", "gamma", "theta")
-
-
-def _polar(M: np.ndarray) -> np.ndarray:
-    """Nearest rotation to each (..., 3, 3) matrix: the chordal L2 mean when M is a mean of rotations."""
-    U, _, Vt = np.linalg.svd(M)
-    d = np.sign(np.linalg.det(U @ Vt))
-    U = U.copy()
-    U[..., :, 2] *= d[..., None]
-    return U @ Vt
-
-
-def _sample(ok: np.ndarray, max_frames: int) -> np.ndarray:
-    idx = np.flatnonzero(ok)
-    if len(idx) > max_frames:
-        idx = idx[np.linspace(0, len(idx) - 1, max_frames).round().astype(int)]
-    return idx
 
 
 def _noisy_poses(p_body, R, t, noise_mm, draws, rng):
@@ -52,7 +37,7 @@ def _noisy_poses(p_body, R, t, noise_mm, draws, rng):
 def _angles(R_A_V, R_A_B, R_A_B0):
     """Degrees (..., 4) of the net rotation in V: (R_A_V^T R_A_B)(R_A_V^T R_A_B0)^T."""
     R_V_A = np.swapaxes(R_A_V, -1, -2)
-    R_net = R_V_A @ R_A_B @ np.swapaxes(R_V_A @ R_A_B0, -1, -2)
+    R_net = net_rotation_relative(R_V_A @ R_A_B, R_V_A @ R_A_B0)
     d = decompose(R_net)
     return np.degrees(np.stack([d[k] for k in ANGLE_NAMES], -1)), R_net
 
@@ -82,11 +67,11 @@ def monte_carlo(s: Session, noise_mm: float = 0.1, tip_error_mm: float = 1.0, dr
     neutral_d = None
     if prep.neutral is not None:  # a static trial: its (sampled) frames, with noise, averaged per draw
         A, B, ok = relative(trials.get(s.neutral.trial))
-        idx = _sample(ok, max_frames)
+        idx = evenly_spaced(ok, max_frames)
         RA = _noisy_poses(p_A, A.R[idx], A.t[idx], noise_mm, draws, rng)
         RB = _noisy_poses(p_B, B.R[idx], B.t[idx], noise_mm, draws, rng)
-        neutral_d = _polar((np.swapaxes(RA, -1, -2) @ RB).mean(axis=1))  # (D, 3, 3)
-        neutral_ideal = _polar((np.swapaxes(A.R[idx], -1, -2) @ B.R[idx]).mean(axis=0))
+        neutral_d = polar_rotation((np.swapaxes(RA, -1, -2) @ RB).mean(axis=1))  # (D, 3, 3)
+        neutral_ideal = polar_rotation((np.swapaxes(A.R[idx], -1, -2) @ B.R[idx]).mean(axis=0))
 
     rows = []
     for path in s.trials:
@@ -105,7 +90,7 @@ def monte_carlo(s: Session, noise_mm: float = 0.1, tip_error_mm: float = 1.0, dr
             N_d, N_ideal = np.swapaxes(RA0, -1, -2) @ RB0, A.R[i0].T @ B.R[i0]
         else:
             N_d, N_ideal = neutral_d, neutral_ideal
-        idx = _sample(ok, max_frames)
+        idx = evenly_spaced(ok, max_frames)
         if not len(idx):
             continue
         R_A_B_ideal = np.swapaxes(A.R[idx], -1, -2) @ B.R[idx]
@@ -114,8 +99,8 @@ def monte_carlo(s: Session, noise_mm: float = 0.1, tip_error_mm: float = 1.0, dr
         RB = _noisy_poses(p_B, B.R[idx], B.t[idx], noise_mm, draws, rng)
         got, R_net = _angles(R_A_V_d[:, None], np.swapaxes(RA, -1, -2) @ RB, N_d[:, None])  # (D, F, 4)
         err = _wrap(got - ideal[None])
-        mean_ideal = decompose(_polar(R_net_ideal.mean(axis=0))[None])
-        mean_got = decompose(_polar(R_net.mean(axis=1)))
+        mean_ideal = decompose(polar_rotation(R_net_ideal.mean(axis=0))[None])
+        mean_got = decompose(polar_rotation(R_net.mean(axis=1)))
         sens = {}
         for k, name in enumerate("PQR"):
             worst = np.zeros(4)

@@ -46,6 +46,22 @@ def frame_from_three_points(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> tupl
     return R, p
 
 
+def evenly_spaced(mask: np.ndarray, at_most: int) -> np.ndarray:
+    """Indices of the True frames of ``mask`` (F,), thinned to ``at_most`` evenly spaced ones."""
+    rows = np.flatnonzero(mask)
+    if len(rows) > at_most:
+        rows = rows[np.linspace(0, len(rows) - 1, at_most).round().astype(int)]
+    return rows
+
+
+def _rms_residual(R, t, p_body, xyz_G, seen, n_visible) -> np.ndarray:
+    """RMS distance (F,) between the body's markers placed by (R, t) and the visible observed ones."""
+    resid = np.einsum("fij,mj->fmi", R, p_body) + t[:, None, :] - xyz_G
+    sq = np.where(seen, (resid**2).sum(axis=-1), 0.0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.sqrt(sq.sum(axis=1) / n_visible)
+
+
 def fit_rigid_svd(p_body: np.ndarray, xyz_G: np.ndarray, min_markers: int = 3):
     """Least-squares rigid transform of a body's reference geometry onto each frame (Kabsch, SVD).
 
@@ -95,10 +111,7 @@ def fit_rigid_svd(p_body: np.ndarray, xyz_G: np.ndarray, min_markers: int = 3):
     bad = (n_visible < min_markers) | degenerate
     R[bad] = np.nan
     t[bad] = np.nan
-    resid = np.einsum("fij,mj->fmi", R, p_body) + t[:, None, :] - xyz_G
-    sq = np.where(seen, (resid**2).sum(axis=-1), 0.0)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        rms = np.sqrt(sq.sum(axis=1) / n_visible)
+    rms = _rms_residual(R, t, p_body, xyz_G, seen, n_visible)
     rms[bad] = np.nan
     return R, t, rms, n_visible, degenerate
 
@@ -189,10 +202,7 @@ def fit_eq1(p_body: np.ndarray, xyz_G: np.ndarray):
     n_visible = seen.sum(axis=1)
     first3 = seen[:, :3].all(axis=1)
     degenerate = first3 & ~np.isfinite(R).all(axis=(1, 2))
-    resid = np.einsum("fij,mj->fmi", R, np.asarray(p_body, float)) + t[:, None, :] - xyz_G
-    sq = np.where(seen, (resid**2).sum(axis=-1), 0.0)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        rms = np.sqrt(sq.sum(axis=1) / n_visible)
+    rms = _rms_residual(R, t, np.asarray(p_body, float), xyz_G, seen, n_visible)
     rms[~first3] = np.nan
     return R, t, rms, n_visible, degenerate
 
@@ -238,10 +248,7 @@ def reference_geometry(xyz_G: np.ndarray, name: str, source: str, iterations: in
             f"{source}: rigid body {name!r} has no frame with all {M} markers visible, so its reference "
             "geometry cannot be measured; use a trial where the whole cluster is seen"
         )
-    rows = np.flatnonzero(full)
-    if len(rows) > max_frames:  # a long trial: evenly spaced frames are as good a sample, and much cheaper
-        rows = rows[np.linspace(0, len(rows) - 1, max_frames).round().astype(int)]
-    X = xyz_G[rows]
+    X = xyz_G[evenly_spaced(full, max_frames)]  # a long trial: an even sample is as good, and much cheaper
     R, t = frame_from_three_points(X[:, 0], X[:, 1], X[:, 2])
     ok = np.isfinite(R).all(axis=(1, 2))
     if not ok.any():

@@ -34,13 +34,13 @@ def net_rotation_relative(R_V_B: np.ndarray, R_V_B0: np.ndarray) -> np.ndarray:
     Parameters
     ----------
     R_V_B : array_like, shape (F, 3, 3)
-    R_V_B0 : array_like, shape (3, 3)
+    R_V_B0 : array_like, shape (3, 3), or broadcastable to R_V_B (e.g. one neutral per Monte Carlo draw)
 
     Returns
     -------
     R_net_V : ndarray, shape (F, 3, 3)
     """
-    return np.asarray(R_V_B) @ np.asarray(R_V_B0).T
+    return np.asarray(R_V_B) @ np.swapaxes(np.asarray(R_V_B0), -1, -2)
 
 
 def net_rotation_paper(R_G_B: np.ndarray, R_G_B0: np.ndarray, R_V_B0: np.ndarray) -> np.ndarray:
