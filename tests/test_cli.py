@@ -163,7 +163,7 @@ def test_failure_while_writing_leaves_nothing_partial(specimen, tmp_path, monkey
     from ankle_kin.pipeline import process
 
     out = tmp_path / "out"
-    process(specimen / "session.yaml", out)
+    process(specimen / "session.yaml").write(out)
     before = {p.name: p.read_bytes() for p in out.iterdir()}
     calls = {"n": 0}
     real = writers.StagedOutputs.write_table
@@ -178,7 +178,7 @@ def test_failure_while_writing_leaves_nothing_partial(specimen, tmp_path, monkey
     from ankle_kin.errors import AnkleKinError
 
     with pytest.raises(AnkleKinError, match="cannot write the output"):
-        process(specimen / "session.yaml", out)
+        process(specimen / "session.yaml").write(out)
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # no temp files, nothing replaced
 
 

@@ -1,4 +1,6 @@
-"""The fast paths against the straightforward ones: closed-form fits vs SVD, kernels vs rotations.py."""
+"""The fast paths against the straightforward ones, through the public functions: closed-form fits
+(``fit_rigid``) vs SVD (``fit_rigid_svd``), and ``angles_from_poses`` (frames-last kernels) vs
+``decompose`` of the net rotation (rotations.py)."""
 
 import numpy as np
 import pytest
@@ -7,9 +9,9 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from ankle_kin.geometry.frames import fit_rigid, fit_rigid_svd
-from ankle_kin.geometry.kernels import PlanarBody, angles_T, net_rotation_T
-from ankle_kin.geometry.qcp import rotation_from_correlation
-from ankle_kin.model.angles import R_V_B_from_poses, decompose, net_rotation_relative
+from ankle_kin.geometry._kernels import PlanarBody
+from ankle_kin.geometry._qcp import rotation_from_correlation
+from ankle_kin.model.angles import R_V_B_from_poses, angles_from_poses, decompose, net_rotation_relative
 
 BODY4 = np.array([[0.0, 0.0, 0.0], [80.0, 0.0, 0.0], [20.0, 5.0, -50.0], [45.0, 30.0, -20.0]])
 
@@ -70,7 +72,20 @@ def test_qcp_raw_interface_rejects_empty_scale():
     assert np.isnan(R).all()
 
 
-def test_kernels_equal_the_straightforward_chain():
+def _reference_angles(R_G_A, R_G_B, R_A_V, R_A_B0):
+    """The straightforward chain: eqs. 9/10, the relative net rotation, decompose (rotations.py)."""
+    return decompose(net_rotation_relative(R_V_B_from_poses(R_A_V, R_G_A, R_G_B), R_A_V.T @ R_A_B0))
+
+
+def assert_same_angles(got, ref, atol=1e-9):
+    for col, key in (("alpha_deg", "alpha"), ("beta_deg", "beta"), ("gamma_deg", "gamma"), ("theta_deg", "theta")):
+        d = np.abs(np.radians(got[col]) - ref[key])
+        np.testing.assert_allclose(np.minimum(d, 2 * np.pi - d), 0, atol=atol)
+    axis = np.stack([got["axis_x"], got["axis_y"], got["axis_z"]], axis=-1)
+    np.testing.assert_allclose(axis, ref["axis_V"], atol=1e-8)
+
+
+def test_fast_chain_equals_the_straightforward_chain():
     rng = np.random.default_rng(3)
     n = 5000
     body_A, body_B = BODY4[:3], np.array([[5.0, -45, -125], [35, -62, -60], [-32, -58, -72]])
@@ -78,20 +93,36 @@ def test_kernels_equal_the_straightforward_chain():
     joint = Rotation.from_rotvec(rng.normal(0, 0.8, (n, 3))).as_matrix()  # includes some beyond 120 deg
     xa = np.einsum("fij,mj->fmi", R_G_A, body_A) + rng.normal(0, 0.2, (n, 3, 3))
     xb = np.einsum("fij,mj->fmi", R_G_A @ joint, body_B) + rng.normal(0, 0.2, (n, 3, 3))
-    R_A_V, R_V_B0 = Rotation.random(2, random_state=4).as_matrix()
-    RA, _, _ = PlanarBody(body_A).fit(np.ascontiguousarray(xa.transpose(1, 2, 0)))
-    RB, _, _ = PlanarBody(body_B).fit(np.ascontiguousarray(xb.transpose(1, 2, 0)))
-    alpha, beta, gamma, theta, axis = angles_T(net_rotation_T(RA, RB, R_A_V, R_V_B0))
-    ref = decompose(net_rotation_relative(
-        R_V_B_from_poses(R_A_V, fit_rigid_svd(body_A, xa)[0], fit_rigid_svd(body_B, xb)[0]), R_V_B0))
-    for got, key in ((alpha, "alpha"), (beta, "beta"), (gamma, "gamma"), (theta, "theta")):
-        d = np.abs(got - ref[key])
-        np.testing.assert_allclose(np.minimum(d, 2 * np.pi - d), 0, atol=1e-9)
-    np.testing.assert_allclose(axis.T, ref["axis_V"], atol=1e-8)
+    R_A_V, R_A_B0 = Rotation.random(2, random_state=4).as_matrix()
+    got = angles_from_poses(fit_rigid(body_A, xa)[0], fit_rigid(body_B, xb)[0], R_A_V, R_A_B0)
+    ref = _reference_angles(fit_rigid_svd(body_A, xa)[0], fit_rigid_svd(body_B, xb)[0], R_A_V, R_A_B0)
+    assert_same_angles(got, ref)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.floats(0.0, np.pi))
+def test_angles_from_poses_equals_decompose_property(seed, spread):
+    """Any poses, any neutral, net rotations from 0 to 180 deg (the kernels' branches near 0, 120 and 180 deg)."""
+    rng = np.random.default_rng(seed)
+    n = 50
+    R_G_A = Rotation.random(n, random_state=seed % 1000).as_matrix()
+    R_A_V, R_A_B0 = Rotation.random(2, random_state=seed % 997 + 1).as_matrix()
+    R_net = Rotation.from_rotvec(rng.normal(0, 1, (n, 3)) * spread).as_matrix()
+    R_G_B = R_G_A @ R_A_V @ R_net @ R_A_V.T @ R_A_B0
+    R_G_A[rng.random(n) < 0.1] = np.nan  # a missing pose gives NaN in every column
+    got = angles_from_poses(R_G_A, R_G_B, R_A_V, R_A_B0)
+    missing = np.isnan(R_G_A[:, 0, 0])
+    for col in got.values():
+        assert np.isnan(col[missing]).all()
+    ok = ~missing
+    ref = _reference_angles(R_G_A[ok], R_G_B[ok], R_A_V, R_A_B0)
+    # theta ~ 0 has no axis; near gimbal lock alpha and gamma are ill-conditioned (compared as matrices elsewhere)
+    keep = (ref["theta"] > 1e-7) & (np.abs(np.abs(ref["beta"]) - np.pi / 2) > 1e-3)
+    assert_same_angles({k: v[ok][keep] for k, v in got.items()}, {k: v[keep] for k, v in ref.items()}, atol=1e-7)
 
 
 def test_planar_shortcut_for_a_geometry_in_its_own_eq1_frame():
-    """A reference geometry in its eq. 1 frame lets the kernel reorder columns instead of multiplying."""
+    """A reference geometry in its eq. 1 frame lets the (private) kernel reorder columns instead of multiplying."""
     from ankle_kin.geometry.frames import reference_geometry
 
     xyz = noisy_trial(BODY4[:3], 500, 9, noise=0.5)

@@ -20,7 +20,7 @@ from ankle_kin.io import read_trial
 from ankle_kin.io.c3d import write_c3d
 from ankle_kin.io.ndi_binary import write_ndi_binary
 from ankle_kin.io.ndi_text import format_ndi_text
-from ankle_kin.pipeline import run_session
+from ankle_kin.pipeline import process
 from ankle_kin.simulate import write_ankle_specimen
 
 from conftest import SHARED_DATA, angles_close, edit_session
@@ -103,7 +103,7 @@ def test_same_trial_as_n3d_csv_and_c3d_gives_the_same_table(tmp_path):
     write_ndi_binary(tmp_path / "walk_01_ndi.n3d", trial.xyz, trial.rate_hz)
     edit_session(tmp_path, trials=["walk_01.c3d", "walk_01_fp.csv",
                                    {"file": "walk_01_ndi.n3d", "marker_names": trial.labels}])
-    result = run_session(load_session(tmp_path / "session.yaml"))
+    result = process(load_session(tmp_path / "session.yaml"))
     base = result.tables["walk_01"]
     angles_close(base, result.tables["walk_01_fp"], atol=1e-6)  # the text holds the float32 values exactly
     angles_close(base, result.tables["walk_01_ndi"], atol=1e-6)  # NDI binary is float32 too
@@ -115,7 +115,7 @@ def test_session_marker_names_apply_to_every_binary_trial(tmp_path):
     trial = read_trial(tmp_path / "walk_01.c3d")
     write_ndi_binary(tmp_path / "w.n3d", trial.xyz, trial.rate_hz)
     edit_session(tmp_path, trials=["w.n3d"], marker_names=trial.labels)
-    table = run_session(load_session(tmp_path / "session.yaml")).tables["w"]
+    table = process(load_session(tmp_path / "session.yaml")).tables["w"]
     assert table["theta_deg"].notna().sum() == 100 - 17
 
 
@@ -154,11 +154,11 @@ def test_rig_file_as_the_geometry(tmp_path):
     rows = "\n".join(f"{i + 1}   {x:.6f}   {y:.6f}   {z:.6f}   1" for i, (x, y, z) in enumerate(spec.foot_V + 7.0))
     (tmp_path / "foot.rig").write_text(f"         Marker Description File\nReal 3D\n 3       ;Number of markers\n"
                                        f"1      ;Number of different views\nFront\nMarker       X          Y         Z      Views\n{rows}\n")
-    base = run_session(load_session(tmp_path / "session.yaml"))
+    base = process(load_session(tmp_path / "session.yaml"))
     edit_session(tmp_path, rigid_bodies={"shank": list(spec.shank_labels),
                                          "foot": {"markers": list(spec.foot_labels), "rig": "foot.rig"},
                                          "probe": ["PR1", "PR2", "PR3"]})
-    rigged = run_session(load_session(tmp_path / "session.yaml"))
+    rigged = process(load_session(tmp_path / "session.yaml"))
     angles_close(base.tables["walk_01"], rigged.tables["walk_01"], atol=0.002)
     assert rigged.record["bodies"]["foot"]["geometry_trials"] == ["foot.rig"]
 

@@ -11,14 +11,14 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_sample_data_matches_the_golden_tables(tmp_path):
-    process(ROOT / "sample_data" / "session.yaml", tmp_path)
+    process(ROOT / "sample_data" / "session.yaml").write(tmp_path)
     diffs = compare_dirs(ROOT / "tests" / "golden", tmp_path, atol_deg=1e-6)
     assert [d.trial for d in diffs] == ["summary", "walk_01", "walk_02"]
     assert all(d.ok for d in diffs), [d.problems for d in diffs]
 
 
 def test_sample_data_matches_its_ground_truth(tmp_path):
-    process(ROOT / "sample_data" / "session.yaml", tmp_path)
+    process(ROOT / "sample_data" / "session.yaml").write(tmp_path)
     for stem in ("walk_01", "walk_02"):
         got = pd.read_csv(tmp_path / f"{stem}.csv")
         true = pd.read_csv(ROOT / "sample_data" / "truth" / f"{stem}.csv")

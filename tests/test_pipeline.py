@@ -12,7 +12,7 @@ from ankle_kin.config import load_session
 from ankle_kin.io import read_trial
 from ankle_kin.io.c3d import write_c3d
 from ankle_kin.io.ndi_text import format_ndi_text
-from ankle_kin.pipeline import TABLE_COLUMNS, process, run_session
+from ankle_kin.pipeline import TABLE_COLUMNS, process
 from ankle_kin.simulate import write_ankle_specimen
 
 from conftest import ANGLES, angles_close, edit_session
@@ -23,7 +23,7 @@ TRIALS = ["walk_01", "walk_02"]
 def run(folder: Path, **changes):
     if changes:
         edit_session(folder, **changes)
-    return run_session(load_session(folder / "session.yaml"))
+    return process(load_session(folder / "session.yaml"))
 
 
 def truth(folder: Path, stem: str) -> pd.DataFrame:
@@ -182,7 +182,8 @@ def test_noisy_specimen_stays_close_to_truth(tmp_path):
 
 def test_process_writes_tables_and_run_record(specimen, tmp_path):
     out = tmp_path / "out"
-    result = process(specimen / "session.yaml", out, "csv")
+    result = process(specimen / "session.yaml")
+    result.write(out, "csv")
     names = sorted(p.name for p in out.iterdir())
     assert names == ["run.json", "summary.csv", "walk_01.csv", "walk_02.csv"]
     rec = json.loads((out / "run.json").read_text())
@@ -196,6 +197,6 @@ def test_process_writes_tables_and_run_record(specimen, tmp_path):
 
 
 def test_parquet_output(specimen, tmp_path):
-    process(specimen / "session.yaml", tmp_path / "pq", "parquet")
+    process(specimen / "session.yaml").write(tmp_path / "pq", "parquet")
     table = pd.read_parquet(tmp_path / "pq" / "walk_01.parquet")
     assert list(table.columns) == TABLE_COLUMNS and len(table) == 400

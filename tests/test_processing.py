@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from ankle_kin.config import load_session
-from ankle_kin.pipeline import run_session
+from ankle_kin.pipeline import process
 from ankle_kin.processing import fill_gaps, lowpass
 from ankle_kin.simulate import write_ankle_specimen
 
@@ -74,10 +74,10 @@ def test_lowpass_respects_gaps():
 
 def test_pipeline_fills_gaps_and_reports_them(tmp_path):
     write_ankle_specimen(tmp_path, frames=400)
-    base = run_session(load_session(tmp_path / "session.yaml")).tables["walk_01"]
+    base = process(load_session(tmp_path / "session.yaml")).tables["walk_01"]
     assert (base["reference_filled"] == 0).all() and base["theta_deg"].isna().sum() == 17
     edit_session(tmp_path, processing={"gap_fill_max_frames": 12})
-    result = run_session(load_session(tmp_path / "session.yaml"))
+    result = process(load_session(tmp_path / "session.yaml"))
     table = result.tables["walk_01"]
     assert table["theta_deg"].isna().sum() == 0  # the 12-frame foot gap and the 5-frame shank gap are filled
     assert (table["moving_filled"].iloc[100:112] == 1).all() and (table["reference_filled"].iloc[300:305] == 2).all()
@@ -96,4 +96,4 @@ def test_processing_keys_are_validated(tmp_path):
         load_session(path)
     path = edit_session(tmp_path, processing={"lowpass_hz": 60})
     with pytest.raises(ConfigError, match=r"at key processing: lowpass_hz 60 must be below"):
-        run_session(load_session(path))
+        process(load_session(path))

@@ -6,7 +6,7 @@ import pytest
 import yaml
 
 from ankle_kin.config import load_session
-from ankle_kin.pipeline import run_session
+from ankle_kin.pipeline import process
 
 from conftest import angles_close, shared
 
@@ -25,7 +25,7 @@ def session_for(tmp_path, trials):
     }
     path = tmp_path / "session.yaml"
     path.write_text(yaml.safe_dump(data))
-    return run_session(load_session(path))
+    return process(load_session(path))
 
 
 # the wand-mounted shank markers of this gait trial move on the skin: residuals above 1 mm are real

@@ -11,7 +11,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from ankle_kin.config import load_session
-from ankle_kin.pipeline import process, run_session
+from ankle_kin.pipeline import process
 from ankle_kin.simulate import write_ankle_specimen, write_goniometer
 
 NON_NEUTRAL = [f"angle_{'m' if n < 0 else 'p'}{abs(n):02d}" for n in range(-30, 31, 5) if n]
@@ -25,7 +25,7 @@ def cli(*args):
 def quiet_run(path):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return run_session(load_session(path))
+        return process(load_session(path))
 
 
 # --- simulate ---------------------------------------------------------------------------------------
@@ -93,7 +93,7 @@ def theta_error(tmp_path, seed, misalign):
     info = write_goniometer(tmp_path, seed=seed, noise_mm=0.1, tip_error_mm=0.5, misalign_deg=misalign)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        process(info["session"])
+        process(info["session"]).write()
     summary = pd.read_csv(tmp_path / "out" / "summary.csv").set_index("trial")
     err = (summary.loc[NON_NEUTRAL, "theta_deg"] - summary.loc[NON_NEUTRAL, "nominal_deg"].abs()).abs()
     return float(err.mean()), summary
@@ -147,7 +147,6 @@ def test_bar_uncertainty_agrees_with_20_simulated_specimens(tmp_path):
     The prediction is averaged over the specimens because one specimen's Monte Carlo is centred on its own
     (mis)measured axis; beta and gamma (both driven by the tilt of PQ) are pooled, since 20 specimens give
     only 20 tilts each."""
-    from ankle_kin.pipeline import prepare
     from ankle_kin.uncertainty import monte_carlo
 
     errs: dict[tuple, list] = {}
@@ -158,8 +157,8 @@ def test_bar_uncertainty_agrees_with_20_simulated_specimens(tmp_path):
         s = load_session(info["session"])
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            result = run_session(s)
-            mc = monte_carlo(s, 0.1, 1.0, draws=100, seed=k, prep=prepare(s)).set_index(["trial", "angle"])
+            result = process(s)
+            mc = monte_carlo(result, 0.1, 1.0, draws=100, seed=k).set_index(["trial", "angle"])
         summary = result.summary.set_index("trial")
         for stem in NON_NEUTRAL:
             truth = pd.read_csv(tmp_path / str(k) / "truth" / f"{stem}.csv").iloc[0]

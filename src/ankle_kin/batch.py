@@ -2,19 +2,22 @@
 
 The unit of work is :func:`run_one`: a plain function of (session path, output folder, settings) that
 returns a plain dict and never raises for a bad specimen. It needs nothing from the parent process, so
-any executor with a ``submit``/``map`` interface can run it: the built-in process pool here, or a Dask
-``distributed.Client`` (see the README).
+any executor with a ``submit`` interface can run it. :func:`run_batch` runs it over a process pool, with
+a callback per finished specimen (for a progress display) and a clean stop on Ctrl-C.
 """
 
 from __future__ import annotations
 
-import json
 import os
 import time
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
+
+from .errors import AnkleKinError
 
 SUMMARY_COLUMNS = ["specimen", "session", "trial", "frames", "valid_frac", "status", "error", "seconds"]
+STATUSES = ("ok", "skipped", "failed")
 
 
 def find_sessions(paths: list[Path]) -> list[Path]:
@@ -35,6 +38,23 @@ def find_sessions(paths: list[Path]) -> list[Path]:
     return sorted(dict.fromkeys(found), key=str)
 
 
+def sessions_to_run(paths: list[Path]) -> list[Path]:
+    """:func:`find_sessions`, refusing names that do not exist and an empty result.
+
+    Raises
+    ------
+    AnkleKinError
+    """
+    sessions = find_sessions(paths)
+    missing = [p for p in sessions if not p.is_file()]
+    if missing:
+        raise AnkleKinError(f"{missing[0]}: no such session file or folder; give session .yaml files or folders "
+                            "holding them")
+    if not sessions:
+        raise AnkleKinError(f"{paths[0]}: no session files (YAML with a `rigid_bodies:` key) found; check the folder")
+    return sessions
+
+
 def output_folder(session: Path, sessions: list[Path], out_root: Path | None) -> Path | None:
     """Where a specimen's outputs go under ``--out-root``: its session's folder relative to the sessions'
     common folder, plus the session's stem unless that is ``session``. None: the session's own ``output``."""
@@ -46,53 +66,20 @@ def output_folder(session: Path, sessions: list[Path], out_root: Path | None) ->
     return out_root / rel if session.stem == "session" else out_root / rel / session.stem
 
 
-def _settings(s) -> dict[str, Any]:
-    return {"fit": s.fit, "net_rotation": s.net_rotation, "units": s.units, "rate_hz": s.rate_hz,
-            "neutral": s.neutral.kind, "probe_tip_mm": list(s.probe_tip) if s.probe_tip else None,
-            "processing": {"gap_fill_max_frames": s.gap_fill_max_frames, "lowpass_hz": s.lowpass_hz}}
-
-
-def is_up_to_date(s, out_dir: Path, fmt: str) -> bool:
-    """True if ``out_dir`` holds every table of session ``s``, newer than every input, with a run record whose
-    session and input hashes and settings match the current ones."""
-    from .pipeline import _rel, _sha256
-
-    record_path = out_dir / "run.json"
-    tables = [out_dir / f"{t.stem}.{fmt}" for t in s.trials] + [out_dir / f"summary.{fmt}"]
-    if not record_path.is_file() or not all(t.is_file() for t in tables):
-        return False
-    try:
-        record = json.loads(record_path.read_text())
-    except (OSError, ValueError):
-        return False
-    inputs = [s.path] + s.input_files()
-    if not all(p.is_file() for p in inputs):
-        return False
-    oldest_output = min(p.stat().st_mtime for p in tables + [record_path])
-    if any(p.stat().st_mtime >= oldest_output for p in inputs):
-        return False
-    if record.get("session", {}).get("sha256") != _sha256(s.path):
-        return False
-    expected = {_rel(p, s.path.parent): _sha256(p) for p in s.input_files()}
-    if {i["file"]: i["sha256"] for i in record.get("inputs", [])} != expected:
-        return False
-    saved = {k: record.get("settings", {}).get(k) for k in _settings(s)}
-    return json.loads(json.dumps(saved)) == json.loads(json.dumps(_settings(s)))
-
-
 def run_one(session_path: str, out_dir: str | None, fmt: str = "csv", skip_existing: bool = False) -> dict:
     """Process one specimen; never raises for bad input (the error is in the result).
 
     Returns
     -------
     dict with ``session``, ``specimen``, ``status`` ('ok', 'skipped' or 'failed'), ``error``, ``seconds``,
-    ``out`` and ``trials`` (list of {trial, frames, valid_frac}).
+    ``out``, ``warnings`` and ``trials`` (list of {trial, frames, valid_frac}).
     """
     import warnings
 
     from .config import load_session
-    from .errors import AnkleKinError, AnkleKinWarning
-    from .pipeline import run_session, write_checked
+    from .errors import AnkleKinWarning
+    from .pipeline import process
+    from .record import is_up_to_date
 
     start = time.perf_counter()
     result: dict[str, Any] = {"session": str(session_path), "specimen": Path(session_path).stem, "status": "ok",
@@ -107,8 +94,8 @@ def run_one(session_path: str, out_dir: str | None, fmt: str = "csv", skip_exist
             if skip_existing and is_up_to_date(s, target, fmt):
                 result["status"] = "skipped"
             else:
-                run = run_session(s)
-                write_checked(run, target, fmt, s)
+                run = process(s)
+                run.write(target, fmt)
                 result["trials"] = [{"trial": t["trial"], "frames": t["frames"], "valid_frac": t["valid_frac"]}
                                     for t in run.record["trials"]]
         result["warnings"] = [str(w.message) for w in caught if issubclass(w.category, AnkleKinWarning)]
@@ -125,7 +112,84 @@ def run_many(jobs: list[tuple]) -> list[dict]:
     return [run_one(*job) for job in jobs]
 
 
+@dataclass
+class BatchOutcome:
+    """What :func:`run_batch` did: one result dict per specimen that ran (in session order)."""
+
+    sessions: list[Path]
+    results: list[dict] = field(default_factory=list)
+    workers: int = 1
+    seconds: float = 0.0
+    interrupted: bool = False
+    summary_path: Path | None = None
+
+    @property
+    def counts(self) -> dict[str, int]:
+        return {k: sum(r["status"] == k for r in self.results) for k in STATUSES}
+
+    @property
+    def not_run(self) -> int:
+        return len(self.sessions) - len(self.results)
+
+    @property
+    def ok(self) -> bool:
+        """Every specimen ran, none failed."""
+        return not self.counts["failed"] and not self.not_run
+
+
+def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | None = None, fmt: str = "csv",
+              skip_existing: bool = False, fail_fast: bool = False,
+              on_result: Callable[[dict, BatchOutcome], None] | None = None) -> BatchOutcome:
+    """Every session in a process pool, then ``batch_summary.csv`` (in ``out_root``, else the current folder).
+
+    ``on_result(result, outcome)`` is called in the parent for each finished specimen. Ctrl-C stops handing
+    out work: specimens already running finish whole (workers ignore the signal), the summary lists what
+    finished, and ``outcome.interrupted`` is set. With ``fail_fast`` the first failure stops the same way.
+    """
+    import concurrent.futures as cf
+
+    workers = jobs or os.cpu_count() or 1
+    outcome = BatchOutcome(list(sessions), workers=workers)
+    preload()  # import the pipeline once here: forked workers inherit it instead of importing it each
+    started = time.perf_counter()
+    pool = cf.ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint, mp_context=_fork_context())
+    futures: list = []
+    try:
+        jobs_list = [(str(s), None if out_root is None else str(output_folder(s, sessions, out_root)), fmt,
+                      skip_existing) for s in sessions]
+        per_task = 1 if fail_fast else max(1, min(2, len(jobs_list) // (8 * workers)))  # small: even ends
+        futures = [pool.submit(run_many, jobs_list[i : i + per_task]) for i in range(0, len(jobs_list), per_task)]
+        stop = False
+        for fut in cf.as_completed(futures):
+            for r in fut.result():
+                outcome.results.append(r)
+                stop = stop or (fail_fast and r["status"] == "failed")
+                if on_result is not None:
+                    on_result(r, outcome)
+            if stop:
+                for f in futures:
+                    f.cancel()
+                break
+    except KeyboardInterrupt:
+        outcome.interrupted = True
+        for f in futures:
+            f.cancel()
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+    seen = {r["session"] for r in outcome.results}
+    for f in futures:  # specimens that were running at Ctrl-C or --fail-fast finished whole: keep them
+        if f.done() and not f.cancelled() and f.exception() is None:
+            outcome.results.extend(r for r in f.result() if r["session"] not in seen)
+    order = {str(s): i for i, s in enumerate(sessions)}
+    outcome.results.sort(key=lambda r: order.get(r["session"], 0))
+    outcome.summary_path = (out_root or Path(".")) / "batch_summary.csv"
+    write_summary(outcome.summary_path, outcome.results)
+    outcome.seconds = time.perf_counter() - started
+    return outcome
+
+
 def summary_rows(results: list[dict]) -> list[dict]:
+    """One row per trial of each specimen (one row for a specimen without trials), :data:`SUMMARY_COLUMNS`."""
     rows = []
     for r in results:
         base = {"specimen": r["specimen"], "session": r["session"], "status": r["status"], "error": r["error"],
@@ -139,17 +203,13 @@ def summary_rows(results: list[dict]) -> list[dict]:
 
 
 def write_summary(path: Path, results: list[dict]) -> None:
-    """``batch_summary.csv``, written atomically."""
-    import csv
+    """``batch_summary.csv``, written atomically (through :mod:`ankle_kin.io.writers`)."""
+    from .io.writers import StagedOutputs
+    from .table import Table
 
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(tmp, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=SUMMARY_COLUMNS, lineterminator="\n")
-        w.writeheader()
-        for row in summary_rows(results):
-            w.writerow({k: ("" if v is None else v) for k, v in row.items()})
-    os.replace(tmp, path)
+    with StagedOutputs(path.parent, clean_stale=False) as staged:
+        staged.write_table(path.name, Table.from_rows(summary_rows(results), SUMMARY_COLUMNS))
+        staged.commit()
 
 
 def _ignore_sigint() -> None:
@@ -161,8 +221,8 @@ def _ignore_sigint() -> None:
 
 def preload() -> None:
     """Import everything a worker needs, so that forked workers start with it loaded."""
-    from . import pipeline  # noqa: F401
-    from .geometry import kernels, qcp  # noqa: F401
+    from . import pipeline, record  # noqa: F401
+    from .geometry import _kernels, _qcp  # noqa: F401
     from .io import arrow, c3d, ndi_text, writers  # noqa: F401
 
     import pyarrow.csv  # noqa: F401

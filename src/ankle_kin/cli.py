@@ -3,7 +3,6 @@ so that ``ankle-kin --help`` stays fast."""
 
 from __future__ import annotations
 
-import os
 import sys
 from enum import Enum
 from pathlib import Path
@@ -81,6 +80,15 @@ def _print_run(result, quiet: bool) -> None:
     typer.echo(f"wrote {len(result.written)} files to {folder}")
 
 
+def _process(session: Path, out: Optional[Path], fmt: str = "csv", report: bool = False):
+    """Load, compute and write a session: the library's ``process(session).write(out, ...)``."""
+    from .pipeline import process as compute
+
+    result = compute(session)
+    result.write(out, fmt, report)
+    return result
+
+
 @app.command()
 def process(
     session: Path = SESSION_ARG,
@@ -93,18 +101,14 @@ def process(
 
     Writes OUT/<trial>.csv (or .parquet) per trial, OUT/summary.csv and OUT/run.json, all or nothing.
     """
-    from .pipeline import process as run
-
-    _print_run(_guarded(lambda: run(session, out, fmt.value, report)), quiet)
+    _print_run(_guarded(lambda: _process(session, out, fmt.value, report)), quiet)
 
 
 @app.command()
 def report(session: Path = SESSION_ARG, out: Optional[Path] = OUT_OPT, quiet: bool = QUIET_OPT) -> None:
     """Process a session and write PNG figures and OUT/report.md: angles against time per trial, and for a
     static series (trials with nominal_deg) theta and RPY against the nominal angle (the paper's Fig. 7)."""
-    from .pipeline import process as run
-
-    result = _guarded(lambda: run(session, out, "csv", True))
+    result = _guarded(lambda: _process(session, out, "csv", True))
     _print_run(result, quiet)
     if not quiet:
         typer.echo(f"report: {result.written[0].parent / 'report.md'}")
@@ -126,17 +130,15 @@ def uncertainty(
         _fail("--noise-mm and --tip-error-mm must be 0 or more")
 
     def job():
-        from .config import load_session
-        from .pipeline import prepare, run_session, write_checked
+        from .pipeline import process as compute
         from .uncertainty import monte_carlo
 
-        s = load_session(session)
-        result = run_session(s)
-        table = monte_carlo(s, noise_mm, tip_error_mm, draws, seed=seed, prep=prepare(s))
-        write_checked(result, out if out is not None else s.output, "csv", s, extra={"uncertainty.csv": table})
-        return table, result
+        result = compute(session)
+        table = monte_carlo(result, noise_mm, tip_error_mm, draws, seed=seed)
+        result.write(out, "csv", extra={"uncertainty.csv": table})
+        return result, table
 
-    table, result = _guarded(job)
+    result, table = _guarded(job)
     typer.echo(f"Monte Carlo: {draws} draws, marker noise {noise_mm:g} mm, landmark error {tip_error_mm:g} mm")
     typer.echo(f"{'trial':<16}{'angle':<11}{'SD':>8}{'95% range':>20}{'mean SD':>9}{'dP/mm':>8}{'dQ/mm':>8}{'dR/mm':>8}")
     for _, r in table.iterrows():
@@ -236,72 +238,32 @@ def batch(
     Writes batch_summary.csv (specimen, session, trial, frames, valid_frac, status, error, seconds) and exits 1
     if any specimen failed. Ctrl-C stops cleanly: finished specimens are kept whole, nothing is half-written.
     """
-    import concurrent.futures as cf
-    import time
-
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
-    from .batch import _fork_context, _ignore_sigint, find_sessions, output_folder, preload, run_many, write_summary
+    from .batch import run_batch, sessions_to_run
 
-    sessions = find_sessions(paths)
-    missing = [p for p in sessions if not p.is_file()]
-    if missing:
-        _fail(f"{missing[0]}: no such session file or folder; give session .yaml files or folders holding them")
-    if not sessions:
-        _fail(f"{paths[0]}: no session files (YAML with a `rigid_bodies:` key) found; check the folder")
-    workers = jobs or os.cpu_count() or 1
-    preload()  # import the pipeline once here: forked workers inherit it instead of importing it each
-    summary_path = (out_root or Path(".")) / "batch_summary.csv"
-    results: list[dict] = []
-    console = Console(stderr=True)
-    interrupted = False
-    started = time.perf_counter()
+    sessions = _guarded(lambda: sessions_to_run(paths))
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                TextColumn("failed {task.fields[failed]}"), TimeRemainingColumn())
-    with Progress(*columns, console=console, transient=False, refresh_per_second=4) as progress:
+    with Progress(*columns, console=Console(stderr=True), transient=False, refresh_per_second=4) as progress:
         task = progress.add_task("specimens", total=len(sessions), failed=0)
-        pool = cf.ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint, mp_context=_fork_context())
-        futures: list = []
-        try:
-            jobs_list = [(str(s), None if out_root is None else str(output_folder(s, sessions, out_root)), fmt.value,
-                          skip_existing) for s in sessions]
-            per_task = 1 if fail_fast else max(1, min(2, len(jobs_list) // (8 * workers)))  # small: even ends
-            futures = [pool.submit(run_many, jobs_list[i : i + per_task]) for i in range(0, len(jobs_list), per_task)]
-            stop = False
-            for fut in cf.as_completed(futures):
-                for r in fut.result():
-                    results.append(r)
-                    if r["status"] == "failed":
-                        progress.console.print(f"failed: {r['session']}: {r['error']}", markup=False,
-                                               highlight=False, soft_wrap=True)
-                        stop = stop or fail_fast
-                progress.update(task, completed=len(results), failed=sum(x["status"] == "failed" for x in results))
-                if stop:
-                    for f in futures:
-                        f.cancel()
-                    break
-        except KeyboardInterrupt:
-            interrupted = True
-            for f in futures:
-                f.cancel()
-        finally:
-            pool.shutdown(wait=True, cancel_futures=True)
-        seen = {r["session"] for r in results}
-        for f in futures:  # specimens that were running at Ctrl-C or --fail-fast finished whole: keep them
-            if f.done() and not f.cancelled() and f.exception() is None:
-                results.extend(r for r in f.result() if r["session"] not in seen)
-    order = {str(s): i for i, s in enumerate(sessions)}
-    results.sort(key=lambda r: order.get(r["session"], 0))
-    write_summary(summary_path, results)
-    counts = {k: sum(r["status"] == k for r in results) for k in ("ok", "skipped", "failed")}
+
+        def show(r, outcome):
+            if r["status"] == "failed":
+                progress.console.print(f"failed: {r['session']}: {r['error']}", markup=False, highlight=False,
+                                       soft_wrap=True)
+            progress.update(task, completed=len(outcome.results), failed=outcome.counts["failed"])
+
+        outcome = run_batch(sessions, out_root, jobs, fmt.value, skip_existing, fail_fast, on_result=show)
+    counts = outcome.counts
     typer.echo(f"{counts['ok']} processed, {counts['skipped']} skipped, {counts['failed']} failed, "
-               f"{len(sessions) - len(results)} not run, of {len(sessions)} specimens in "
-               f"{time.perf_counter() - started:.1f} s with {workers} workers; summary: {summary_path}")
-    if interrupted:
+               f"{outcome.not_run} not run, of {len(sessions)} specimens in {outcome.seconds:.1f} s with "
+               f"{outcome.workers} workers; summary: {outcome.summary_path}")
+    if outcome.interrupted:
         typer.echo("Error: interrupted; finished specimens are complete, the rest did not start", err=True)
         raise typer.Exit(code=130)
-    if counts["failed"] or len(results) < len(sessions):
+    if not outcome.ok:
         raise typer.Exit(code=1)
 
 

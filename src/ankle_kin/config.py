@@ -1,6 +1,11 @@
 """Session YAML -> a validated :class:`Session`. Errors carry the file and the key path.
 
-The contract (README, "Session file")::
+One declared schema, :data:`SCHEMA`, drives everything a key needs: parsing (one small parser per
+section), defaults, unknown-key warnings, the README's key table (:func:`schema_markdown`) and the
+settings that ``run.json`` records and ``batch --skip-existing`` compares (:func:`settings`). Adding a key
+is one :class:`Key` in the table and, if it is a section, one parser.
+
+The contract (README, "The session file")::
 
     specimen: S01
     units: mm
@@ -20,17 +25,33 @@ from __future__ import annotations
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 from .errors import AnkleKinWarning, ConfigError, close_matches
 
-TOP_KEYS = {
-    "specimen", "units", "rate_hz", "rigid_bodies", "probe", "reference", "moving", "virtual_points",
-    "neutral", "trials", "output", "fit", "net_rotation", "geometry_trial", "warn_tip_spread_mm",
-    "warn_residual_mm", "processing", "marker_names", "zeros_are_missing",
-}
 FIT_MODES = ("svd", "eq1")
 NET_MODES = ("relative", "paper")
+POINT_NAMES = ("P", "Q", "R")
+
+
+# --- what a parsed session holds ---------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Body:
+    """A rigid body: its marker labels (the first three define its eq. 1 frame) and, optionally, an NDI
+    ``.rig`` file that gives its reference geometry."""
+
+    markers: list[str]
+    rig: Path | None = None
+
+
+@dataclass(frozen=True)
+class Probe:
+    """The digitizing probe: its rigid body and the tip in the probe's eq. 1 frame, mm."""
+
+    body: str
+    tip: tuple[float, float, float]
 
 
 @dataclass(frozen=True)
@@ -52,61 +73,113 @@ class NeutralSpec:
     frame: int | None = None
 
 
+@dataclass(frozen=True)
+class TrialSpec:
+    """One entry of ``trials``: the file, and optionally a static series' nominal angle and the names of an
+    NDI binary file's items."""
+
+    path: Path
+    nominal_deg: float | None = None
+    marker_names: list[str] | None = None
+
+    @property
+    def name(self) -> str:
+        """The trial's table name: the file stem."""
+        return self.path.stem
+
+
+@dataclass(frozen=True)
+class Processing:
+    """Optional marker processing before the fits (see :mod:`ankle_kin.processing`)."""
+
+    gap_fill_max_frames: int | None = None
+    lowpass_hz: float | None = None
+
+
 @dataclass
 class Session:
-    path: Path
+    """A validated session: one attribute per key of :data:`SCHEMA`, plus where it came from.
+
+    ``path`` is the session file (None for :meth:`from_dict` without one); relative paths in the session
+    have been resolved against ``base_dir``.
+    """
+
+    path: Path | None
+    base_dir: Path
     specimen: str
     units: str | None
     rate_hz: float | None
-    rigid_bodies: dict[str, list[str]]
-    probe_body: str | None
-    probe_tip: tuple[float, float, float] | None
+    rigid_bodies: dict[str, Body]
+    probe: Probe | None
     reference: str
     moving: str
     virtual_points: dict[str, PointSpec]
     neutral: NeutralSpec
-    trials: list[Path]
+    trials: list[TrialSpec]
     output: Path
     fit: str = "svd"
     net_rotation: str = "relative"
     geometry_trial: Path | None = None
     warn_tip_spread_mm: float = 1.0
     warn_residual_mm: float = 1.0
-    nominal_deg: dict[str, float] = field(default_factory=dict)
-    gap_fill_max_frames: int | None = None
-    lowpass_hz: float | None = None
-    marker_names: list[str] | None = None  # NDI binary items, in order, for every such trial
-    trial_marker_names: dict[Path, list[str]] = field(default_factory=dict)
+    processing: Processing = field(default_factory=Processing)
+    marker_names: list[str] | None = None
     zeros_are_missing: bool = False
-    rig_files: dict[str, Path] = field(default_factory=dict)  # body -> .rig reference geometry
-    raw: dict[str, Any] = field(default_factory=dict)
+    raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
+
+    @classmethod
+    def from_dict(cls, data: Any, base_dir: str | Path = ".", path: str | Path | None = None) -> "Session":
+        """Validate an already-parsed session mapping; relative paths resolve against ``base_dir``.
+
+        ``path`` names the session in error messages (default: ``session``) and in the run record.
+        """
+        return _parse(data, Path(path) if path is not None else None, Path(base_dir))
+
+    @property
+    def label(self) -> str:
+        """How messages name this session: its file, else ``session``."""
+        return str(self.path) if self.path is not None else "session"
+
+    @property
+    def trial_paths(self) -> list[Path]:
+        return [t.path for t in self.trials]
+
+    @property
+    def nominal_deg(self) -> dict[str, float]:
+        """Trial name -> nominal angle, for the trials of a static series."""
+        return {t.name: t.nominal_deg for t in self.trials if t.nominal_deg is not None}
+
+    def marker_names_for(self, path: Path) -> list[str] | None:
+        """Names of an NDI binary file's items: the trial entry's own, else the session's."""
+        for t in self.trials:
+            if t.path == path and t.marker_names is not None:
+                return t.marker_names
+        return self.marker_names
+
+    def rig_files(self) -> dict[str, Path]:
+        """Body name -> its ``.rig`` reference geometry, for the bodies that have one."""
+        return {name: b.rig for name, b in self.rigid_bodies.items() if b.rig is not None}
 
     def input_files(self) -> list[Path]:
-        """Every file the session reads, without repeats, in a stable order."""
-        files: list[Path] = []
-        for spec in self.virtual_points.values():
-            if spec.trial is not None:
-                files.append(spec.trial)
-        if self.neutral.trial is not None:
-            files.append(self.neutral.trial)
-        if self.geometry_trial is not None:
-            files.append(self.geometry_trial)
-        files.extend(self.trials)
-        seen, out = set(), []
-        for f in files:
-            if f not in seen:
-                seen.add(f)
-                out.append(f)
-        return out
+        """Every trial file the session reads, without repeats, in a stable order."""
+        files = [spec.trial for spec in self.virtual_points.values() if spec.trial is not None]
+        files += [p for p in (self.neutral.trial, self.geometry_trial) if p is not None]
+        files += self.trial_paths
+        return list(dict.fromkeys(files))
+
+
+# --- the checker: key paths in errors, the small value parsers -------------------------------------
 
 
 class _Checker:
-    def __init__(self, path: Path):
-        self.path = path
-        self.base = path.parent
+    def __init__(self, label: str, base: Path, stem: str):
+        self.label = label
+        self.base = base
+        self.stem = stem  # the session file's stem: the default specimen name
+        self.parsed: dict[str, Any] = {}  # keys parsed so far, for the parsers that depend on earlier keys
 
     def fail(self, key: str, what: str) -> ConfigError:
-        return ConfigError(f"{self.path}: at key {key}: {what}")
+        return ConfigError(f"{self.label}: at key {key}: {what}")
 
     def resolve(self, value: str) -> Path:
         p = Path(value).expanduser()
@@ -129,9 +202,12 @@ class _Checker:
             raise self.fail(key, f"expected three numbers [x, y, z] in mm, got {_show(value)}")
         return tuple(self.number(v, f"{key}[{i}]") for i, v in enumerate(value))  # type: ignore[return-value]
 
-    def mapping(self, value: Any, key: str) -> dict:
+    def mapping(self, value: Any, key: str, allowed: set[str] | None = None) -> dict:
+        """``value`` as a mapping; with ``allowed``, its other keys are warned about as unknown."""
         if not isinstance(value, dict):
             raise self.fail(key, f"expected a mapping, got {_show(value)}")
+        if allowed is not None:
+            self.unknown(value, allowed, f"{key}." if key else "")
         return value
 
     def unknown(self, mapping: dict, allowed: set[str], where: str) -> None:
@@ -139,11 +215,30 @@ class _Checker:
             if k not in allowed:
                 hint = close_matches(str(k), sorted(allowed))
                 warnings.warn(
-                    AnkleKinWarning(
-                        f"{self.path}: unknown key {where}{k!r} is ignored" + (f"; {hint}" if hint else "")
-                    ),
-                    stacklevel=3,
+                    AnkleKinWarning(f"{self.label}: unknown key {where}{k!r} is ignored" + (f"; {hint}" if hint else "")),
+                    stacklevel=4,
                 )
+
+    def body_name(self, value: Any, key: str, hint_bodies: bool = True) -> str:
+        """A name that must be one of the rigid bodies."""
+        bodies = self.parsed["rigid_bodies"]
+        name = self.string(value, key)
+        if name not in bodies:
+            hint = close_matches(name, bodies)
+            tail = f"; {hint}" if hint else (f"; define it under rigid_bodies ({', '.join(bodies)})" if hint_bodies else "")
+            raise self.fail(key, f"no rigid body named {name!r}" + tail)
+        return name
+
+    def marker_names(self, value: Any, key: str) -> list[str]:
+        if not isinstance(value, list) or not value or not all(isinstance(v, (str, int)) for v in value):
+            raise self.fail(key, f"expected a list of marker names, one per item of the file, got {_show(value)}")
+        return [str(v) for v in value]
+
+    def one_of(self, value: Any, key: str, choices: tuple[str, ...]) -> str:
+        text = str(value)
+        if text not in choices:
+            raise self.fail(key, f"expected one of {', '.join(choices)}, got {text!r}")
+        return text
 
 
 def _show(value: Any) -> str:
@@ -151,6 +246,268 @@ def _show(value: Any) -> str:
         return "nothing"
     text = repr(value)
     return f"{type(value).__name__} {text[:60]}"
+
+
+# --- one parser per section: (checker, value, key path) -> parsed value -------------------------------
+
+
+def _rigid_bodies(c: _Checker, value: Any, key: str) -> dict[str, Body]:
+    bodies: dict[str, Body] = {}
+    for name, labels in c.mapping(value, key).items():
+        here = f"{key}.{name}"
+        rig = None
+        if isinstance(labels, dict):  # {markers: [...], rig: FILE.rig}
+            c.unknown(labels, {"markers", "rig"}, f"{here}.")
+            if "markers" not in labels:
+                raise c.fail(here, "expected a list of marker labels or {markers: [...], rig: FILE.rig}")
+            if labels.get("rig") is not None:
+                rig = c.resolve(c.string(labels["rig"], f"{here}.rig"))
+            labels = labels["markers"]
+        if not isinstance(labels, list) or not all(isinstance(s, (str, int)) for s in labels):
+            raise c.fail(here, f"expected a list of marker labels, got {_show(labels)}")
+        labels = [str(s) for s in labels]
+        if len(labels) < 3:
+            raise c.fail(here, f"a rigid body needs 3 or more markers, got {len(labels)}; add markers to it")
+        if len(set(labels)) != len(labels):
+            raise c.fail(here, "a marker is listed twice; list each marker once")
+        bodies[str(name)] = Body(labels, rig)
+    return bodies
+
+
+def _probe(c: _Checker, value: Any, key: str) -> Probe | None:
+    if value is None:
+        return None
+    probe = c.mapping(value, key, {"body", "tip"})
+    if "body" not in probe or "tip" not in probe:
+        raise c.fail(key, "needs both `body` (a rigid body name) and `tip` ([x, y, z] in mm)")
+    return Probe(c.body_name(probe["body"], f"{key}.body", hint_bodies=False), c.vec3(probe["tip"], f"{key}.tip"))
+
+
+def _moving(c: _Checker, value: Any, key: str) -> str:
+    name = c.body_name(value, key)
+    if name == c.parsed["reference"]:
+        raise c.fail(key, "the moving body must differ from the reference body")
+    return name
+
+
+def _virtual_points(c: _Checker, value: Any, key: str) -> dict[str, PointSpec]:
+    vp = c.mapping(value, key, set(POINT_NAMES))
+    points: dict[str, PointSpec] = {}
+    for name in POINT_NAMES:
+        here = f"{key}.{name}"
+        if name not in vp:
+            raise c.fail(here, "missing; P, Q and R are all required")
+        spec = vp[name]
+        if isinstance(spec, str):
+            spec = {"trial": spec}
+        if isinstance(spec, (list, tuple)):
+            points[name] = PointSpec("fixed", xyz=c.vec3(spec, here))
+        elif isinstance(spec, dict):
+            c.unknown(spec, {"trial", "marker"}, f"{here}.")
+            if "trial" not in spec:
+                raise c.fail(here, "expected {trial: FILE} or {trial: FILE, marker: LABEL} or [x, y, z]")
+            trial = c.resolve(c.string(spec["trial"], f"{here}.trial"))
+            if "marker" in spec:
+                points[name] = PointSpec("marker", trial=trial, marker=c.string(str(spec["marker"]), f"{here}.marker"))
+            elif c.parsed["probe"] is None:
+                raise c.fail(here, "a digitization trial needs the `probe` key (body and tip)")
+            else:
+                points[name] = PointSpec("digitize", trial=trial)
+        else:
+            raise c.fail(here, f"expected a trial file, {{trial, marker}} or [x, y, z], got {_show(spec)}")
+    return points
+
+
+def _neutral(c: _Checker, value: Any, key: str) -> NeutralSpec:
+    if value == "first":
+        return NeutralSpec("first")
+    if isinstance(value, dict) and "trial" in value:
+        c.unknown(value, {"trial"}, f"{key}.")
+        return NeutralSpec("trial", trial=c.resolve(c.string(value["trial"], f"{key}.trial")))
+    if isinstance(value, dict) and "frame" in value:
+        c.unknown(value, {"frame"}, f"{key}.")
+        fr = value["frame"]
+        if isinstance(fr, bool) or not isinstance(fr, int):
+            raise c.fail(f"{key}.frame", f"expected a whole frame number, got {_show(fr)}")
+        return NeutralSpec("frame", frame=int(fr))
+    raise c.fail(key, f"expected `first`, {{trial: FILE}} or {{frame: N}}, got {_show(value)}")
+
+
+def _trials(c: _Checker, value: Any, key: str) -> list[TrialSpec]:
+    if isinstance(value, str):
+        value = [value]
+    if not isinstance(value, list) or not value:
+        raise c.fail(key, f"expected a list of trial files, got {_show(value)}")
+    trials = []
+    for i, entry in enumerate(value):
+        here = f"{key}[{i}]"
+        nominal = names = None
+        if isinstance(entry, dict):
+            c.unknown(entry, {"file", "nominal_deg", "marker_names"}, f"{here}.")
+            if "file" not in entry:
+                raise c.fail(here, "expected a file name or {file: FILE}")
+            if entry.get("nominal_deg") is not None:
+                nominal = c.number(entry["nominal_deg"], f"{here}.nominal_deg")
+            if entry.get("marker_names") is not None:
+                names = c.marker_names(entry["marker_names"], f"{here}.marker_names")
+            entry = entry["file"]
+        trials.append(TrialSpec(c.resolve(c.string(entry, here)), nominal, names))
+    stems = [t.name for t in trials]
+    if "summary" in stems:
+        raise c.fail(key, "a trial named 'summary' would collide with the output's summary table; rename the file")
+    dup = sorted({s for s in stems if stems.count(s) > 1})
+    if dup:
+        raise c.fail(key, f"two trials share the file stem {dup[0]!r}, so their output tables would collide; rename one")
+    return trials
+
+
+def _processing(c: _Checker, value: Any, key: str) -> Processing:
+    if value is None:
+        return Processing()
+    proc = c.mapping(value, key, {"gap_fill_max_frames", "lowpass_hz"})
+    gap_fill = lowpass_hz = None
+    if proc.get("gap_fill_max_frames") is not None:
+        g = proc["gap_fill_max_frames"]
+        if isinstance(g, bool) or not isinstance(g, int) or g < 1:
+            raise c.fail(f"{key}.gap_fill_max_frames", f"expected a whole number of frames >= 1, got {_show(g)}")
+        gap_fill = int(g)
+    if proc.get("lowpass_hz") is not None:
+        lowpass_hz = c.number(proc["lowpass_hz"], f"{key}.lowpass_hz", positive=True)
+    return Processing(gap_fill, lowpass_hz)
+
+
+def _units(c: _Checker, value: Any, key: str) -> str | None:
+    if value is None:
+        return None
+    from .io.units import mm_per_unit
+
+    units = c.string(value, key)
+    if mm_per_unit(units) is None:
+        raise c.fail(key, f"unknown unit {units!r}; use mm, cm or m")
+    return units
+
+
+def _optional(parse: Callable) -> Callable:
+    """A parser that passes None (an empty key) through."""
+    return lambda c, v, k: None if v is None else parse(c, v, k)
+
+
+def _positive(c: _Checker, value: Any, key: str) -> float:
+    return c.number(value, key, positive=True)
+
+
+def _path(c: _Checker, value: Any, key: str) -> Path | None:
+    return c.resolve(c.string(value, key)) if value else None
+
+
+def _flag(c: _Checker, value: Any, key: str) -> bool:
+    if not isinstance(value, bool):
+        raise c.fail(key, f"expected true or false, got {_show(value)}")
+    return value
+
+
+# --- the schema -----------------------------------------------------------------------------------------
+
+REQUIRED = object()
+
+
+@dataclass(frozen=True)
+class Key:
+    """One top-level session key.
+
+    ``default`` is a value, :data:`REQUIRED`, or a function of the keys parsed before it (shown in the
+    docs as ``default_doc``). ``setting`` names the key in ``run.json``'s ``settings`` (what
+    ``batch --skip-existing`` compares), with ``record`` turning the parsed value into JSON.
+    """
+
+    name: str
+    parse: Callable[[_Checker, Any, str], Any]
+    doc: str
+    default: Any = None
+    default_doc: str | None = None
+    setting: str | None = None
+    record: Callable[[Any], Any] = staticmethod(lambda v: v)  # type: ignore[assignment]
+
+
+SCHEMA: tuple[Key, ...] = (
+    Key("specimen", lambda c, v, k: c.string(str(v), k), "name, for the record",
+        default=lambda c: c.stem, default_doc="the file stem"),
+    Key("units", _units, "unit of NDI text exports without a `Units:` line (`mm`, `cm`, `m`); C3D files state "
+        "their own", setting="units"),
+    Key("rate_hz", _optional(_positive), "rate for files that do not state one", setting="rate_hz"),
+    Key("rigid_bodies", _rigid_bodies, "name -> 3 or more marker labels; the first three (p, q, r) define the "
+        "body's eq. 1 frame. `{markers: [...], rig: body.rig}` takes the body's reference geometry from an NDI "
+        "`.rig` file", default=REQUIRED),
+    Key("probe", _probe, "`{body: NAME, tip: [x, y, z]}`: the probe's tip in its eq. 1 frame, mm (paper: 27.7, "
+        "136.1, 7.9)", setting="probe_tip_mm", record=lambda p: list(p.tip) if p else None),
+    Key("reference", lambda c, v, k: c.body_name(v, k), "segment A (carries V)", default=REQUIRED),
+    Key("moving", _moving, "segment B (its rotation relative to A is reported)", default=REQUIRED),
+    Key("virtual_points", _virtual_points, "`P`, `Q`, `R`, each `{trial: FILE}` (probe digitization), "
+        "`{trial: FILE, marker: LABEL}`, or `[x, y, z]` in A (mm); `P: FILE` is short for `{trial: FILE}`",
+        default=REQUIRED),
+    Key("neutral", _neutral, "`{trial: FILE}` (mean pose of a static trial), `first` (first valid frame of each "
+        "trial), or `{frame: N}`", default="first", setting="neutral", record=lambda n: n.kind),
+    Key("trials", _trials, "list of trial files (`.c3d`, `.csv`, `.tsv`, `.txt`, `.n3d`); an entry may be "
+        "`{file: F, nominal_deg: N}` (a static position of a series: report, summary) or "
+        "`{file: x.n3d, marker_names: [...]}`", default=REQUIRED),
+    Key("output", lambda c, v, k: c.resolve(c.string(str(v), k)), "default output folder (`--out` overrides)",
+        default=lambda c: f"out/{c.parsed['specimen']}", default_doc="`out/<specimen>`"),
+    Key("fit", lambda c, v, k: c.one_of(v, k, FIT_MODES), "`svd` (least squares, the Kabsch/SVD solution, "
+        "computed in closed form) or `eq1` (the paper's exact 3-marker frame)", default="svd", setting="fit"),
+    Key("net_rotation", lambda c, v, k: c.one_of(v, k, NET_MODES), "`relative` (B relative to A) or `paper` "
+        "(the paper's global form)", default="relative", setting="net_rotation"),
+    Key("geometry_trial", _path, "trial where the bodies' reference geometry is measured",
+        default_doc="the neutral trial, else the first trial"),
+    Key("warn_tip_spread_mm", _positive, "warn when a digitized point wanders more than this (RMS) over its trial",
+        default=1.0),
+    Key("warn_residual_mm", _positive, "warn when a body fit's RMS residual exceeds this", default=1.0),
+    Key("processing", _processing, "`gap_fill_max_frames`, `lowpass_hz` (see \"Gaps and noise\")",
+        default_doc="off", setting="processing",
+        record=lambda p: {"gap_fill_max_frames": p.gap_fill_max_frames, "lowpass_hz": p.lowpass_hz}),
+    Key("marker_names", _optional(lambda c, v, k: c.marker_names(v, k)), "names of the items of every NDI binary "
+        "(`.n3d`) trial, in order; a trial entry `{file: x.n3d, marker_names: [...]}` may give its own"),
+    Key("zeros_are_missing", _flag, "`true`: exact (0, 0, 0) C3D samples are gaps (some exporters write gaps "
+        "that way)", default=False),
+)
+KEYS = {k.name: k for k in SCHEMA}
+
+
+def _parse(data: Any, path: Path | None, base: Path) -> Session:
+    label = str(path) if path is not None else "session"
+    if not isinstance(data, dict):
+        raise ConfigError(f"{label}: a session file must be a YAML mapping of keys (specimen, rigid_bodies, ...)")
+    c = _Checker(label, base, path.stem if path is not None else "session")
+    c.unknown(data, set(KEYS), "")
+    for key in SCHEMA:
+        if key.default is REQUIRED and key.name not in data:
+            raise c.fail(key.name, "missing; it is required (see configs/example_session.yaml)")
+    for key in SCHEMA:
+        value = data.get(key.name)
+        if value is None:
+            value = key.default(c) if callable(key.default) else key.default
+        c.parsed[key.name] = key.parse(c, value, key.name)
+    return Session(path=path, base_dir=base, raw=data, **c.parsed)
+
+
+def settings(session: Session) -> dict[str, Any]:
+    """The settings that shape the tables: recorded in ``run.json`` and compared by ``--skip-existing``."""
+    return {k.setting: k.record(getattr(session, k.name)) for k in SCHEMA if k.setting}
+
+
+def schema_markdown() -> str:
+    """The README's table of session keys, generated from :data:`SCHEMA`."""
+    lines = ["| key | default | meaning |", "|---|---|---|"]
+    for k in SCHEMA:
+        if k.default is REQUIRED:
+            default = "required"
+        elif k.default_doc is not None:
+            default = k.default_doc
+        elif k.default is None:
+            default = "none"
+        else:
+            default = f"`{str(k.default).lower() if isinstance(k.default, bool) else k.default}`"
+        lines.append(f"| `{k.name}` | {default} | {k.doc} |")
+    return "\n".join(lines)
 
 
 def load_session(path: str | Path) -> Session:
@@ -177,177 +534,4 @@ def load_session(path: str | Path) -> Session:
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
         problem = getattr(err, "problem", None) or str(err).splitlines()[0]
         raise ConfigError(f"{path}: YAML syntax error at {where}{problem}; fix the YAML") from err
-    if not isinstance(data, dict):
-        raise ConfigError(f"{path}: a session file must be a YAML mapping of keys (specimen, rigid_bodies, ...)")
-    return session_from_dict(data, path)
-
-
-def session_from_dict(data: dict, path: Path) -> Session:
-    """Validate an already-parsed session mapping (see :func:`load_session`)."""
-    c = _Checker(path)
-    c.unknown(data, TOP_KEYS, "")
-    for key in ("rigid_bodies", "reference", "moving", "virtual_points", "trials"):
-        if key not in data:
-            raise c.fail(key, "missing; it is required (see configs/example_session.yaml)")
-
-    bodies_raw = c.mapping(data["rigid_bodies"], "rigid_bodies")
-    bodies: dict[str, list[str]] = {}
-    rigs: dict[str, Path] = {}
-    for name, labels in bodies_raw.items():
-        key = f"rigid_bodies.{name}"
-        if isinstance(labels, dict):  # {markers: [...], rig: FILE.rig}
-            c.unknown(labels, {"markers", "rig"}, f"{key}.")
-            if "markers" not in labels:
-                raise c.fail(key, "expected a list of marker labels or {markers: [...], rig: FILE.rig}")
-            if labels.get("rig") is not None:
-                rigs[str(name)] = c.resolve(c.string(labels["rig"], f"{key}.rig"))
-            labels = labels["markers"]
-        if not isinstance(labels, list) or not all(isinstance(s, (str, int)) for s in labels):
-            raise c.fail(key, f"expected a list of marker labels, got {_show(labels)}")
-        labels = [str(s) for s in labels]
-        if len(labels) < 3:
-            raise c.fail(key, f"a rigid body needs 3 or more markers, got {len(labels)}; add markers to it")
-        if len(set(labels)) != len(labels):
-            raise c.fail(key, "a marker is listed twice; list each marker once")
-        bodies[str(name)] = labels
-
-    def body_ref(key: str) -> str:
-        name = c.string(data[key], key)
-        if name not in bodies:
-            hint = close_matches(name, bodies)
-            raise c.fail(key, f"no rigid body named {name!r}" + (f"; {hint}" if hint else f"; define it under rigid_bodies ({', '.join(bodies)})"))
-        return name
-
-    reference, moving = body_ref("reference"), body_ref("moving")
-    if reference == moving:
-        raise c.fail("moving", "the moving body must differ from the reference body")
-
-    probe_body = probe_tip = None
-    if "probe" in data and data["probe"] is not None:
-        probe = c.mapping(data["probe"], "probe")
-        c.unknown(probe, {"body", "tip"}, "probe.")
-        if "body" not in probe or "tip" not in probe:
-            raise c.fail("probe", "needs both `body` (a rigid body name) and `tip` ([x, y, z] in mm)")
-        probe_body = c.string(probe["body"], "probe.body")
-        if probe_body not in bodies:
-            hint = close_matches(probe_body, bodies)
-            raise c.fail("probe.body", f"no rigid body named {probe_body!r}" + (f"; {hint}" if hint else ""))
-        probe_tip = c.vec3(probe["tip"], "probe.tip")
-
-    vp = c.mapping(data["virtual_points"], "virtual_points")
-    c.unknown(vp, {"P", "Q", "R"}, "virtual_points.")
-    points: dict[str, PointSpec] = {}
-    for name in ("P", "Q", "R"):
-        key = f"virtual_points.{name}"
-        if name not in vp:
-            raise c.fail(key, "missing; P, Q and R are all required")
-        spec = vp[name]
-        if isinstance(spec, str):
-            spec = {"trial": spec}
-        if isinstance(spec, (list, tuple)):
-            points[name] = PointSpec("fixed", xyz=c.vec3(spec, key))
-        elif isinstance(spec, dict):
-            c.unknown(spec, {"trial", "marker"}, f"{key}.")
-            if "trial" not in spec:
-                raise c.fail(key, "expected {trial: FILE} or {trial: FILE, marker: LABEL} or [x, y, z]")
-            trial = c.resolve(c.string(spec["trial"], f"{key}.trial"))
-            if "marker" in spec:
-                points[name] = PointSpec("marker", trial=trial, marker=c.string(str(spec["marker"]), f"{key}.marker"))
-            else:
-                if probe_body is None:
-                    raise c.fail(key, "a digitization trial needs the `probe` key (body and tip)")
-                points[name] = PointSpec("digitize", trial=trial)
-        else:
-            raise c.fail(key, f"expected a trial file, {{trial, marker}} or [x, y, z], got {_show(spec)}")
-
-    neutral_raw = data.get("neutral", "first")
-    if neutral_raw == "first":
-        neutral = NeutralSpec("first")
-    elif isinstance(neutral_raw, dict) and "trial" in neutral_raw:
-        c.unknown(neutral_raw, {"trial"}, "neutral.")
-        neutral = NeutralSpec("trial", trial=c.resolve(c.string(neutral_raw["trial"], "neutral.trial")))
-    elif isinstance(neutral_raw, dict) and "frame" in neutral_raw:
-        c.unknown(neutral_raw, {"frame"}, "neutral.")
-        fr = neutral_raw["frame"]
-        if isinstance(fr, bool) or not isinstance(fr, int):
-            raise c.fail("neutral.frame", f"expected a whole frame number, got {_show(fr)}")
-        neutral = NeutralSpec("frame", frame=int(fr))
-    else:
-        raise c.fail("neutral", f"expected `first`, {{trial: FILE}} or {{frame: N}}, got {_show(neutral_raw)}")
-
-    trials_raw = data["trials"]
-    if isinstance(trials_raw, str):
-        trials_raw = [trials_raw]
-    if not isinstance(trials_raw, list) or not trials_raw:
-        raise c.fail("trials", f"expected a list of trial files, got {_show(trials_raw)}")
-    def names(value, key):
-        if not isinstance(value, list) or not value or not all(isinstance(v, (str, int)) for v in value):
-            raise c.fail(key, f"expected a list of marker names, one per item of the file, got {_show(value)}")
-        return [str(v) for v in value]
-
-    trials = []
-    nominal: dict[str, float] = {}
-    trial_names: dict[Path, list[str]] = {}
-    for i, t in enumerate(trials_raw):
-        names_here = None
-        if isinstance(t, dict):
-            c.unknown(t, {"file", "nominal_deg", "marker_names"}, f"trials[{i}].")
-            if "file" not in t:
-                raise c.fail(f"trials[{i}]", "expected a file name or {file: FILE}")
-            if t.get("nominal_deg") is not None:
-                nominal[Path(str(t["file"])).stem] = c.number(t["nominal_deg"], f"trials[{i}].nominal_deg")
-            if t.get("marker_names") is not None:
-                names_here = names(t["marker_names"], f"trials[{i}].marker_names")
-            t = t["file"]
-        trials.append(c.resolve(c.string(t, f"trials[{i}]")))
-        if names_here is not None:
-            trial_names[trials[-1]] = names_here
-    stems = [t.stem for t in trials]
-    if "summary" in stems:
-        raise c.fail("trials", "a trial named 'summary' would collide with the output's summary table; rename the file")
-    dup = sorted({s for s in stems if stems.count(s) > 1})
-    if dup:
-        raise c.fail("trials", f"two trials share the file stem {dup[0]!r}, so their output tables would collide; rename one")
-
-    specimen = c.string(str(data.get("specimen", path.stem)), "specimen")
-    units = None
-    if data.get("units") is not None:
-        from .io.units import mm_per_unit
-
-        units = c.string(data["units"], "units")
-        if mm_per_unit(units) is None:
-            raise c.fail("units", f"unknown unit {units!r}; use mm, cm or m")
-    rate = c.number(data["rate_hz"], "rate_hz", positive=True) if data.get("rate_hz") is not None else None
-    output = c.resolve(c.string(str(data.get("output", f"out/{specimen}")), "output"))
-    fit = str(data.get("fit", "svd"))
-    if fit not in FIT_MODES:
-        raise c.fail("fit", f"expected one of {', '.join(FIT_MODES)}, got {fit!r}")
-    net = str(data.get("net_rotation", "relative"))
-    if net not in NET_MODES:
-        raise c.fail("net_rotation", f"expected one of {', '.join(NET_MODES)}, got {net!r}")
-    geometry_trial = c.resolve(c.string(data["geometry_trial"], "geometry_trial")) if data.get("geometry_trial") else None
-    gap_fill = lowpass_hz = None
-    if data.get("processing") is not None:
-        proc = c.mapping(data["processing"], "processing")
-        c.unknown(proc, {"gap_fill_max_frames", "lowpass_hz"}, "processing.")
-        if proc.get("gap_fill_max_frames") is not None:
-            g = proc["gap_fill_max_frames"]
-            if isinstance(g, bool) or not isinstance(g, int) or g < 1:
-                raise c.fail("processing.gap_fill_max_frames", f"expected a whole number of frames >= 1, got {_show(g)}")
-            gap_fill = int(g)
-        if proc.get("lowpass_hz") is not None:
-            lowpass_hz = c.number(proc["lowpass_hz"], "processing.lowpass_hz", positive=True)
-    zeros = data.get("zeros_are_missing", False)
-    if not isinstance(zeros, bool):
-        raise c.fail("zeros_are_missing", f"expected true or false, got {_show(zeros)}")
-    return Session(
-        gap_fill_max_frames=gap_fill, lowpass_hz=lowpass_hz, zeros_are_missing=zeros, rig_files=rigs,
-        marker_names=names(data["marker_names"], "marker_names") if data.get("marker_names") is not None else None,
-        trial_marker_names=trial_names,
-        path=path, specimen=specimen, units=units, rate_hz=rate, rigid_bodies=bodies, probe_body=probe_body,
-        probe_tip=probe_tip, reference=reference, moving=moving, virtual_points=points, neutral=neutral,
-        trials=trials, output=output, fit=fit, net_rotation=net, geometry_trial=geometry_trial,
-        warn_tip_spread_mm=c.number(data.get("warn_tip_spread_mm", 1.0), "warn_tip_spread_mm", positive=True),
-        warn_residual_mm=c.number(data.get("warn_residual_mm", 1.0), "warn_residual_mm", positive=True),
-        nominal_deg=nominal, raw=data,
-    )
+    return _parse(data, path, path.parent)

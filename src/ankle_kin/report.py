@@ -83,11 +83,13 @@ def _md_table(df, cols, fmt="{:.3f}") -> str:
     return "\n".join(lines)
 
 
-def write_report(result, session, staged, folder: str = "report") -> str:
-    """Write the figures and ``report.md`` through ``staged`` (StagedOutputs); returns the page's name."""
+def write_report(result, staged, folder: str = "report") -> str:
+    """Write the figures and ``report.md`` of a :class:`~ankle_kin.pipeline.Result` through ``staged``
+    (StagedOutputs); returns the page's name."""
+    session = result.session
     summary = result.summary
     parts = [f"# ankle-kin report: {session.specimen}", "",
-             f"Session `{session.path.name}`; fit `{session.fit}`, net rotation `{session.net_rotation}`, "
+             f"Session `{Path(session.label).name}`; fit `{session.fit}`, net rotation `{session.net_rotation}`, "
              f"neutral `{session.neutral.kind}`.", ""]
     if result.warnings:
         parts += ["## Warnings", ""] + [f"- {w}" for w in result.warnings] + [""]

@@ -69,11 +69,15 @@ class Table:
         return pd.DataFrame(data, columns=self.names)
 
     @classmethod
-    def from_rows(cls, rows: list[dict]) -> "Table":
-        """A small table (e.g. one row per trial) from dicts with the same keys."""
+    def from_rows(cls, rows: list[dict], names: list[str] | None = None) -> "Table":
+        """A small table (e.g. one row per trial) from dicts with the same keys (``names``, else the first
+        row's); None becomes NaN in a numeric column."""
+        if names is None:
+            if not rows:
+                return cls({})
+            names = list(rows[0])
         if not rows:
-            return cls({})
-        names = list(rows[0])
+            return cls({n: np.zeros(0, dtype=object) for n in names})
         cols = {}
         for n in names:
             values = [r.get(n) for r in rows]

@@ -1,6 +1,6 @@
 """Monte Carlo uncertainty of a session's angles (``ankle-kin uncertainty``).
 
-The session's own geometry is reused: each body's reference geometry, its fitted pose in every
+The specimen's own geometry is reused: each body's reference geometry, its fitted pose in every
 (sampled) frame, the virtual points and the neutral. Markers are rebuilt noise-free from those poses,
 then every draw adds marker noise (SD ``noise_mm`` per coordinate, every marker, every frame, the
 neutral trial's too) and misplaces each landmark P, Q, R (SD ``tip_error_mm`` per coordinate), and the
@@ -15,12 +15,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .config import Session
 from .geometry.frames import evenly_spaced, fit_rigid
 from .geometry.rotations import polar_rotation
 from .model.angles import decompose, net_rotation_relative
+from .model.neutral import Neutral
 from .model.virtual import virtual_axes
-from .pipeline import Prepared, prepare
 
 ANGLE_NAMES = ("alpha", "beta", "gamma", "theta")
 
@@ -46,27 +45,28 @@ def _wrap(err: np.ndarray) -> np.ndarray:
     return (err + 180.0) % 360.0 - 180.0
 
 
-def monte_carlo(s: Session, noise_mm: float = 0.1, tip_error_mm: float = 1.0, draws: int = 200,
-                max_frames: int = 200, seed: int = 0, prep: Prepared | None = None):
-    """Per-trial, per-angle uncertainty table (pandas DataFrame); see the module docstring."""
+def monte_carlo(result, noise_mm: float = 0.1, tip_error_mm: float = 1.0, draws: int = 200,
+                max_frames: int = 200, seed: int = 0):
+    """Per-trial, per-angle uncertainty table (pandas DataFrame) of a :class:`~ankle_kin.pipeline.Result`;
+    see the module docstring."""
     import pandas as pd
 
     rng = np.random.default_rng(seed)
-    prep = prep or prepare(s)
-    model, trials = prep.model, prep.trials
-    p_A, p_B = model.body_geometry(s.reference), model.body_geometry(s.moving)
-    pts = np.stack([np.asarray(prep.points[k]["xyz_A_mm"], float) for k in "PQR"])  # (3, 3)
+    specimen, session = result.specimen, result.session
+    p_A, p_B = specimen.reference.geometry_mm, specimen.moving.geometry_mm
+    pts = np.stack([np.asarray(specimen.points[k].xyz_A_mm, float) for k in "PQR"])  # (3, 3)
     pts_d = pts[None] + rng.normal(0.0, tip_error_mm, (draws, 3, 3))
     _, R_A_V_d = virtual_axes(pts_d[:, 0], pts_d[:, 1], pts_d[:, 2])  # (D, 3, 3)
-    R_A_V = prep.R_A_V
+    R_A_V = specimen.R_A_V
 
     def relative(trial):
-        A, B = model.pose(trial, s.reference), model.pose(trial, s.moving)
+        A, B = specimen.poses(trial)
         return A, B, A.ok & B.ok
 
     neutral_d = None
-    if prep.neutral is not None:  # a static trial: its (sampled) frames, with noise, averaged per draw
-        A, B, ok = relative(trials.get(s.neutral.trial))
+    static = specimen.neutral if isinstance(specimen.neutral, Neutral) else None
+    if static is not None and static.trial is not None:  # a static trial: its (sampled) frames, with noise
+        A, B, ok = relative(result.inputs.get(session.neutral.trial))
         idx = evenly_spaced(ok, max_frames)
         RA = _noisy_poses(p_A, A.R[idx], A.t[idx], noise_mm, draws, rng)
         RB = _noisy_poses(p_B, B.R[idx], B.t[idx], noise_mm, draws, rng)
@@ -74,17 +74,14 @@ def monte_carlo(s: Session, noise_mm: float = 0.1, tip_error_mm: float = 1.0, dr
         neutral_ideal = polar_rotation((np.swapaxes(A.R[idx], -1, -2) @ B.R[idx]).mean(axis=0))
 
     rows = []
-    for path in s.trials:
-        trial = trials.get(path)
+    for spec in session.trials:
+        trial = result.inputs.get(spec.path)
         A, B, ok = relative(trial)
-        if neutral_d is None:  # `first` / {frame: N}: the neutral frame gets noise of its own
-            if s.neutral.kind == "first":
-                i0 = int(np.flatnonzero(ok)[0]) if ok.any() else None
-            else:
-                hits = np.flatnonzero(trial.frames == s.neutral.frame)
-                i0 = int(hits[0]) if len(hits) and ok[hits[0]] else None
-            if i0 is None:
+        if neutral_d is None:  # one neutral frame per trial: it gets noise of its own
+            used = specimen.neutral_for(trial)
+            if used is None:
                 continue
+            i0 = used.index
             RA0 = _noisy_poses(p_A, A.R[[i0]], A.t[[i0]], noise_mm, draws, rng)[:, 0]
             RB0 = _noisy_poses(p_B, B.R[[i0]], B.t[[i0]], noise_mm, draws, rng)[:, 0]
             N_d, N_ideal = np.swapaxes(RA0, -1, -2) @ RB0, A.R[i0].T @ B.R[i0]
@@ -115,7 +112,7 @@ def monte_carlo(s: Session, noise_mm: float = 0.1, tip_error_mm: float = 1.0, dr
             e = err[..., j].ravel()
             m_err = _wrap(np.degrees(mean_got[angle] - mean_ideal[angle][0]))
             rows.append({
-                "trial": path.stem, "angle": f"{angle}_deg", "frames_used": len(idx), "draws": draws,
+                "trial": spec.name, "angle": f"{angle}_deg", "frames_used": len(idx), "draws": draws,
                 "sd_deg": float(np.std(e)), "lo95_deg": float(np.percentile(e, 2.5)),
                 "hi95_deg": float(np.percentile(e, 97.5)), "mean_pose_sd_deg": float(np.std(m_err)),
                 "sens_P_deg_per_mm": float(sens["P"][j]), "sens_Q_deg_per_mm": float(sens["Q"][j]),

@@ -121,8 +121,8 @@ def fit_rigid(p_body: np.ndarray, xyz_G: np.ndarray, min_markers: int = 3):
 
     The same minimisation and returns as :func:`fit_rigid_svd` (Kabsch with the determinant constraint),
     solved in closed form: frames are grouped by which markers are visible (a loop over visibility
-    patterns, not frames); exactly three visible markers use :class:`~.kernels.PlanarBody`, four or more
-    the QCP eigenvalue method (:mod:`.qcp`). Collinear visible subsets are flagged degenerate.
+    patterns, not frames); exactly three visible markers use :class:`~._kernels.PlanarBody`, four or more
+    the QCP eigenvalue method (:mod:`._qcp`). Collinear visible subsets are flagged degenerate.
 
     Parameters
     ----------
@@ -133,8 +133,8 @@ def fit_rigid(p_body: np.ndarray, xyz_G: np.ndarray, min_markers: int = 3):
     -------
     R_G_body (F, 3, 3), t_G_body (F, 3), rms_mm (F,), n_visible (F,), degenerate (F,)
     """
-    from .kernels import CHUNK, PlanarBody
-    from .qcp import rotation_from_correlation
+    from ._kernels import CHUNK, PlanarBody
+    from ._qcp import rotation_from_correlation
 
     p_body = np.asarray(p_body, dtype=float)
     xyz_G = np.asarray(xyz_G, dtype=float)

@@ -16,10 +16,11 @@ class StagedOutputs:
     Use as a context manager: on an exception every staged file is deleted.
     """
 
-    def __init__(self, folder: str | Path):
+    def __init__(self, folder: str | Path, clean_stale: bool = True):
         self.folder = Path(folder)
         self._staged: list[tuple[Path, Path]] = []
-        remove_stale_temporaries(self.folder)
+        if clean_stale:  # an output folder of ours; not, e.g., the current folder a batch summary goes to
+            remove_stale_temporaries(self.folder)
 
     def __enter__(self) -> "StagedOutputs":
         return self

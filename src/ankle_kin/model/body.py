@@ -1,0 +1,77 @@
+"""A rigid body: its marker labels and reference geometry, and its pose in any trial."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..geometry.frames import GEOMETRY_MAX_FRAMES, evenly_spaced, fit_eq1, fit_rigid, reference_geometry
+from ..trial import Trial
+from .pose import Pose
+
+
+@dataclass
+class RigidBody:
+    """A cluster of 3 or more markers that move together.
+
+    Attributes
+    ----------
+    name : str
+    markers : list of str, length M
+        Labels; the first three (p, q, r) define the body's eq. 1 frame.
+    geometry_mm : ndarray, shape (M, 3)
+        The markers in the body's own eq. 1 frame (see :func:`~ankle_kin.geometry.frames.reference_geometry`).
+    sources : list of str
+        Where the geometry was measured (trial files or a ``.rig`` file), for the record.
+    """
+
+    name: str
+    markers: list[str]
+    geometry_mm: np.ndarray
+    sources: list[str] = field(default_factory=list)
+
+    @classmethod
+    def from_trials(cls, name: str, markers: list[str], trials: list[Trial]) -> "RigidBody":
+        """Measure the geometry in the frames of ``trials`` that show the whole cluster (at most
+        ``GEOMETRY_MAX_FRAMES`` evenly spaced frames per trial).
+
+        Raises
+        ------
+        DegenerateGeometryError, MarkerNotFoundError
+        """
+        parts = []
+        for trial in trials:
+            cols = [trial.marker_index(m) for m in markers]
+            full = np.ones(trial.n_frames, dtype=bool)
+            for c in cols:
+                full &= np.isfinite(trial.xyz[:, c, 0]) & np.isfinite(trial.xyz[:, c, 1]) & np.isfinite(trial.xyz[:, c, 2])
+            parts.append(trial.xyz[evenly_spaced(full, GEOMETRY_MAX_FRAMES)][:, cols])
+        xyz = np.concatenate(parts, axis=0) if parts else np.zeros((0, len(markers), 3))
+        sources = [str(t.source) for t in trials]
+        return cls(name, list(markers), reference_geometry(xyz, name, ", ".join(sources)), sources)
+
+    @classmethod
+    def from_points(cls, name: str, markers: list[str], p_mm: np.ndarray, source: str = "") -> "RigidBody":
+        """The geometry from known marker coordinates (M, 3) in any frame of the body (e.g. a ``.rig`` file),
+        re-expressed in the body's eq. 1 frame."""
+        p_mm = np.asarray(p_mm, dtype=float)
+        return cls(name, list(markers), reference_geometry(p_mm[None], name, source), [source] if source else [])
+
+    def columns(self, trial: Trial) -> list[int]:
+        """The trial's columns of this body's markers, in the body's order."""
+        return [trial.marker_index(m) for m in self.markers]
+
+    def fit(self, xyz_G: np.ndarray, method: str = "svd") -> Pose:
+        """Pose from the markers' positions ``xyz_G`` (F, M, 3) in the body's marker order.
+
+        ``method``: ``svd`` (least squares on the visible markers) or ``eq1`` (the paper's frame from the
+        first three markers).
+        """
+        fit = fit_eq1 if method == "eq1" else fit_rigid
+        R, t, rms, n, degenerate = fit(self.geometry_mm, xyz_G)
+        return Pose(R, t, rms, n, degenerate, xyz_G.shape[1])
+
+    def pose(self, trial: Trial, method: str = "svd") -> Pose:
+        """Pose in every frame of ``trial``."""
+        return self.fit(trial.markers(self.markers), method)

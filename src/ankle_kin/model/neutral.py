@@ -1,0 +1,120 @@
+"""The neutral pose the net rotation starts from: the mean pose of a static trial, or one frame of each
+trial (the first where both bodies are fitted, or a given frame number)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import AnkleKinError
+from ..geometry.rotations import mean_rotation
+from ..trial import Trial
+from .body import RigidBody
+
+
+@dataclass
+class Neutral:
+    """B's pose at neutral.
+
+    Attributes
+    ----------
+    R_A_B : ndarray, shape (3, 3)
+        B's axes in A at neutral (the relative net rotation starts here).
+    R_G_B : ndarray, shape (3, 3) or None
+        B's axes in the lab at neutral (only the paper's global form needs it).
+    kind : str
+        ``trial`` (a static trial's mean pose), ``first``, ``frame`` or ``given``.
+    trial : str or None
+        The static trial (``trial``).
+    frames_used : int or None
+        Frames averaged (``trial``).
+    frame : int or None
+        The source frame number (``first``, ``frame``).
+    index : int or None
+        The row of that frame in its trial (``first``, ``frame``).
+    """
+
+    R_A_B: np.ndarray
+    R_G_B: np.ndarray | None = None
+    kind: str = "given"
+    trial: str | None = None
+    frames_used: int | None = None
+    frame: int | None = None
+    index: int | None = None
+
+    def as_record(self, R_A_V: np.ndarray) -> dict:
+        """The run record's entry (with ``R_V_B = R_A_V^T R_A_B``)."""
+        head = ({"kind": self.kind, "trial": self.trial, "frames_used": self.frames_used} if self.kind == "trial"
+                else {"kind": self.kind, "frame": self.frame})
+        return {**head, "R_A_B": self.R_A_B, "R_V_B": R_A_V.T @ self.R_A_B, "R_G_B": self.R_G_B}
+
+
+def static_neutral(trial: Trial, reference: RigidBody, moving: RigidBody, fit: str = "svd") -> Neutral:
+    """The chordal mean of ``R_A_B`` over the frames of a static trial where both bodies are fitted.
+
+    Raises
+    ------
+    AnkleKinError
+        No frame has both bodies.
+    """
+    A, B = reference.pose(trial, fit), moving.pose(trial, fit)
+    ok = A.ok & B.ok
+    if not ok.any():
+        raise AnkleKinError(
+            f"{trial.source}: the neutral trial has no frame where both {reference.name!r} and {moving.name!r} "
+            "are fitted; use another static trial or `neutral: first`"
+        )
+    R_A_B = np.swapaxes(A.R[ok], -1, -2) @ B.R[ok]
+    return Neutral(mean_rotation(R_A_B), mean_rotation(B.R[ok]), "trial", str(trial.source), int(ok.sum()))
+
+
+FIRST_WINDOWS = (0, 64, 4096)  # `first`: frames searched in windows of growing length
+WINDOW = 16384
+
+
+def neutral_in_trial(trial: Trial, reference: RigidBody, moving: RigidBody, rule: str | int = "first",
+                     fit: str = "svd") -> Neutral | None:
+    """The neutral of one trial: ``rule`` ``"first"`` (the first frame where both bodies are fitted; None when
+    there is none) or a source frame number.
+
+    Raises
+    ------
+    AnkleKinError
+        The frame number is not in the trial, or a body cannot be fitted there.
+    """
+    cols_A, cols_B = reference.columns(trial), moving.columns(trial)
+
+    def fit_rows(sl: slice):
+        return reference.fit(trial.xyz[sl][:, cols_A], fit), moving.fit(trial.xyz[sl][:, cols_B], fit)
+
+    if rule == "first":  # windows of growing length: usually the first few frames settle it
+        starts = list(FIRST_WINDOWS[:2]) + list(range(FIRST_WINDOWS[2], max(trial.n_frames, FIRST_WINDOWS[2]), WINDOW))
+        for start, stop in zip(starts, starts[1:] + [trial.n_frames]):
+            if start >= trial.n_frames:
+                return None
+            A, B = fit_rows(slice(start, stop))
+            ok = np.flatnonzero(A.ok & B.ok)
+            if len(ok):
+                j = int(ok[0])
+                i = start + j
+                break
+        else:
+            return None
+    else:
+        hits = np.flatnonzero(trial.frames == rule)
+        if not len(hits):
+            held = f"frames {trial.frames[0]} to {trial.frames[-1]}" if trial.n_frames else "no frames"
+            raise AnkleKinError(
+                f"{trial.source}: neutral frame {rule} is not in the trial ({held}); "
+                "choose a frame number from the output's frame column"
+            )
+        i, j = int(hits[0]), 0
+        A, B = fit_rows(slice(i, i + 1))
+        if not (A.ok & B.ok)[0]:
+            raise AnkleKinError(
+                f"{trial.source}: at the neutral frame {rule} a body cannot be fitted; choose a frame where "
+                "both bodies are visible"
+            )
+    kind = "first" if rule == "first" else "frame"
+    return Neutral(A.R[j].T @ B.R[j], B.R[j], kind, frame=int(trial.frames[i]), index=i)

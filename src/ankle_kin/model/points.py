@@ -1,0 +1,107 @@
+"""The virtual points P, Q, R in the reference body's frame A: digitized with the probe, taken from a
+marker, or given."""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import AnkleKinError, AnkleKinWarning
+from ..geometry.frames import geometric_median
+from ..trial import Trial
+from .body import RigidBody
+from .pose import Pose
+
+
+@dataclass
+class VirtualPoint:
+    """One virtual point in A, and how it was obtained.
+
+    Attributes
+    ----------
+    xyz_A_mm : ndarray, shape (3,)
+    source : str
+        ``digitize``, ``marker`` or ``fixed``.
+    trial, marker : str or None
+        The trial it was located in, and the marker (for ``marker``).
+    frames_used, frames : int or None
+        Frames where the point and A were both seen, of the trial's frames.
+    spread_rms_mm, spread_max_mm : float or None
+        Distance of the per-frame locations from the reduced point (RMS and largest).
+    """
+
+    xyz_A_mm: np.ndarray
+    source: str = "fixed"
+    trial: str | None = None
+    marker: str | None = None
+    frames_used: int | None = None
+    frames: int | None = None
+    spread_rms_mm: float | None = None
+    spread_max_mm: float | None = None
+
+    def as_record(self) -> dict:
+        """The run record's entry."""
+        if self.source == "fixed":
+            return {"source": "fixed", "xyz_A_mm": self.xyz_A_mm}
+        return {"source": self.source, "trial": self.trial, "marker": self.marker, "xyz_A_mm": self.xyz_A_mm,
+                "frames_used": self.frames_used, "frames": self.frames, "spread_rms_mm": self.spread_rms_mm,
+                "spread_max_mm": self.spread_max_mm}
+
+
+def to_body_frame(pose_A: Pose, p_G: np.ndarray) -> np.ndarray:
+    """``p_A = R_G_A^T (p_G - t_G_A)`` per frame: (F, 3) in G -> (F, 3) in A.
+
+    The paper's ^A P = ^G P - ^G A forgets the rotation R_G_A^T.
+    """
+    return np.einsum("fji,fj->fi", pose_A.R, p_G - pose_A.t)
+
+
+def fixed_point(xyz_A_mm) -> VirtualPoint:
+    """A point already known in A, mm."""
+    return VirtualPoint(np.asarray(xyz_A_mm, dtype=float))
+
+
+def digitize(name: str, trial: Trial, reference: RigidBody, probe: RigidBody, tip_mm, fit: str = "svd",
+             warn_spread_mm: float = 1.0) -> VirtualPoint:
+    """The probe tip (``tip_mm`` in the probe's eq. 1 frame) over a digitization trial, taken into A.
+
+    Raises
+    ------
+    AnkleKinError
+        The probe and A are never fitted in the same frame.
+    """
+    pose_A, pose_P = reference.pose(trial, fit), probe.pose(trial, fit)
+    tip_G = np.einsum("fij,j->fi", pose_P.R, np.asarray(tip_mm, float)) + pose_P.t
+    what = f"the probe {probe.name!r} (all markers)"
+    return _reduce(name, "digitize", trial, None, to_body_frame(pose_A, tip_G), what, warn_spread_mm)
+
+
+def marker_point(name: str, trial: Trial, reference: RigidBody, marker: str, fit: str = "svd",
+                 warn_spread_mm: float = 1.0) -> VirtualPoint:
+    """A marker of a calibration trial (e.g. on the medial malleolus), taken into A."""
+    pose_A = reference.pose(trial, fit)
+    p_G = trial.markers([marker])[:, 0, :]
+    return _reduce(name, "marker", trial, marker, to_body_frame(pose_A, p_G), f"marker {marker!r}", warn_spread_mm)
+
+
+def _reduce(name: str, source: str, trial: Trial, marker: str | None, p_A: np.ndarray, what: str,
+            warn_spread_mm: float) -> VirtualPoint:
+    """The geometric median of the per-frame locations (robust, and independent of how A's frame is chosen)."""
+    ok = np.isfinite(p_A).all(axis=1)
+    if not ok.any():
+        raise AnkleKinError(
+            f"{trial.source}: virtual point {name}: {what} and the reference body are never visible together, "
+            "so the point cannot be located; record the digitization again with both in view"
+        )
+    median = geometric_median(p_A[ok])
+    dist = np.linalg.norm(p_A[ok] - median, axis=1)
+    point = VirtualPoint(median, source, str(trial.source), marker, int(ok.sum()), int(len(ok)),
+                         float(np.sqrt(np.mean(dist**2))), float(dist.max()))
+    if point.spread_rms_mm > warn_spread_mm:
+        warnings.warn(AnkleKinWarning(
+            f"{trial.source}: virtual point {name} is unsteady over the trial (RMS spread "
+            f"{point.spread_rms_mm:.2f} mm > {warn_spread_mm:g} mm); check the digitization"
+        ), stacklevel=3)
+    return point

@@ -1,0 +1,64 @@
+"""A body's pose over frames, and why a frame has none (the ``status`` column)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+# Status codes of one body in one frame; a row's status joins the reference's and the moving body's.
+OK, FEW0, FEW1, FEW2, COLLINEAR, FAILED = range(6)
+
+
+@dataclass
+class Pose:
+    """A body's pose over F frames, as fitted from its markers.
+
+    Attributes
+    ----------
+    R : ndarray, shape (F, 3, 3)
+        ``R_G_body``: the body's axes in the lab G; NaN where the frame has no pose.
+    t : ndarray, shape (F, 3)
+        ``t_G_body``: the body's origin in G, mm.
+    rms_mm : ndarray, shape (F,)
+        RMS residual of the fit.
+    n_visible : ndarray of int, shape (F,)
+        Markers visible in each frame.
+    degenerate : ndarray of bool, shape (F,)
+        Enough markers were visible, but collinear.
+    n_markers : int
+        Markers the body has.
+    """
+
+    R: np.ndarray
+    t: np.ndarray
+    rms_mm: np.ndarray
+    n_visible: np.ndarray
+    degenerate: np.ndarray
+    n_markers: int
+
+    @cached_property
+    def ok(self) -> np.ndarray:
+        """(F,) bool: the frame has a pose (fit_rigid NaNs whole failed frames)."""
+        return np.isfinite(self.rms_mm) & np.isfinite(self.R[:, 0, 0])
+
+    def codes(self) -> np.ndarray:
+        """Why each frame has no pose: OK, FEW0..FEW2 (0-2 markers visible), COLLINEAR or FAILED; (F,) int8."""
+        code = np.where(self.ok, OK, FAILED).astype(np.int8)
+        few = self.n_visible < 3
+        code[few] = FEW0 + self.n_visible[few]
+        code[self.degenerate] = COLLINEAR
+        return code
+
+
+def status_text(role: str, code: int, n_markers: int, fit: str) -> str:
+    """The words for one body's status code; ``""`` when the body is fitted."""
+    if code == OK:
+        return ""
+    if code == COLLINEAR:
+        return f"{role}: visible markers collinear"
+    if code == FAILED:
+        return (f"{role}: one of the first three markers missing (fit: eq1)" if fit == "eq1"
+                else f"{role}: observed markers collinear")
+    return f"{role}: {code - FEW0} of {n_markers} markers visible"

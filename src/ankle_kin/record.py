@@ -1,0 +1,134 @@
+"""The run record (``run.json``): versions, settings, hashes of what was read, the specimen's geometry, and
+the check ``batch --skip-existing`` makes against an earlier record."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import json
+import platform
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import __version__
+from .config import Session, settings
+
+
+def sha256_file(path: Path) -> str:
+    """SHA-256 of a file's bytes, hex."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def session_sha256(session: Session) -> str:
+    """The session file's hash; for a session built from a dict, the hash of its canonical JSON."""
+    if session.path is not None:
+        return sha256_file(session.path)
+    return hashlib.sha256(json.dumps(session.raw, sort_keys=True, default=str).encode()).hexdigest()
+
+
+def relative(path: Path | str, base: Path) -> str:
+    """``path`` relative to ``base`` (POSIX form) when it lies below it, else as given."""
+    try:
+        return Path(path).resolve().relative_to(base.resolve()).as_posix()
+    except ValueError:
+        return str(path)
+
+
+def to_json(obj):
+    """JSON-ready: arrays to lists, NaN to None, paths to strings."""
+    if isinstance(obj, dict):
+        return {k: to_json(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [to_json(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return to_json(obj.tolist())
+    if isinstance(obj, (np.floating, float)):
+        v = float(obj)
+        return v if np.isfinite(v) else None
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
+
+
+def versions() -> dict[str, str]:
+    """Versions of what computed the result (module attributes: importlib.metadata costs ~40 ms)."""
+    import sys
+
+    import yaml
+
+    out = {"ankle-kin": __version__, "python": platform.python_version(), "numpy": np.__version__,
+           "PyYAML": getattr(yaml, "__version__", "unknown")}
+    for name in ("pyarrow", "scipy"):  # recorded when this run used them
+        mod = sys.modules.get(name)
+        if mod is not None:
+            out[name] = getattr(mod, "__version__", "unknown")
+    return out
+
+
+def run_record(session: Session, specimen, trials: list[dict[str, Any]]) -> dict[str, Any]:
+    """The whole ``run.json`` (without its ``warnings``), JSON-ready.
+
+    ``specimen`` is the :class:`~ankle_kin.model.specimen.Specimen` used; ``trials`` the per-trial entries.
+    """
+    from .model.neutral import Neutral
+
+    base = session.base_dir
+    bodies = [specimen.reference, specimen.moving] + ([specimen.probe] if specimen.probe is not None else [])
+    neutral = specimen.neutral if isinstance(specimen.neutral, Neutral) else None
+    record = {
+        "tool": "ankle-kin", "versions": versions(),
+        "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "session": {"file": session.path, "sha256": session_sha256(session), "specimen": session.specimen},
+        "settings": settings(session),
+        "inputs": [{"file": relative(p, base), "sha256": sha256_file(p), "bytes": p.stat().st_size}
+                   for p in session.input_files() + sorted(set(session.rig_files().values()))],
+        "bodies": {b.name: {"markers": b.markers, "geometry_mm": b.geometry_mm,
+                            "geometry_trials": [relative(p, base) for p in b.sources]} for b in bodies},
+        "virtual_points_A_mm": {k: _relative_trial(v.as_record(), base) for k, v in specimen.points.items()},
+        "O_A_mm": specimen.O_A, "R_A_V": specimen.R_A_V, "O_fraction_P_to_Q": specimen.O_fraction,
+        "neutral": None if neutral is None else _relative_trial(neutral.as_record(specimen.R_A_V), base),
+        "trials": trials,
+    }
+    return to_json(record)
+
+
+def _relative_trial(entry: dict, base: Path) -> dict:
+    if "trial" in entry:
+        return {**entry, "trial": relative(entry["trial"], base) if entry["trial"] else None}
+    return entry
+
+
+def is_up_to_date(session: Session, out_dir: Path, fmt: str) -> bool:
+    """True if ``out_dir`` holds every table of ``session``, newer than every input, with a run record whose
+    session and input hashes and :func:`~ankle_kin.config.settings` match the current ones."""
+    record_path = out_dir / "run.json"
+    tables = [out_dir / f"{t.name}.{fmt}" for t in session.trials] + [out_dir / f"summary.{fmt}"]
+    if session.path is None or not record_path.is_file() or not all(t.is_file() for t in tables):
+        return False
+    try:
+        record = json.loads(record_path.read_text())
+    except (OSError, ValueError):
+        return False
+    files = session.input_files() + sorted(set(session.rig_files().values()))
+    inputs = [session.path] + files
+    if not all(p.is_file() for p in inputs):
+        return False
+    oldest_output = min(p.stat().st_mtime for p in tables + [record_path])
+    if any(p.stat().st_mtime >= oldest_output for p in inputs):
+        return False
+    if record.get("session", {}).get("sha256") != sha256_file(session.path):
+        return False
+    expected = {relative(p, session.base_dir): sha256_file(p) for p in files}
+    if {i["file"]: i["sha256"] for i in record.get("inputs", [])} != expected:
+        return False
+    current = settings(session)
+    saved = {k: record.get("settings", {}).get(k) for k in current}
+    return json.loads(json.dumps(saved)) == json.loads(json.dumps(current))
