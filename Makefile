@@ -5,7 +5,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: setup demo test golden sample-data validate bench clean
+.PHONY: setup demo test golden sample-data validate bench docs clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -40,6 +40,10 @@ validate: setup
 	cp build/validate/aligned/out/report/static_theta.png docs/goniometer_theta.png
 	cp build/validate/misaligned/out/report/static_rpy.png docs/goniometer_misalign5_rpy.png
 	grep "Mean |theta error|" build/validate/*/out/report.md
+
+# The README's session-key table is generated from config.SCHEMA (a test checks it is current).
+docs: setup
+	$(BIN)/python scripts/update_readme_keys.py
 
 bench: setup
 	$(BIN)/python bench/run.py

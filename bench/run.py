@@ -48,13 +48,14 @@ def best(cmd: list[str], n: int, cwd: Path = BENCH) -> tuple[float, float, float
     return walls[0], walls[len(walls) // 2], max(m for _, m in runs)
 
 
-def core_math(n: int = 1_000_000) -> tuple[float, float]:
-    """Frames per second of the core math: ankle-kin's kernels, and np.linalg.svd fits + the same chain."""
+def core_math(n: int = 1_000_000) -> tuple[float, float, float]:
+    """Frames per second of the core math: ankle-kin's private kernels (the floor), the public route
+    (``fit_rigid`` + ``angles_from_poses``, what the pipeline runs), and np.linalg.svd fits + the same chain."""
     from scipy.spatial.transform import Rotation
 
     from ankle_kin.geometry.frames import fit_rigid_svd
-    from ankle_kin.geometry.kernels import CHUNK, PlanarBody, angles_T, net_rotation_T
-    from ankle_kin.model.angles import R_V_B_from_poses, decompose, net_rotation_relative
+    from ankle_kin.geometry._kernels import CHUNK, PlanarBody, angles_T, net_rotation_T
+    from ankle_kin.model.angles import R_V_B_from_poses, angles_from_poses, decompose, net_rotation_relative
 
     rng = np.random.default_rng(0)
     body_A = np.array([[30.0, 160.0, -40.0], [-25.0, 185.0, -45.0], [12.0, 240.0, -30.0]])
@@ -86,13 +87,21 @@ def core_math(n: int = 1_000_000) -> tuple[float, float]:
             alpha, beta, gamma, theta, axis = angles_T(net_rotation_T(RA, RB, R_A_V, R_V_B0))
             out[s : s + CHUNK] = theta
         best_s = min(best_s, time.perf_counter() - t)
+    public_s = np.inf
+    for _ in range(3):
+        t = time.perf_counter()
+        for s in range(0, n, 16384):  # the pipeline's chunk of frames
+            cols = angles_from_poses(fit_rigid(body_A, xa[s : s + 16384])[0], fit_rigid(body_B, xb[s : s + 16384])[0],
+                                     R_A_V, R_A_B0)
+        public_s = min(public_s, time.perf_counter() - t)
     m = 100_000  # the SVD route, on a slice (it is slow)
     t = time.perf_counter()
     ref = decompose(net_rotation_relative(R_V_B_from_poses(R_A_V, fit_rigid_svd(body_A, xa[:m])[0],
                                                            fit_rigid_svd(body_B, xb[:m])[0]), R_V_B0))
     svd_s = (time.perf_counter() - t) * n / m
     assert np.abs(ref["theta"] - out[:m]).max() < 1e-9, "fast path disagrees with the SVD route"
-    return n / best_s, n / svd_s
+    assert np.abs(np.radians(cols["theta_deg"]) - out[s:]).max() < 1e-9, "public route disagrees with the kernels"
+    return n / best_s, n / public_s, n / svd_s
 
 
 def main() -> None:
@@ -125,7 +134,7 @@ def main() -> None:
     rows.append((f"batch, {len(sessions)} specimens", f"2 workers {t2:.1f} s, 1 worker {t1:.1f} s",
                  f"shell loop {tl:.1f} s", f"{t1 / t2:.2f}x from 2 workers (bar 1.7x), {tl / t2:.1f}x vs loop (bar 5x)"))
 
-    fast, svd = core_math()
+    fast, public, svd = core_math()
     import pandas as pd
 
     a, b = pd.read_csv(BENCH / "out500k" / "long_500k.csv"), pd.read_csv(BENCH / "baseline_500k.csv")
@@ -137,6 +146,7 @@ def main() -> None:
         ("process 60k-frame C3D", f"{t60:.2f} s (median {med60:.2f}), {mem60:.0f} MiB", "", "bar 0.6 s"),
         ("core math, one core", f"{fast / 1e6:.2f} M frames/s", f"{svd / 1e6:.2f} M frames/s (SVD)",
          "bar 3 M frames/s; same theta to 1e-9"),
+        ("core math, public route", f"{public / 1e6:.2f} M frames/s", "", "fit_rigid + angles_from_poses"),
         ("ankle-kin --help", f"{th:.3f} s (median {medh:.3f})", "", "bar 0.25 s"),
     ] + rows
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, {platform.processor() or 'cpu'}, "

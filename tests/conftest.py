@@ -25,6 +25,30 @@ def shared(rel: str) -> Path:
 
 
 @pytest.fixture
+def cli(monkeypatch):
+    """Run ``ankle-kin ARGS...`` in-process; returns (exit code, stdout, stderr).
+
+    An unexpected exception (a bug, which the real command would print as a traceback) fails the test.
+    ``cwd`` runs the command from that folder. Signals and the installed entry point need a subprocess
+    (tests/test_batch.py, test_fuzz_and_formats.py); everything else goes through here.
+    """
+    from typer.testing import CliRunner
+
+    from ankle_kin.cli import app
+
+    def run(*args, cwd=None):
+        with monkeypatch.context() as m:
+            if cwd is not None:
+                m.chdir(cwd)
+            result = CliRunner().invoke(app, [str(a) for a in args])
+        if result.exception is not None and not isinstance(result.exception, SystemExit):
+            raise result.exception
+        return result.exit_code, result.stdout, result.stderr
+
+    return run
+
+
+@pytest.fixture
 def specimen(tmp_path):
     """A noise-free synthetic ankle specimen folder (see ankle_kin.simulate)."""
     write_ankle_specimen(tmp_path / "spec", seed=1)

@@ -14,9 +14,6 @@ from ankle_kin.batch import find_sessions, output_folder, run_one
 from ankle_kin.simulate import write_ankle_specimen
 
 
-def cli(*args):
-    proc = subprocess.run([sys.executable, "-m", "ankle_kin.cli", *map(str, args)], capture_output=True, text=True)
-    return proc.returncode, proc.stdout, proc.stderr
 
 
 @pytest.fixture
@@ -40,7 +37,7 @@ def test_finds_sessions_and_maps_output_folders(specimens, tmp_path):
     assert output_folder(sessions[1], sessions, None) is None
 
 
-def test_batch_runs_all_and_records_a_failure_without_stopping(specimens, tmp_path):
+def test_batch_runs_all_and_records_a_failure_without_stopping(specimens, tmp_path, cli):
     bad = specimens / "S02" / "session.yaml"
     bad.write_text(bad.read_text().replace("walk_02.csv", "walk_99.csv"))
     rc, out, err = cli("batch", specimens, "--out-root", tmp_path / "out", "--jobs", "2")
@@ -54,7 +51,7 @@ def test_batch_runs_all_and_records_a_failure_without_stopping(specimens, tmp_pa
     assert not (tmp_path / "out" / "S02").exists()
 
 
-def test_all_good_exits_0_and_skip_existing_skips_only_what_is_current(specimens, tmp_path):
+def test_all_good_exits_0_and_skip_existing_skips_only_what_is_current(specimens, tmp_path, cli):
     out = tmp_path / "out"
     assert cli("batch", specimens, "--out-root", out)[0] == 0
     rc, stdout, _ = cli("batch", specimens, "--out-root", out, "--skip-existing")
@@ -81,7 +78,7 @@ def test_skip_existing_notices_changed_content(specimens, tmp_path):
     assert run_one(session, target, skip_existing=True)["status"] == "ok"
 
 
-def test_fail_fast_stops_early(tmp_path):
+def test_fail_fast_stops_early(tmp_path, cli):
     root = tmp_path / "specimens"
     for i in range(6):
         write_ankle_specimen(root / f"S{i:02d}", seed=i, frames=3000)
@@ -93,7 +90,7 @@ def test_fail_fast_stops_early(tmp_path):
     assert "1 failed" in out and not_run >= 2  # the pool had already handed out a couple
 
 
-def test_nothing_to_do_is_a_clear_error(tmp_path):
+def test_nothing_to_do_is_a_clear_error(tmp_path, cli):
     rc, _, err = cli("batch", tmp_path)
     assert rc == 1 and f"Error: {tmp_path}: no session files" in err
     rc, _, err = cli("batch", tmp_path / "nope.yaml")

@@ -1,8 +1,6 @@
 """The command line: exact error lines, exit codes, warnings, and nothing partial left behind."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -13,9 +11,6 @@ from ankle_kin.io.c3d import write_c3d
 from conftest import edit_session
 
 
-def cli(*args, cwd=None):
-    proc = subprocess.run([sys.executable, "-m", "ankle_kin.cli", *map(str, args)], capture_output=True, text=True, cwd=cwd)
-    return proc.returncode, proc.stdout, proc.stderr
 
 
 def one_error(stderr: str) -> str:
@@ -25,39 +20,39 @@ def one_error(stderr: str) -> str:
     return lines[0]
 
 
-def test_help_lists_every_command_with_its_doc():
+def test_help_lists_every_command_with_its_doc(cli):
     rc, out, _ = cli("--help")
     assert rc == 0 and "process" in out and "Compute per-frame net joint angles" in out
     rc, out, _ = cli("process", "--help")
     assert rc == 0 and "--format" in out and "--out" in out
 
 
-def test_success_prints_where_the_tables_went(specimen, tmp_path):
+def test_success_prints_where_the_tables_went(specimen, tmp_path, cli):
     rc, out, err = cli("process", specimen / "session.yaml", "--out", tmp_path / "o")
     assert rc == 0, err
     assert "walk_01: 383/400 frames valid" in out and f"wrote 4 files to {tmp_path / 'o'}" in out
     assert "Warning" not in err
 
 
-def test_default_output_folder_is_the_sessions_output_key(specimen):
+def test_default_output_folder_is_the_sessions_output_key(specimen, cli):
     rc, _, err = cli("process", specimen / "session.yaml")
     assert rc == 0, err
     assert (specimen / "out" / "walk_01.csv").is_file()
 
 
-def test_bad_usage_is_exit_code_2(tmp_path):
+def test_bad_usage_is_exit_code_2(tmp_path, cli):
     assert cli("process")[0] == 2
     assert cli("process", "x.yaml", "--format", "xls")[0] == 2
     assert cli("frobnicate")[0] == 2
 
 
-def test_missing_session_file(tmp_path):
+def test_missing_session_file(tmp_path, cli):
     rc, _, err = cli("process", tmp_path / "none.yaml")
     assert rc == 1
     assert one_error(err) == f"Error: {tmp_path / 'none.yaml'}: session file not found; give the path to a session .yaml file"
 
 
-def test_yaml_syntax_error_has_line_and_column(tmp_path):
+def test_yaml_syntax_error_has_line_and_column(tmp_path, cli):
     path = tmp_path / "s.yaml"
     path.write_text("specimen: S01\nrigid_bodies:\n  shank: [SH1, SH2\n  foot: [a]\n")
     rc, _, err = cli("process", path)
@@ -76,21 +71,21 @@ def test_yaml_syntax_error_has_line_and_column(tmp_path):
     ({"neutral": "middle"}, "at key neutral: expected `first`, {trial: FILE} or {frame: N}, got str 'middle'"),
     ({"units": "inch"}, "at key units: unknown unit 'inch'; use mm, cm or m"),
 ])
-def test_config_errors_name_the_key_path(specimen, changes, expected):
+def test_config_errors_name_the_key_path(specimen, changes, expected, cli):
     path = edit_session(specimen, **changes)
     rc, _, err = cli("process", path)
     assert rc == 1
     assert one_error(err) == f"Error: {path}: {expected}"
 
 
-def test_unknown_key_is_a_warning_with_the_close_match(specimen):
+def test_unknown_key_is_a_warning_with_the_close_match(specimen, cli):
     path = edit_session(specimen, neutrall="first")
     rc, _, err = cli("process", path)
     assert rc == 0
     assert f"Warning: {path}: unknown key 'neutrall' is ignored; did you mean 'neutral'?" in err.splitlines()
 
 
-def test_marker_not_in_trial_lists_close_matches(specimen):
+def test_marker_not_in_trial_lists_close_matches(specimen, cli):
     path = edit_session(specimen, rigid_bodies={"shank": ["SH1", "SH2", "SH3", "SH4"], "foot": ["FT1", "FT2", "FT4"],
                                                 "probe": ["PR1", "PR2", "PR3"]})
     rc, _, err = cli("process", path)
@@ -100,7 +95,7 @@ def test_marker_not_in_trial_lists_close_matches(specimen):
     assert line.endswith("; fix the label in the session file")
 
 
-def test_p_equal_q_and_r_on_pq_are_refused(specimen):
+def test_p_equal_q_and_r_on_pq_are_refused(specimen, cli):
     path = edit_session(specimen, virtual_points={"P": "digitize_P.c3d", "Q": "digitize_P.c3d", "R": "digitize_R.c3d"})
     rc, _, err = cli("process", path)
     assert rc == 1 and "virtual points P and Q coincide" in one_error(err)
@@ -109,14 +104,14 @@ def test_p_equal_q_and_r_on_pq_are_refused(specimen):
     assert one_error(err).startswith(f"Error: {path}: virtual point R lies on line PQ")
 
 
-def test_missing_trial_file(specimen):
+def test_missing_trial_file(specimen, cli):
     path = edit_session(specimen, trials=["walk_01.c3d", "walk_03.c3d"])
     rc, _, err = cli("process", path)
     assert rc == 1
     assert one_error(err).startswith(f"Error: {specimen / 'walk_03.c3d'}: trial file not found")
 
 
-def test_neutral_trial_without_a_valid_frame(specimen):
+def test_neutral_trial_without_a_valid_frame(specimen, cli):
     trial = read_trial(specimen / "static.c3d")
     xyz = trial.xyz.copy()
     xyz[:, trial.labels.index("FT1")] = np.nan
@@ -127,7 +122,7 @@ def test_neutral_trial_without_a_valid_frame(specimen):
     assert "the neutral trial has no frame where both 'shank' and 'foot' are fitted" in one_error(err)
 
 
-def test_probe_never_visible_in_a_digitization(specimen):
+def test_probe_never_visible_in_a_digitization(specimen, cli):
     trial = read_trial(specimen / "digitize_R.c3d")
     xyz = trial.xyz.copy()
     xyz[:, trial.labels.index("PR2")] = np.nan
@@ -139,7 +134,7 @@ def test_probe_never_visible_in_a_digitization(specimen):
     assert "virtual point R: the probe 'probe' (all markers) and the reference body are never visible together" in one_error(err)
 
 
-def test_units_that_cannot_be_known(specimen):
+def test_units_that_cannot_be_known(specimen, cli):
     text = (specimen / "walk_02.csv").read_text().replace("Units: mm\n", "")
     (specimen / "walk_02.csv").write_text(text)
     path = edit_session(specimen, units=None)
@@ -149,7 +144,7 @@ def test_units_that_cannot_be_known(specimen):
                               "cannot be known; set `units: mm` (or cm, m) in the session file")
 
 
-def test_failed_run_leaves_earlier_output_intact(specimen, tmp_path):
+def test_failed_run_leaves_earlier_output_intact(specimen, tmp_path, cli):
     out = tmp_path / "out"
     assert cli("process", specimen / "session.yaml", "--out", out)[0] == 0
     before = {p.name: p.read_bytes() for p in out.iterdir()}
@@ -182,7 +177,7 @@ def test_failure_while_writing_leaves_nothing_partial(specimen, tmp_path, monkey
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # no temp files, nothing replaced
 
 
-def test_run_record_is_valid_json_with_nan_as_null(specimen, tmp_path):
+def test_run_record_is_valid_json_with_nan_as_null(specimen, tmp_path, cli):
     assert cli("process", specimen / "session.yaml", "--out", tmp_path)[0] == 0
     text = (tmp_path / "run.json").read_text()
     assert "NaN" not in text
@@ -190,7 +185,7 @@ def test_run_record_is_valid_json_with_nan_as_null(specimen, tmp_path):
     assert rec["settings"]["net_rotation"] == "relative" and rec["neutral"]["trial"] == "static.c3d"
 
 
-def test_neutral_first_without_any_valid_frame_gives_rows_not_a_crash(specimen):
+def test_neutral_first_without_any_valid_frame_gives_rows_not_a_crash(specimen, cli):
     trial = read_trial(specimen / "walk_01.c3d")
     xyz = trial.xyz[:40].copy()
     xyz[:, trial.labels.index("FT1")] = np.nan
@@ -202,13 +197,13 @@ def test_neutral_first_without_any_valid_frame_gives_rows_not_a_crash(specimen):
     assert len(rows) == 41 and all(r.endswith("no neutral: no frame with both bodies visible") for r in rows[1:])
 
 
-def test_simulate_into_an_unwritable_place(tmp_path):
+def test_simulate_into_an_unwritable_place(tmp_path, cli):
     (tmp_path / "file").write_text("x")
     rc, _, err = cli("simulate", "ankle", tmp_path / "file" / "sub")
     assert rc == 1 and one_error(err).startswith(f"Error: {tmp_path / 'file'}")
 
 
-def test_compare_reports_an_unreadable_table(tmp_path):
+def test_compare_reports_an_unreadable_table(tmp_path, cli):
     (tmp_path / "a").mkdir()
     (tmp_path / "b").mkdir()
     (tmp_path / "a" / "t.csv").write_text("x,y\n1,2\n")
@@ -218,8 +213,25 @@ def test_compare_reports_an_unreadable_table(tmp_path):
 
 
 @pytest.mark.parametrize("command", ["process", "batch", "simulate", "report", "uncertainty", "compare"])
-def test_every_command_is_documented(command):
+def test_every_command_is_documented(command, cli):
     rc, out, _ = cli("--help")
     assert rc == 0 and command in out
     rc, out, _ = cli(command, "--help")
     assert rc == 0 and "Usage:" in out and len(out.split()) > 25
+
+
+def test_installed_entry_point(tmp_path):
+    """The console script itself (a subprocess: everything else runs in-process through the `cli` fixture)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    exe = Path(sys.executable).parent / "ankle-kin"
+    if not exe.exists():
+        pytest.skip(f"no installed entry point beside {sys.executable}")
+    proc = subprocess.run([str(exe), "--version"], capture_output=True, text=True)
+    assert proc.returncode == 0 and proc.stdout.startswith("ankle-kin ")
+    missing = tmp_path / "nope.yaml"
+    proc = subprocess.run([str(exe), "process", str(missing)], capture_output=True, text=True)
+    assert proc.returncode == 1
+    assert proc.stderr == f"Error: {missing}: session file not found; give the path to a session .yaml file\n"

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from ankle_kin.config import load_session
@@ -44,7 +44,17 @@ def _seed_files(tmp: Path) -> dict[str, bytes]:
     return seeds
 
 
-SEEDS = _seed_files(Path(__import__("tempfile").mkdtemp()))
+SEED_NAMES = [".c3d", ".csv", ".n3d", "int.c3d", "dec.c3d", ".tsv"]  # the last three: real files, when present
+
+
+@pytest.fixture(scope="module")
+def seeds(tmp_path_factory):
+    return _seed_files(tmp_path_factory.mktemp("seeds"))
+
+
+def _seed(seeds, name):
+    assume(name in seeds)  # a real file that ../shared/data does not hold
+    return seeds[name]
 
 
 def _read_mutant(tmp_path, name, data):
@@ -62,33 +72,33 @@ def _read_mutant(tmp_path, name, data):
     assert trial.xyz.ndim == 3 and trial.xyz.shape[2] == 3 and len(trial.frames) == trial.xyz.shape[0]
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(name=st.sampled_from(sorted(SEEDS)), cut=st.floats(0, 1), data=st.data())
-def test_truncated_files(tmp_path, name, cut, data):
-    blob = SEEDS[name]
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.filter_too_much])
+@given(name=st.sampled_from(SEED_NAMES), cut=st.floats(0, 1), data=st.data())
+def test_truncated_files(tmp_path, seeds, name, cut, data):
+    blob = _seed(seeds, name)
     _read_mutant(tmp_path, name, blob[: int(len(blob) * cut)])
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(name=st.sampled_from(sorted(SEEDS)), flips=st.lists(st.tuples(st.floats(0, 1), st.integers(0, 255)),
-                                                             min_size=1, max_size=12))
-def test_flipped_bytes(tmp_path, name, flips):
-    blob = bytearray(SEEDS[name])
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.filter_too_much])
+@given(name=st.sampled_from(SEED_NAMES), flips=st.lists(st.tuples(st.floats(0, 1), st.integers(0, 255)),
+                                                        min_size=1, max_size=12))
+def test_flipped_bytes(tmp_path, seeds, name, flips):
+    blob = bytearray(_seed(seeds, name))
     for where, value in flips:
         blob[min(int(where * len(blob)), len(blob) - 1)] = value
     _read_mutant(tmp_path, name, bytes(blob))
 
 
-@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(name=st.sampled_from(sorted(SEEDS)), garbage=st.binary(min_size=1, max_size=600))
-def test_garbage_headers(tmp_path, name, garbage):
-    blob = SEEDS[name]
+@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.filter_too_much])
+@given(name=st.sampled_from(SEED_NAMES), garbage=st.binary(min_size=1, max_size=600))
+def test_garbage_headers(tmp_path, seeds, name, garbage):
+    blob = _seed(seeds, name)
     _read_mutant(tmp_path, name, garbage + blob[len(garbage):])
 
 
-def test_c3d_header_words_at_their_extremes(tmp_path):
+def test_c3d_header_words_at_their_extremes(tmp_path, seeds):
     """Frame counts, block pointers and parameter counts set to 0 and 65535 are refused or read, quickly."""
-    base = bytearray(SEEDS[".c3d"])
+    base = bytearray(seeds[".c3d"])
     for offset in (0, 2, 4, 6, 8, 16, 18, 512 + 2):
         for value in (b"\x00\x00", b"\xff\xff", b"\xff\x7f"):
             blob = bytearray(base)

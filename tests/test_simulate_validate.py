@@ -1,8 +1,6 @@
 """Issue 3: simulate, summary, report, uncertainty, compare; the validation bars."""
 
 import struct
-import subprocess
-import sys
 import warnings
 
 import numpy as np
@@ -17,9 +15,6 @@ from ankle_kin.simulate import write_ankle_specimen, write_goniometer
 NON_NEUTRAL = [f"angle_{'m' if n < 0 else 'p'}{abs(n):02d}" for n in range(-30, 31, 5) if n]
 
 
-def cli(*args):
-    proc = subprocess.run([sys.executable, "-m", "ankle_kin.cli", *map(str, args)], capture_output=True, text=True)
-    return proc.returncode, proc.stdout, proc.stderr
 
 
 def quiet_run(path):
@@ -56,7 +51,7 @@ def test_noise_free_goniometer_is_recovered_exactly(tmp_path):
 
 
 @pytest.mark.parametrize("fmt,ext", [("c3d", ".c3d"), ("csv", ".csv"), ("tsv", ".tsv")])
-def test_simulate_command_formats(tmp_path, fmt, ext):
+def test_simulate_command_formats(tmp_path, fmt, ext, cli):
     rc, out, err = cli("simulate", "goniometer", tmp_path / "g", "--format", fmt, "--frames", "5", "--seed", "3")
     assert rc == 0, err
     assert "wrote goniometer specimen (13 trials)" in out
@@ -65,7 +60,7 @@ def test_simulate_command_formats(tmp_path, fmt, ext):
     assert rc == 0, err
 
 
-def test_simulate_ankle_command(tmp_path):
+def test_simulate_ankle_command(tmp_path, cli):
     rc, _, err = cli("simulate", "ankle", tmp_path / "a", "--frames", "120", "--noise-mm", "0", "--misalign-deg", "6")
     assert rc == 0, err
     names = sorted(p.name for p in (tmp_path / "a").iterdir())
@@ -172,7 +167,7 @@ def test_bar_uncertainty_agrees_with_20_simulated_specimens(tmp_path):
         assert abs(mc_sd / empirical - 1) < 0.2, (group, mc_sd, empirical)
 
 
-def test_uncertainty_command_and_sensitivity(tmp_path):
+def test_uncertainty_command_and_sensitivity(tmp_path, cli):
     info = write_goniometer(tmp_path, seed=0, noise_mm=0.1, frames=40)
     rc, out, err = cli("uncertainty", info["session"], "--draws", "50", "--tip-error-mm", "0.5")
     assert rc == 0, err
@@ -195,7 +190,7 @@ def png_size(path):
     return struct.unpack(">II", data[16:24])
 
 
-def test_report_writes_figures_and_a_page(tmp_path):
+def test_report_writes_figures_and_a_page(tmp_path, cli):
     info = write_goniometer(tmp_path, seed=0, frames=20, misalign_deg=5.0)
     rc, out, err = cli("report", info["session"])
     assert rc == 0, err
@@ -207,7 +202,7 @@ def test_report_writes_figures_and_a_page(tmp_path):
         assert f"report/{name}" in page
 
 
-def test_process_report_flag_on_a_trial_with_gaps(tmp_path):
+def test_process_report_flag_on_a_trial_with_gaps(tmp_path, cli):
     write_ankle_specimen(tmp_path, frames=100)
     rc, _, err = cli("process", tmp_path / "session.yaml", "--report", "-q")
     assert rc == 0, err
@@ -217,7 +212,7 @@ def test_process_report_flag_on_a_trial_with_gaps(tmp_path):
 
 # --- compare ----------------------------------------------------------------------------------------
 
-def test_compare_exit_codes_and_messages(tmp_path):
+def test_compare_exit_codes_and_messages(tmp_path, cli):
     write_ankle_specimen(tmp_path / "s", frames=100)
     assert cli("process", tmp_path / "s" / "session.yaml", "--out", tmp_path / "a", "-q")[0] == 0
     assert cli("process", tmp_path / "s" / "session.yaml", "--out", tmp_path / "b", "-q")[0] == 0

@@ -1,8 +1,6 @@
 """Warnings that do not stop a run: O outside PQ, unsteady probe, gimbal lock, large residuals, truncation;
 and the degenerate-cluster error."""
 
-import subprocess
-import sys
 
 import numpy as np
 
@@ -12,28 +10,25 @@ from ankle_kin.io.c3d import write_c3d
 from conftest import edit_session
 
 
-def cli(*args):
-    proc = subprocess.run([sys.executable, "-m", "ankle_kin.cli", *map(str, args)], capture_output=True, text=True)
-    return proc.returncode, proc.stdout, proc.stderr
 
 
 def warnings_of(stderr):
     return [l for l in stderr.splitlines() if l.startswith("Warning: ")]
 
 
-def test_clean_specimen_has_no_warnings(specimen):
+def test_clean_specimen_has_no_warnings(specimen, cli):
     rc, _, err = cli("process", specimen / "session.yaml")
     assert rc == 0 and warnings_of(err) == []
 
 
-def test_origin_outside_segment_pq(specimen):
+def test_origin_outside_segment_pq(specimen, cli):
     path = edit_session(specimen, virtual_points={"P": [40, 0, 0], "Q": [-30, 0, 0], "R": [90, 100, 0]})
     rc, _, err = cli("process", path)
     assert rc == 0
     assert f"Warning: {path}: the origin O of V lies outside segment PQ (at -0.71 of the way from P to Q)" in err
 
 
-def test_unsteady_probe(specimen):
+def test_unsteady_probe(specimen, cli):
     trial = read_trial(specimen / "digitize_R.c3d")
     xyz = trial.xyz.copy()
     probe = [trial.labels.index(m) for m in ("PR1", "PR2", "PR3")]
@@ -45,7 +40,7 @@ def test_unsteady_probe(specimen):
     assert line and "check the digitization" in line[0]
 
 
-def test_large_residuals_name_the_body(specimen):
+def test_large_residuals_name_the_body(specimen, cli):
     trial = read_trial(specimen / "walk_01.c3d")
     xyz = trial.xyz.copy()
     xyz[50:60, trial.labels.index("FT1")] += 8.0  # a loose marker
@@ -55,7 +50,7 @@ def test_large_residuals_name_the_body(specimen):
     assert any("walk_01.c3d: moving body fit residual above 1 mm in 10 frames" in w for w in warnings_of(err))
 
 
-def test_gimbal_lock_warning_keeps_theta(tmp_path):
+def test_gimbal_lock_warning_keeps_theta(tmp_path, cli):
     """A foot pitched to 89 deg about V's y: a warning, alpha/gamma ill-defined, theta still right."""
     from scipy.spatial.transform import Rotation
 
@@ -79,7 +74,7 @@ def test_gimbal_lock_warning_keeps_theta(tmp_path):
     # is about x, so the pitch stays a rotation about V's y; theta never depends on V
 
 
-def test_degenerate_cluster_is_a_clear_error(tmp_path):
+def test_degenerate_cluster_is_a_clear_error(tmp_path, cli):
     from ankle_kin.simulate import write_ankle_specimen
 
     write_ankle_specimen(tmp_path, frames=50)
@@ -94,7 +89,7 @@ def test_degenerate_cluster_is_a_clear_error(tmp_path):
     assert "rigid body 'foot' are collinear or coincident (degenerate frame)" in err and "Traceback" not in err
 
 
-def test_truncated_c3d_warns_with_both_numbers(specimen):
+def test_truncated_c3d_warns_with_both_numbers(specimen, cli):
     data = (specimen / "walk_01.c3d").read_bytes()
     (specimen / "walk_01.c3d").write_bytes(data[: len(data) - 40 * 7 * 16])  # drop the last 40 frames
     rc, _, err = cli("process", specimen / "session.yaml")

@@ -3,9 +3,9 @@
 ezc3d is slow to hand over large trials (about 0.4 s for 60,000 frames) and can hang, allocate for
 seconds or crash on malformed files, so the tool reads C3D itself: every size and count is checked
 before anything is read, and the data are mapped straight into numpy. Intel (84), DEC (85) and
-SGI/MIPS (86, big-endian) files; integer and floating-point storage. ``tests/test_c3d_format.py`` checks
-it against ezc3d on every real file ezc3d can open (``tests/test_shared_files.py``) and fuzzes it
-(``tests/test_fuzz_and_formats.py``).
+SGI/MIPS (86, big-endian) files; integer and floating-point storage. ``tests/test_readers.py`` and
+``tests/test_shared_files.py`` check it on synthetic files and on the shared real recordings (frame counts,
+units, smooth trajectories, SGI against Intel), ``tests/test_fuzz_and_formats.py`` fuzzes it.
 
 C3D layout: 512-byte blocks. Block 1 is the header (16-bit words); the parameter section starts at the
 block named in byte 0; the data at POINT:DATA_START. Each frame holds, per point, x y z and a residual
@@ -262,11 +262,7 @@ def read_points(path: Path, info: C3DFile):
     xyz = pts[..., :3].astype(np.float64)
     if not is_float:
         xyz *= abs(scale)
-    residual = pts[..., 3].astype(np.float64)
-    if is_float:
-        # the residual word holds an int16 (cameras << 8 | residual) stored as a float: negative = missing
-        missing = residual < 0
-    else:
-        missing = residual < 0
+    # the residual word (an int16, cameras << 8 | residual; stored as a float in float files): negative = missing
+    missing = pts[..., 3] < 0
     xyz[missing] = np.nan
     return xyz, first, notes

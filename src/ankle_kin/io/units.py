@@ -9,9 +9,6 @@ _TO_MM = {
     "mete": 1000.0,  # a truncated "meters" seen in real C3D files (c3d.org sample 15)
 }
 
-UNIT_NAMES = ("mm", "cm", "m")
-
-
 def mm_per_unit(unit: str | None) -> float | None:
     """Millimetres per ``unit`` (``'mm'`` -> 1, ``'m'`` -> 1000), or None if unknown/empty."""
     if unit is None:

@@ -1,0 +1,165 @@
+"""The library face (`import ankle_kin as ak`): what a notebook user gets equals what the CLI writes."""
+
+import dataclasses
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+import ankle_kin as ak
+from ankle_kin.config import SCHEMA, schema_markdown, settings
+
+from conftest import ROOT, edit_session
+
+ANGLE_COLS = ["alpha_deg", "beta_deg", "gamma_deg", "theta_deg", "axis_x", "axis_y", "axis_z"]
+
+
+def test_public_names_resolve_lazily():
+    code = ("import sys, ankle_kin as ak; assert 'numpy' not in sys.modules, 'import ankle_kin is not lazy'; "
+            "print(ak.process.__module__, ak.Specimen.__module__, ak.read_trial.__module__)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["ankle_kin.pipeline", "ankle_kin.model.specimen", "ankle_kin.io"]
+    assert set(ak.__all__) <= set(dir(ak))
+    with pytest.raises(AttributeError, match="has no attribute 'nope'"):
+        ak.nope
+
+
+def test_process_computes_without_writing_and_equals_the_cli(specimen, tmp_path, cli):
+    before = sorted(p.name for p in specimen.rglob("*"))
+    result = ak.process(ak.load_session(specimen / "session.yaml"))
+    assert sorted(p.name for p in specimen.rglob("*")) == before  # nothing written
+    assert result.written == []
+    assert cli("process", specimen / "session.yaml", "--out", tmp_path / "cli", "-q")[0] == 0
+    assert sorted(result.tables) == ["walk_01", "walk_02"]
+    for name, df in result.tables.items():
+        csv = pd.read_csv(tmp_path / "cli" / f"{name}.csv")
+        assert list(df.columns) == list(csv.columns) == ak.pipeline.TABLE_COLUMNS
+        assert len(df) == len(csv) > 0
+        for c in df.columns:
+            if c == "status":
+                assert list(df[c].astype(str)) == list(csv[c])
+            else:
+                np.testing.assert_allclose(df[c].to_numpy(float), csv[c].to_numpy(float), rtol=0, atol=1e-9,
+                                           equal_nan=True, err_msg=c)
+    summary = pd.read_csv(tmp_path / "cli" / "summary.csv")
+    assert list(result.summary.columns) == list(summary.columns)
+    np.testing.assert_allclose(result.summary["theta_deg"], summary["theta_deg"], atol=1e-9)
+    assert isinstance(result.warnings, list)
+    assert result.record["trials"][0]["valid_frames"] == int(result.tables["walk_01"]["theta_deg"].notna().sum())
+
+
+def test_write_passes_compare_against_the_cli(specimen, tmp_path, cli):
+    assert cli("process", specimen / "session.yaml", "--out", tmp_path / "cli", "-q")[0] == 0
+    written = ak.process(specimen / "session.yaml").write(tmp_path / "lib", format="csv")
+    assert sorted(p.name for p in written) == sorted(p.name for p in (tmp_path / "cli").iterdir())
+    rc, out, _ = cli("compare", tmp_path / "cli", tmp_path / "lib", "--atol-deg", "1e-9")
+    assert rc == 0 and "all 3 tables match" in out
+
+
+def test_session_from_dict_equals_load_session(specimen, recwarn):
+    path = specimen / "session.yaml"
+    loaded = ak.load_session(path)
+    built = ak.Session.from_dict(yaml.safe_load(path.read_text()), base_dir=specimen)
+    assert built.path is None and built.label == "session"
+    assert dataclasses.replace(built, path=loaded.path) == loaded
+    a, b = ak.process(loaded), ak.process(built)
+    for name in a.columns:
+        pd.testing.assert_frame_equal(a.tables[name], b.tables[name])
+    assert a.record["settings"] == b.record["settings"] and b.record["session"]["file"] is None
+
+
+def test_from_dict_errors_name_the_session_and_key():
+    with pytest.raises(ak.AnkleKinError, match=r"^session: at key trials: missing; it is required"):
+        ak.Session.from_dict({"rigid_bodies": {}, "reference": "a", "moving": "b", "virtual_points": {}})
+    with pytest.raises(ak.AnkleKinError, match=r"^session: a session file must be a YAML mapping"):
+        ak.Session.from_dict([1, 2])
+
+
+def test_read_trial_gives_frames_markers_xyz(specimen):
+    trial = ak.read_trial(specimen / "walk_01.c3d")
+    assert trial.xyz.ndim == 3 and trial.xyz.shape == (len(trial.frames), len(trial.labels), 3)
+    assert trial.rate_hz == 100.0 and trial.frames[0] == 1 and "SH1" in trial.labels
+
+
+def test_a_specimen_built_by_hand_equals_the_pipeline(specimen):
+    """The model is file-free: bodies, points, V and neutral from trials and values, as in a notebook."""
+    static, walk = ak.read_trial(specimen / "static.c3d"), ak.read_trial(specimen / "walk_01.c3d")
+    shank = ak.RigidBody.from_trials("shank", ["SH1", "SH2", "SH3", "SH4"], [static])
+    foot = ak.RigidBody.from_trials("foot", ["FT1", "FT2", "FT3"], [static])
+    probe_trials = [ak.read_trial(specimen / f"digitize_{k}.c3d") for k in "PQR"]
+    probe = ak.RigidBody.from_trials("probe", ["PR1", "PR2", "PR3"], probe_trials)
+    points = {k: ak.digitize(k, t, shank, probe, [27.7, 136.1, 7.9]) for k, t in zip("PQR", probe_trials)}
+    spec = ak.Specimen.build(shank, foot, points, ak.static_neutral(static, shank, foot))
+    by_hand = spec.angles(walk).table.to_pandas()
+    result = ak.process(specimen / "session.yaml")
+    pd.testing.assert_frame_equal(by_hand, result.tables["walk_01"], check_exact=False, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(spec.R_A_V, result.specimen.R_A_V, atol=1e-15)
+
+
+def test_angles_from_poses_equals_the_table(specimen):
+    result = ak.process(specimen / "session.yaml")
+    spec = result.specimen
+    A, B = spec.poses(ak.read_trial(specimen / "walk_01.c3d"))
+    cols = ak.angles_from_poses(A.R, B.R, spec.R_A_V, spec.neutral.R_A_B)
+    table = result.tables["walk_01"]
+    for c in ANGLE_COLS:
+        np.testing.assert_allclose(cols[c], table[c].to_numpy(), atol=1e-12, equal_nan=True, err_msg=c)
+
+
+def test_explicit_values_make_a_specimen():
+    """Everything given: a fixed V from three points, bodies from known geometry, a given neutral."""
+    geometry = np.array([[0.0, 0, 0], [80, 0, 0], [20, 50, 0]])
+    A = ak.RigidBody.from_points("A", ["a1", "a2", "a3"], geometry)
+    B = ak.RigidBody.from_points("B", ["b1", "b2", "b3"], geometry)
+    points = {"P": ak.fixed_point([40, 0, 0]), "Q": ak.fixed_point([-40, 0, 0]), "R": ak.fixed_point([0, 100, 0])}
+    spec = ak.Specimen.build(A, B, points, ak.Neutral(np.eye(3)))
+    np.testing.assert_allclose(spec.R_A_V, np.eye(3), atol=1e-15)  # x toward P, y toward R
+    angle = np.radians(20.0)  # B turned 20 deg about V's x (A's x) in frame 1, A still
+    Rx = np.array([[1, 0, 0], [0, np.cos(angle), -np.sin(angle)], [0, np.sin(angle), np.cos(angle)]])
+    frame_0 = np.concatenate([geometry, geometry]) + 500.0  # (M, 3): A's three markers, then B's
+    frame_1 = np.concatenate([geometry, geometry @ Rx.T]) + 500.0
+    xyz = np.stack([frame_0, frame_1])  # (F, M, 3)
+    trial = ak.Trial(["a1", "a2", "a3", "b1", "b2", "b3"], xyz, np.array([1, 2]), 100.0, "synthetic")
+    table = spec.angles(trial).table
+    np.testing.assert_allclose(table["alpha_deg"], [0.0, 20.0], atol=1e-9)
+    np.testing.assert_allclose(table["theta_deg"], [0.0, 20.0], atol=1e-9)
+    assert list(table["status"]) == ["ok", "ok"]
+
+
+def test_command_path_imports_no_pandas_scipy_or_matplotlib(specimen, tmp_path):
+    code = ("import sys\nfrom ankle_kin.cli import app\nassert 'numpy' not in sys.modules\n"
+            f"try:\n    app(['process', {str(specimen / 'session.yaml')!r}, '--out', {str(tmp_path)!r}, '-q'])\n"
+            "except SystemExit as e:\n    assert e.code == 0, e.code\n"
+            "print(sorted(m for m in ('pandas', 'scipy', 'matplotlib') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
+
+
+def test_readme_key_table_is_the_schema():
+    readme = (ROOT / "README.md").read_text()
+    start, end = readme.index("<!-- session-keys:start -->"), readme.index("<!-- session-keys:end -->")
+    assert readme[start:end].split("-->", 1)[1].strip() == schema_markdown(), "run `make docs`"
+    example = yaml.safe_load((ROOT / "configs" / "example_session.yaml").read_text())
+    documented = set(example) | {k.strip("# ").split(":")[0] for k in
+                                 (ROOT / "configs" / "example_session.yaml").read_text().splitlines() if k.startswith("# ")}
+    assert {k.name for k in SCHEMA} <= documented, "configs/example_session.yaml misses a key"
+
+
+def test_settings_come_from_the_schema(specimen):
+    s = ak.load_session(edit_session(specimen, fit="eq1", processing={"lowpass_hz": 6}))
+    assert settings(s) == {"units": "mm", "rate_hz": 100.0, "probe_tip_mm": [27.7, 136.1, 7.9], "neutral": "trial",
+                           "fit": "eq1", "net_rotation": "relative",
+                           "processing": {"gap_fill_max_frames": None, "lowpass_hz": 6.0}}
+
+
+def test_unknown_nested_keys_warn_with_the_key_path(specimen):
+    path = edit_session(specimen, probe={"body": "probe", "tip": [27.7, 136.1, 7.9], "tipp": 1},
+                        processing={"lowpass": 6})
+    with pytest.warns(ak.AnkleKinWarning) as caught:
+        ak.load_session(path)
+    messages = [str(w.message) for w in caught]
+    assert f"{path}: unknown key probe.'tipp' is ignored; did you mean 'tip'?" in messages
+    assert f"{path}: unknown key processing.'lowpass' is ignored; did you mean 'lowpass_hz'?" in messages
