@@ -39,6 +39,16 @@ neutral: {trial: static.c3d}
 trials: [walk_01.c3d, walk_02.csv]
 output: out/S01           # default output folder; `ankle-kin process --out DIR` overrides
 
+# How the net rotation is reported (see the README, "Joints, sequences, sides"):
+# decomposition: xyz     # the paper's eq. 12, about V's fixed axes; `jcs` (= XZY): flexion, floating axis,
+#                        # moving body's long axis (ISB / Grood & Suntay); any of scipy's 12 + 12 sequences
+# side: right            # `left`: reported in V with z reversed, so that left and right share clinical signs
+# names: {x: dorsiflexion, y: internal_rotation, z: eversion}   # adds <name>_deg columns (right leg, V as here)
+# joint_name: joint      # the name of this one joint (exports, the library face)
+# axis_min_deg: 1.0      # helical axis columns are empty below this net rotation
+# warn_origin_outside: true   # warn when O lies outside segment PQ
+# joints: {...}          # several joints of one specimen: see configs/foot_chain_session.yaml
+
 # Optional, with their defaults:
 # fit: svd                # least-squares fit of each body to its reference geometry; `eq1`: the paper's
 #                         # exact 3-marker frame (needs the first three markers in every frame)

@@ -78,12 +78,12 @@ def test_config_errors_name_the_key_path(specimen, changes, expected, cli):
     assert one_error(err) == f"Error: {path}: {expected}"
 
 
-def test_unknown_key_is_a_warning_with_the_close_match(specimen, cli):
+def test_unknown_key_is_an_error_with_the_close_match(specimen, cli):
+    """A typo must not silently fall back to a default (`nuetral:` once switched a real session's neutral)."""
     path = edit_session(specimen, neutrall="first")
     rc, _, err = cli("process", path)
-    assert rc == 0
-    assert f"Warning: {path}: unknown key 'neutrall' is ignored; did you mean 'neutral'?" in err.splitlines()
-
+    assert rc == 1
+    assert one_error(err) == f"Error: {path}: unknown key 'neutrall'; did you mean 'neutral'?; fix or remove it"
 
 def test_marker_not_in_trial_lists_close_matches(specimen, cli):
     path = edit_session(specimen, rigid_bodies={"shank": ["SH1", "SH2", "SH3", "SH4"], "foot": ["FT1", "FT2", "FT4"],

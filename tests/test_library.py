@@ -92,19 +92,22 @@ def test_a_specimen_built_by_hand_equals_the_pipeline(specimen):
     probe_trials = [ak.read_trial(specimen / f"digitize_{k}.c3d") for k in "PQR"]
     probe = ak.RigidBody.from_trials("probe", ["PR1", "PR2", "PR3"], probe_trials)
     points = {k: ak.digitize(k, t, shank, probe, [27.7, 136.1, 7.9]) for k, t in zip("PQR", probe_trials)}
-    spec = ak.Specimen.build(shank, foot, points, ak.static_neutral(static, shank, foot))
-    by_hand = spec.angles(walk).table.to_pandas()
+    joint = ak.Joint.build(shank, foot, points, ak.static_neutral(static, shank, foot))
+    by_hand = joint.angles(walk).table.to_pandas()
     result = ak.process(specimen / "session.yaml")
     pd.testing.assert_frame_equal(by_hand, result.tables["walk_01"], check_exact=False, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(spec.R_A_V, result.specimen.R_A_V, atol=1e-15)
+    np.testing.assert_allclose(joint.R_A_V, result.specimen.joints["joint"].R_A_V, atol=1e-15)
 
 
 def test_angles_from_poses_equals_the_table(specimen):
     result = ak.process(specimen / "session.yaml")
-    spec = result.specimen
-    A, B = spec.poses(ak.read_trial(specimen / "walk_01.c3d"))
-    cols = ak.angles_from_poses(A.R, B.R, spec.R_A_V, spec.neutral.R_A_B)
+    joint = result.specimen.joints["joint"]
+    A, B = joint.poses(ak.read_trial(specimen / "walk_01.c3d"))
+    cols = ak.angles_from_poses(A.R, B.R, joint.R_A_V, joint.neutral.R_A_B)
     table = result.tables["walk_01"]
+    turned = table["theta_deg"].to_numpy() >= 1.0  # the table leaves the axis out below axis_min_deg
+    for c in ANGLE_COLS[4:]:
+        cols[c] = np.where(turned, cols[c], np.nan)
     for c in ANGLE_COLS:
         np.testing.assert_allclose(cols[c], table[c].to_numpy(), atol=1e-12, equal_nan=True, err_msg=c)
 
@@ -115,7 +118,7 @@ def test_explicit_values_make_a_specimen():
     A = ak.RigidBody.from_points("A", ["a1", "a2", "a3"], geometry)
     B = ak.RigidBody.from_points("B", ["b1", "b2", "b3"], geometry)
     points = {"P": ak.fixed_point([40, 0, 0]), "Q": ak.fixed_point([-40, 0, 0]), "R": ak.fixed_point([0, 100, 0])}
-    spec = ak.Specimen.build(A, B, points, ak.Neutral(np.eye(3)))
+    spec = ak.Joint.build(A, B, points, ak.Neutral(np.eye(3)))
     np.testing.assert_allclose(spec.R_A_V, np.eye(3), atol=1e-15)  # x toward P, y toward R
     angle = np.radians(20.0)  # B turned 20 deg about V's x (A's x) in frame 1, A still
     Rx = np.array([[1, 0, 0], [0, np.cos(angle), -np.sin(angle)], [0, np.sin(angle), np.cos(angle)]])
@@ -151,15 +154,15 @@ def test_readme_key_table_is_the_schema():
 def test_settings_come_from_the_schema(specimen):
     s = ak.load_session(edit_session(specimen, fit="eq1", processing={"lowpass_hz": 6}))
     assert settings(s) == {"units": "mm", "rate_hz": 100.0, "probe_tip_mm": [27.7, 136.1, 7.9], "neutral": "trial",
-                           "fit": "eq1", "net_rotation": "relative",
+                           "decomposition": "xyz", "side": "right", "joints": {"joint": ["shank", "foot", "xyz", "right"]},
+                           "fit": "eq1", "net_rotation": "relative", "axis_min_deg": 1.0,
                            "processing": {"gap_fill_max_frames": None, "lowpass_hz": 6.0}}
 
 
-def test_unknown_nested_keys_warn_with_the_key_path(specimen):
-    path = edit_session(specimen, probe={"body": "probe", "tip": [27.7, 136.1, 7.9], "tipp": 1},
-                        processing={"lowpass": 6})
-    with pytest.warns(ak.AnkleKinWarning) as caught:
+def test_unknown_nested_keys_are_errors_with_the_key_path(specimen):
+    path = edit_session(specimen, probe={"body": "probe", "tip": [27.7, 136.1, 7.9], "tipp": 1})
+    with pytest.raises(ak.AnkleKinError, match=r"unknown key probe.'tipp'; did you mean 'tip'(, 'tip_from')?\?; fix or remove it$"):
         ak.load_session(path)
-    messages = [str(w.message) for w in caught]
-    assert f"{path}: unknown key probe.'tipp' is ignored; did you mean 'tip'?" in messages
-    assert f"{path}: unknown key processing.'lowpass' is ignored; did you mean 'lowpass_hz'?" in messages
+    path = edit_session(specimen, probe={"body": "probe", "tip": [27.7, 136.1, 7.9]}, processing={"lowpass": 6})
+    with pytest.raises(ak.AnkleKinError, match=r"unknown key processing.'lowpass'; did you mean 'lowpass_hz'\?"):
+        ak.load_session(path)

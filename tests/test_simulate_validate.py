@@ -153,7 +153,7 @@ def test_bar_uncertainty_agrees_with_20_simulated_specimens(tmp_path):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             result = process(s)
-            mc = monte_carlo(result, 0.1, 1.0, draws=100, seed=k).set_index(["trial", "angle"])
+            mc = monte_carlo(result, 0.1, 1.0, draws=100, seed=k).to_pandas().set_index(["trial", "angle"])
         summary = result.summary.set_index("trial")
         for stem in NON_NEUTRAL:
             truth = pd.read_csv(tmp_path / str(k) / "truth" / f"{stem}.csv").iloc[0]
@@ -173,13 +173,16 @@ def test_uncertainty_command_and_sensitivity(tmp_path, cli):
     assert rc == 0, err
     assert "Monte Carlo: 50 draws, marker noise 0.1 mm, landmark error 0.5 mm" in out
     table = pd.read_csv(tmp_path / "out" / "uncertainty.csv")
-    assert len(table) == 13 * 4 and (table["draws"] == 50).all()
+    assert len(table) == 13 * 5 and (table["draws"] == 50).all()  # alpha, beta, gamma, theta, axis
     t = table.set_index(["trial", "angle"])
     # theta does not depend on V, so it is insensitive to the landmarks; beta and gamma at 30 deg are
     assert t.loc[("angle_p30", "theta_deg"), "sens_P_deg_per_mm"] < 1e-9
     # moving P by 1 mm perpendicular to the 44 mm PQ tilts x by ~1/44 rad: ~30 * 1/44 = 0.68 deg of cross-talk
     assert t.loc[("angle_p30", "beta_deg"), "sens_P_deg_per_mm"] == pytest.approx(0.68, rel=0.15)
-    assert (t["lo95_deg"] < 0).all() and (t["hi95_deg"] > 0).all()
+    angles = t.drop(index="axis_deg", level="angle")
+    assert (angles["lo95_deg"] < 0).all() and (angles["hi95_deg"] > 0).all()
+    axis = t.xs("axis_deg", level="angle").dropna(subset=["sd_deg"])  # the angle between noisy and ideal axes
+    assert len(axis) >= 12 and (axis["lo95_deg"] >= 0).all() and (axis["hi95_deg"] > 0).all()
 
 
 # --- report -----------------------------------------------------------------------------------------

@@ -26,6 +26,9 @@ def test_origin_outside_segment_pq(specimen, cli):
     rc, _, err = cli("process", path)
     assert rc == 0
     assert f"Warning: {path}: the origin O of V lies outside segment PQ (at -0.71 of the way from P to Q)" in err
+    assert "warn_origin_outside: false" in err
+    rc, _, err = cli("process", edit_session(specimen, warn_origin_outside=False))
+    assert rc == 0 and "outside segment PQ" not in err
 
 
 def test_unsteady_probe(specimen, cli):

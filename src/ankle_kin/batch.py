@@ -96,7 +96,7 @@ def run_one(session_path: str, out_dir: str | None, fmt: str = "csv", skip_exist
             else:
                 run = process(s)
                 run.write(target, fmt)
-                result["trials"] = [{"trial": t["trial"], "frames": t["frames"], "valid_frac": t["valid_frac"]}
+                result["trials"] = [{"trial": _table_name(t), "frames": t["frames"], "valid_frac": t["valid_frac"]}
                                     for t in run.record["trials"]]
         result["warnings"] = [str(w.message) for w in caught if issubclass(w.category, AnkleKinWarning)]
     except AnkleKinError as err:
@@ -105,6 +105,11 @@ def run_one(session_path: str, out_dir: str | None, fmt: str = "csv", skip_exist
         result["status"], result["error"] = "failed", f"internal error {type(err).__name__}: {err}"
     result["seconds"] = round(time.perf_counter() - start, 4)
     return result
+
+
+def _table_name(entry: dict) -> str:
+    """A run record's trial entry as its table's name (``ankle/walk_01`` with several joints)."""
+    return f"{entry['joint']}/{entry['trial']}" if "joint" in entry else entry["trial"]
 
 
 def run_many(jobs: list[tuple]) -> list[dict]:

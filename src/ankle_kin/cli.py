@@ -75,7 +75,8 @@ def _print_run(result, quiet: bool) -> None:
     if quiet:
         return
     for t in result.record["trials"]:
-        typer.echo(f"{t['trial']}: {t['valid_frames']}/{t['frames']} frames valid")
+        name = f"{t['joint']}/{t['trial']}" if "joint" in t else t["trial"]
+        typer.echo(f"{name}: {t['valid_frames']}/{t['frames']} frames valid")
     folder = result.written[0].parent if result.written else "?"
     typer.echo(f"wrote {len(result.written)} files to {folder}")
 
@@ -141,10 +142,11 @@ def uncertainty(
     result, table = _guarded(job)
     typer.echo(f"Monte Carlo: {draws} draws, marker noise {noise_mm:g} mm, landmark error {tip_error_mm:g} mm")
     typer.echo(f"{'trial':<16}{'angle':<11}{'SD':>8}{'95% range':>20}{'mean SD':>9}{'dP/mm':>8}{'dQ/mm':>8}{'dR/mm':>8}")
-    for _, r in table.iterrows():
-        rng = f"[{r.lo95_deg:+.3f}, {r.hi95_deg:+.3f}]"
-        typer.echo(f"{r.trial:<16}{r.angle:<11}{r.sd_deg:8.3f}{rng:>20}{r.mean_pose_sd_deg:9.3f}"
-                   f"{r.sens_P_deg_per_mm:8.3f}{r.sens_Q_deg_per_mm:8.3f}{r.sens_R_deg_per_mm:8.3f}")
+    for r in table.rows():
+        rng = f"[{r['lo95_deg']:+.3f}, {r['hi95_deg']:+.3f}]"
+        name = f"{r['joint']}/{r['trial']}" if "joint" in r else r["trial"]
+        typer.echo(f"{name:<16}{r['angle']:<11}{r['sd_deg']:8.3f}{rng:>20}{r['mean_pose_sd_deg']:9.3f}"
+                   f"{r['sens_P_deg_per_mm']:8.3f}{r['sens_Q_deg_per_mm']:8.3f}{r['sens_R_deg_per_mm']:8.3f}")
     typer.echo(f"(degrees) wrote {result.written[0].parent / 'uncertainty.csv'}")
 
 
@@ -219,6 +221,44 @@ def compare(
     if bad:
         _fail(f"{actual_dir}: {len(bad)} of {len(diffs)} tables differ from {expected_dir} beyond tolerance")
     typer.echo(f"all {len(diffs)} tables match within {atol_deg:g} deg")
+
+
+@app.command()
+def pivot(
+    trial: Path = typer.Argument(..., help="Pivot trial: the probe's tip rests in a divot while the probe sweeps a cone."),
+    markers: str = typer.Option(..., "--markers", "-m", help="The probe's markers, comma-separated (e.g. PR1,PR2,PR3); "
+                                "the first three define the eq. 1 frame the tip is given in."),
+    as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
+    units: Optional[str] = typer.Option(None, "--units", help="Unit of a text export without a Units: line."),
+    rate_hz: Optional[float] = typer.Option(None, "--rate-hz", help="Rate of a file that does not state one."),
+) -> None:
+    """Pivot calibration of a digitizing probe: the tip in the eq. 1 frame of its markers (what the session's
+    `probe: {tip: ...}` wants), with the RMS of the fit; warns when the sweep is too small to trust it."""
+    labels = [m.strip() for m in markers.split(",") if m.strip()]
+    if len(labels) < 3:
+        _fail(f"--markers {markers!r}: a probe needs 3 or more markers; list them comma-separated")
+
+    def job():
+        from .io import read_trial
+        from .model.body import RigidBody
+        from .model.pivot import pivot_calibration
+
+        data = read_trial(trial, units=units, rate_hz=rate_hz, keep=set(labels))
+        return pivot_calibration(data, RigidBody.from_trials("probe", labels, [data]))
+
+    result = _guarded(job)
+    if as_json:
+        import json
+
+        from .record import to_json
+
+        typer.echo(json.dumps(to_json(result.as_record())))
+        return
+    x, y, z = result.tip_mm
+    typer.echo(f"tip: [{x:.3f}, {y:.3f}, {z:.3f}] mm in the eq. 1 frame of {', '.join(labels[:3])} "
+               f"(probe: {{body: ..., tip: [{x:.2f}, {y:.2f}, {z:.2f}]}})")
+    typer.echo(f"RMS of the pivot fit {result.rms_mm:.3f} mm over {result.frames_used} frames; sweep "
+               f"{result.sweep_deg:.1f} deg; tip standard error {result.tip_sd_mm.max():.3f} mm")
 
 
 @app.command()

@@ -59,23 +59,29 @@ def compare_tables(expected, actual, trial: str, atol_deg: float = 1e-6, atol_ot
 
 
 def compare_dirs(expected_dir: str | Path, actual_dir: str | Path, atol_deg: float = 1e-6) -> list[TableDiff]:
-    """Compare every table of ``expected_dir`` with the same-named table in ``actual_dir``."""
+    """Compare every table of ``expected_dir`` (and its subfolders: one per joint) with the table of the same
+    relative path in ``actual_dir``."""
     expected_dir, actual_dir = Path(expected_dir), Path(actual_dir)
+
+    def tables(folder: Path) -> dict[str, Path]:
+        return {p.relative_to(folder).as_posix(): p for p in sorted(folder.rglob("*"))
+                if p.suffix in (".csv", ".parquet") and p.is_file() and not p.name.startswith(".")}
+
+    expected, actual = tables(expected_dir), tables(actual_dir)
     diffs = []
-    names = sorted(p for p in expected_dir.iterdir() if p.suffix in (".csv", ".parquet"))
-    for path in names:
-        other = actual_dir / path.name
-        if not other.is_file():
-            diffs.append(TableDiff(path.stem, [f"missing table {other}"]))
+    for rel, path in expected.items():
+        name = rel.rsplit(".", 1)[0]
+        if rel not in actual:
+            diffs.append(TableDiff(name, [f"missing table {actual_dir / rel}"]))
             continue
         try:
-            tables = _read(path), _read(other)
+            pair = _read(path), _read(actual[rel])
         except Exception as err:  # unreadable: report it as this table's problem (pandas raises many kinds)
             detail = " ".join(str(err).split())[:120] or type(err).__name__
-            diffs.append(TableDiff(path.stem, [f"cannot read a table ({type(err).__name__}: {detail})"]))
+            diffs.append(TableDiff(name, [f"cannot read a table ({type(err).__name__}: {detail})"]))
             continue
-        diffs.append(compare_tables(*tables, path.stem, atol_deg))
-    for other in sorted(p for p in actual_dir.iterdir() if p.suffix in (".csv", ".parquet")):
-        if not (expected_dir / other.name).is_file():
-            diffs.append(TableDiff(other.stem, [f"extra table {other.name}"]))
+        diffs.append(compare_tables(*pair, name, atol_deg))
+    for rel in actual:
+        if rel not in expected:
+            diffs.append(TableDiff(rel.rsplit(".", 1)[0], [f"extra table {rel}"]))
     return diffs

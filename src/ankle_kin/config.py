@@ -31,7 +31,9 @@ from .errors import AnkleKinWarning, ConfigError, close_matches
 
 FIT_MODES = ("svd", "eq1")
 NET_MODES = ("relative", "paper")
+SIDES = ("right", "left")
 POINT_NAMES = ("P", "Q", "R")
+JOINT_KEYS = ("reference", "moving", "virtual_points", "decomposition", "side", "names", "neutral")
 
 
 # --- what a parsed session holds ---------------------------------------------------------------------
@@ -48,10 +50,12 @@ class Body:
 
 @dataclass(frozen=True)
 class Probe:
-    """The digitizing probe: its rigid body and the tip in the probe's eq. 1 frame, mm."""
+    """The digitizing probe: its rigid body and the tip in the probe's eq. 1 frame, mm, given (``tip``) or
+    from a pivot calibration trial (``tip_from``)."""
 
     body: str
-    tip: tuple[float, float, float]
+    tip: tuple[float, float, float] | None
+    tip_from: Path | None = None
 
 
 @dataclass(frozen=True)
@@ -71,6 +75,20 @@ class NeutralSpec:
     kind: str
     trial: Path | None = None
     frame: int | None = None
+
+
+@dataclass(frozen=True)
+class JointSpec:
+    """One joint: the moving body's rotation relative to the reference, in the V its virtual points define."""
+
+    name: str
+    reference: str
+    moving: str
+    virtual_points: dict[str, PointSpec]
+    neutral: NeutralSpec
+    decomposition: str = "xyz"
+    side: str = "right"
+    names: dict[str, str] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -111,21 +129,30 @@ class Session:
     rate_hz: float | None
     rigid_bodies: dict[str, Body]
     probe: Probe | None
-    reference: str
-    moving: str
-    virtual_points: dict[str, PointSpec]
+    reference: str | None
+    moving: str | None
+    virtual_points: dict[str, PointSpec] | None
     neutral: NeutralSpec
+    decomposition: str
+    side: str
+    names: dict[str, str]
+    joint_name: str
+    joints: dict[str, JointSpec]
     trials: list[TrialSpec]
     output: Path
     fit: str = "svd"
     net_rotation: str = "relative"
     geometry_trial: Path | None = None
+    axis_min_deg: float = 1.0
     warn_tip_spread_mm: float = 1.0
     warn_residual_mm: float = 1.0
+    warn_origin_outside: bool = True
     processing: Processing = field(default_factory=Processing)
     marker_names: list[str] | None = None
     zeros_are_missing: bool = False
     raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
+    joints_given: bool = False  # `joints:` was given: tables go to OUT/<joint>/<trial>
+    warnings: list[str] = field(default_factory=list, compare=False)  # raised while validating
 
     @classmethod
     def from_dict(cls, data: Any, base_dir: str | Path = ".", path: str | Path | None = None) -> "Session":
@@ -160,10 +187,23 @@ class Session:
         """Body name -> its ``.rig`` reference geometry, for the bodies that have one."""
         return {name: b.rig for name, b in self.rigid_bodies.items() if b.rig is not None}
 
+    def table_name(self, joint: str, trial: TrialSpec) -> str:
+        """A table's path under the output folder, without suffix: ``walk_01``, or ``ankle/walk_01`` with
+        ``joints:``."""
+        return f"{joint}/{trial.name}" if self.joints_given else trial.name
+
+    def table_names(self) -> list[str]:
+        return [self.table_name(j, t) for j in self.joints for t in self.trials]
+
     def input_files(self) -> list[Path]:
         """Every trial file the session reads, without repeats, in a stable order."""
-        files = [spec.trial for spec in self.virtual_points.values() if spec.trial is not None]
+        files: list[Path] = []
+        for joint in self.joints.values():
+            files += [spec.trial for spec in joint.virtual_points.values() if spec.trial is not None]
+        files += [j.neutral.trial for j in self.joints.values() if j.neutral.trial is not None]
         files += [p for p in (self.neutral.trial, self.geometry_trial) if p is not None]
+        if self.probe is not None and self.probe.tip_from is not None:
+            files.append(self.probe.tip_from)
         files += self.trial_paths
         return list(dict.fromkeys(files))
 
@@ -172,10 +212,11 @@ class Session:
 
 
 class _Checker:
-    def __init__(self, label: str, base: Path, stem: str):
+    def __init__(self, label: str, base: Path, stem: str, has_joints: bool = False):
         self.label = label
         self.base = base
         self.stem = stem  # the session file's stem: the default specimen name
+        self.has_joints = has_joints
         self.parsed: dict[str, Any] = {}  # keys parsed so far, for the parsers that depend on earlier keys
 
     def fail(self, key: str, what: str) -> ConfigError:
@@ -211,12 +252,14 @@ class _Checker:
         return value
 
     def unknown(self, mapping: dict, allowed: set[str], where: str) -> None:
+        """An unknown key is an error: a typo must not silently fall back to a default."""
         for k in mapping:
             if k not in allowed:
                 hint = close_matches(str(k), sorted(allowed))
-                warnings.warn(
-                    AnkleKinWarning(f"{self.label}: unknown key {where}{k!r} is ignored" + (f"; {hint}" if hint else "")),
-                    stacklevel=4,
+                raise ConfigError(
+                    f"{self.label}: unknown key {where}{k!r}; "
+                    + (hint if hint else f"the keys here are {', '.join(sorted(allowed))}")
+                    + "; fix or remove it"
                 )
 
     def body_name(self, value: Any, key: str, hint_bodies: bool = True) -> str:
@@ -277,20 +320,97 @@ def _rigid_bodies(c: _Checker, value: Any, key: str) -> dict[str, Body]:
 def _probe(c: _Checker, value: Any, key: str) -> Probe | None:
     if value is None:
         return None
-    probe = c.mapping(value, key, {"body", "tip"})
-    if "body" not in probe or "tip" not in probe:
-        raise c.fail(key, "needs both `body` (a rigid body name) and `tip` ([x, y, z] in mm)")
-    return Probe(c.body_name(probe["body"], f"{key}.body", hint_bodies=False), c.vec3(probe["tip"], f"{key}.tip"))
+    probe = c.mapping(value, key, {"body", "tip", "tip_from"})
+    if "body" not in probe or ("tip" in probe) == ("tip_from" in probe):
+        raise c.fail(key, "needs `body` (a rigid body name) and either `tip` ([x, y, z] in mm) or `tip_from` "
+                          "(a pivot calibration trial)")
+    body = c.body_name(probe["body"], f"{key}.body", hint_bodies=False)
+    if "tip_from" in probe:
+        return Probe(body, None, c.resolve(c.string(probe["tip_from"], f"{key}.tip_from")))
+    return Probe(body, c.vec3(probe["tip"], f"{key}.tip"))
 
 
-def _moving(c: _Checker, value: Any, key: str) -> str:
+def _moving(c: _Checker, value: Any, key: str, reference: str | None = None) -> str:
     name = c.body_name(value, key)
-    if name == c.parsed["reference"]:
+    if name == (reference if reference is not None else c.parsed["reference"]):
         raise c.fail(key, "the moving body must differ from the reference body")
     return name
 
 
+def _top_joint_key(parse: Callable) -> Callable:
+    """Top-level reference / moving / virtual_points: the one joint of a session without ``joints:``."""
+    def top(c: _Checker, value: Any, key: str):
+        if c.has_joints:
+            if value is not None:
+                raise c.fail(key, "give the joint under `joints:`, or drop `joints:` and keep the top-level "
+                                  "reference, moving and virtual_points; not both")
+            return None
+        return parse(c, value, key)
+    return top
+
+
+def _decomposition(c: _Checker, value: Any, key: str) -> str:
+    from .geometry.euler import parse_sequence
+
+    try:
+        return parse_sequence(c.string(str(value), key))
+    except ValueError as err:
+        raise c.fail(key, str(err)) from err
+
+
+def _side(c: _Checker, value: Any, key: str) -> str:
+    return c.one_of(value, key, SIDES)
+
+
+def _names(c: _Checker, value: Any, key: str, decomposition: str | None = None) -> dict[str, str]:
+    from .geometry.euler import is_euler
+
+    if value is None:
+        return {}
+    seq = decomposition if decomposition is not None else c.parsed["decomposition"]
+    axes = ("1", "2", "3") if is_euler(seq) else ("x", "y", "z")
+    names = c.mapping(value, key)
+    out = {}
+    for axis, name in names.items():
+        if str(axis) not in axes:
+            what = "the first, second and third angle (Euler sequence)" if axes[0] == "1" else "the angles about V's axes"
+            raise c.fail(f"{key}.{axis}", f"expected one of {', '.join(axes)} ({what})")
+        text = c.string(name, f"{key}.{axis}")
+        if not text.replace("_", "a").isalnum() or not text[0].isalpha():
+            raise c.fail(f"{key}.{axis}", f"{text!r} cannot name a column; use letters, digits and _ (e.g. dorsiflexion)")
+        out[str(axis)] = text
+    if len(set(out.values())) != len(out):
+        raise c.fail(key, "two angles share a name; give each its own")
+    return out
+
+
+def _joints(c: _Checker, value: Any, key: str) -> dict[str, JointSpec] | None:
+    if value is None:
+        return None
+    joints = {}
+    for name, spec in c.mapping(value, key).items():
+        here = f"{key}.{name}"
+        spec = c.mapping(spec, here, set(JOINT_KEYS))
+        for k in ("reference", "moving", "virtual_points"):
+            if k not in spec:
+                raise c.fail(f"{here}.{k}", "missing; a joint needs reference, moving and virtual_points")
+        reference = c.body_name(spec["reference"], f"{here}.reference")
+        seq = _decomposition(c, spec["decomposition"], f"{here}.decomposition") if spec.get("decomposition") \
+            else c.parsed["decomposition"]
+        joints[str(name)] = JointSpec(
+            str(name), reference, _moving(c, spec["moving"], f"{here}.moving", reference),
+            _virtual_points(c, spec["virtual_points"], f"{here}.virtual_points"),
+            _neutral(c, spec["neutral"], f"{here}.neutral") if spec.get("neutral") is not None else c.parsed["neutral"],
+            seq, _side(c, spec["side"], f"{here}.side") if spec.get("side") else c.parsed["side"],
+            _names(c, spec.get("names"), f"{here}.names", seq) if spec.get("names") is not None else c.parsed["names"])
+    if not joints:
+        raise c.fail(key, "expected at least one joint: {NAME: {reference, moving, virtual_points}}")
+    return joints
+
+
 def _virtual_points(c: _Checker, value: Any, key: str) -> dict[str, PointSpec]:
+    if value is None:
+        raise c.fail(key, "missing; it is required (see configs/example_session.yaml)")
     vp = c.mapping(value, key, set(POINT_NAMES))
     points: dict[str, PointSpec] = {}
     for name in POINT_NAMES:
@@ -309,7 +429,7 @@ def _virtual_points(c: _Checker, value: Any, key: str) -> dict[str, PointSpec]:
             trial = c.resolve(c.string(spec["trial"], f"{here}.trial"))
             if "marker" in spec:
                 points[name] = PointSpec("marker", trial=trial, marker=c.string(str(spec["marker"]), f"{here}.marker"))
-            elif c.parsed["probe"] is None:
+            elif c.parsed.get("probe") is None:
                 raise c.fail(here, "a digitization trial needs the `probe` key (body and tip)")
             else:
                 points[name] = PointSpec("digitize", trial=trial)
@@ -401,6 +521,7 @@ def _path(c: _Checker, value: Any, key: str) -> Path | None:
 
 
 def _flag(c: _Checker, value: Any, key: str) -> bool:
+    """true or false."""
     if not isinstance(value, bool):
         raise c.fail(key, f"expected true or false, got {_show(value)}")
     return value
@@ -429,27 +550,48 @@ class Key:
     record: Callable[[Any], Any] = staticmethod(lambda v: v)  # type: ignore[assignment]
 
 
+# In parse order (a key's parser may use the keys before it); errors come in this order too.
 SCHEMA: tuple[Key, ...] = (
+    Key("rigid_bodies", _rigid_bodies, "name -> 3 or more marker labels; the first three (p, q, r) define the "
+        "body's eq. 1 frame. `{markers: [...], rig: body.rig}` takes the body's reference geometry from an NDI "
+        "`.rig` file", default=REQUIRED),
+    Key("reference", _top_joint_key(lambda c, v, k: c.body_name(v, k)), "segment A (carries V)",
+        default=REQUIRED, default_doc="required without `joints`"),
+    Key("moving", _top_joint_key(_moving), "segment B (its rotation relative to A is reported)",
+        default=REQUIRED, default_doc="required without `joints`"),
+    Key("probe", _probe, "`{body: NAME, tip: [x, y, z]}`: the probe's tip in its eq. 1 frame, mm (paper: 27.7, "
+        "136.1, 7.9); or `{body: NAME, tip_from: FILE}`: the tip from a pivot calibration trial (`ankle-kin pivot`)",
+        setting="probe_tip_mm",
+        record=lambda p: None if p is None else (list(p.tip) if p.tip is not None else {"tip_from": p.tip_from.name})),
+    Key("virtual_points", _top_joint_key(_virtual_points), "`P`, `Q`, `R`, each `{trial: FILE}` (probe "
+        "digitization), `{trial: FILE, marker: LABEL}`, or `[x, y, z]` in A (mm); `P: FILE` is short for "
+        "`{trial: FILE}`", default=REQUIRED, default_doc="required without `joints`"),
+    Key("neutral", _neutral, "`{trial: FILE}` (mean pose of a static trial), `first` (first valid frame of each "
+        "trial; a warning says so when the key is absent), or `{frame: N}`", default="first", setting="neutral",
+        record=lambda n: n.kind),
+    Key("decomposition", _decomposition, "rotation sequence of the angles, scipy's notation: `xyz` (fixed axes, "
+        "the paper's eq. 12), `XZY` (rotating axes), any of the 12 Cardan/Euler orders; presets `jcs` (= `XZY`) "
+        "and `paper` (= `xyz`); a joint may give its own", default="xyz", setting="decomposition"),
+    Key("side", _side, "`right` or `left`: a left limb is reported in V mirrored (z reversed), so that a mirror-"
+        "image motion gives the same numbers as on the right; a joint may give its own", default="right",
+        setting="side"),
+    Key("names", _names, "anatomical names of the angles, `{x: dorsiflexion, y: internal_rotation, z: eversion}` "
+        "(Euler sequences: `{1: ..., 2: ..., 3: ...}`): adds `<name>_deg` columns; a joint may give its own",
+        default_doc="none"),
+    Key("joint_name", lambda c, v, k: c.string(str(v), k), "name of the top-level form's one joint (exports, the "
+        "library face)", default="joint"),
+    Key("joints", _joints, "`{NAME: {reference, moving, virtual_points, decomposition, side, names, neutral}}`: "
+        "several joints of one specimen; tables go to `OUT/<joint>/<trial>.csv`", default_doc="one joint from "
+        "the top-level keys", setting="joints",
+        record=lambda j: None if j is None else {n: [x.reference, x.moving, x.decomposition, x.side] for n, x in j.items()}),
+    Key("trials", _trials, "list of trial files (`.c3d`, `.csv`, `.tsv`, `.txt`, `.n3d`); an entry may be "
+        "`{file: F, nominal_deg: N}` (a static position of a series: report, summary) or "
+        "`{file: x.n3d, marker_names: [...]}`", default=REQUIRED),
     Key("specimen", lambda c, v, k: c.string(str(v), k), "name, for the record",
         default=lambda c: c.stem, default_doc="the file stem"),
     Key("units", _units, "unit of NDI text exports without a `Units:` line (`mm`, `cm`, `m`); C3D files state "
         "their own", setting="units"),
     Key("rate_hz", _optional(_positive), "rate for files that do not state one", setting="rate_hz"),
-    Key("rigid_bodies", _rigid_bodies, "name -> 3 or more marker labels; the first three (p, q, r) define the "
-        "body's eq. 1 frame. `{markers: [...], rig: body.rig}` takes the body's reference geometry from an NDI "
-        "`.rig` file", default=REQUIRED),
-    Key("probe", _probe, "`{body: NAME, tip: [x, y, z]}`: the probe's tip in its eq. 1 frame, mm (paper: 27.7, "
-        "136.1, 7.9)", setting="probe_tip_mm", record=lambda p: list(p.tip) if p else None),
-    Key("reference", lambda c, v, k: c.body_name(v, k), "segment A (carries V)", default=REQUIRED),
-    Key("moving", _moving, "segment B (its rotation relative to A is reported)", default=REQUIRED),
-    Key("virtual_points", _virtual_points, "`P`, `Q`, `R`, each `{trial: FILE}` (probe digitization), "
-        "`{trial: FILE, marker: LABEL}`, or `[x, y, z]` in A (mm); `P: FILE` is short for `{trial: FILE}`",
-        default=REQUIRED),
-    Key("neutral", _neutral, "`{trial: FILE}` (mean pose of a static trial), `first` (first valid frame of each "
-        "trial), or `{frame: N}`", default="first", setting="neutral", record=lambda n: n.kind),
-    Key("trials", _trials, "list of trial files (`.c3d`, `.csv`, `.tsv`, `.txt`, `.n3d`); an entry may be "
-        "`{file: F, nominal_deg: N}` (a static position of a series: report, summary) or "
-        "`{file: x.n3d, marker_names: [...]}`", default=REQUIRED),
     Key("output", lambda c, v, k: c.resolve(c.string(str(v), k)), "default output folder (`--out` overrides)",
         default=lambda c: f"out/{c.parsed['specimen']}", default_doc="`out/<specimen>`"),
     Key("fit", lambda c, v, k: c.one_of(v, k, FIT_MODES), "`svd` (least squares, the Kabsch/SVD solution, "
@@ -458,35 +600,71 @@ SCHEMA: tuple[Key, ...] = (
         "(the paper's global form)", default="relative", setting="net_rotation"),
     Key("geometry_trial", _path, "trial where the bodies' reference geometry is measured",
         default_doc="the neutral trial, else the first trial"),
-    Key("warn_tip_spread_mm", _positive, "warn when a digitized point wanders more than this (RMS) over its trial",
-        default=1.0),
-    Key("warn_residual_mm", _positive, "warn when a body fit's RMS residual exceeds this", default=1.0),
     Key("processing", _processing, "`gap_fill_max_frames`, `lowpass_hz` (see \"Gaps and noise\")",
         default_doc="off", setting="processing",
         record=lambda p: {"gap_fill_max_frames": p.gap_fill_max_frames, "lowpass_hz": p.lowpass_hz}),
-    Key("marker_names", _optional(lambda c, v, k: c.marker_names(v, k)), "names of the items of every NDI binary "
-        "(`.n3d`) trial, in order; a trial entry `{file: x.n3d, marker_names: [...]}` may give its own"),
     Key("zeros_are_missing", _flag, "`true`: exact (0, 0, 0) C3D samples are gaps (some exporters write gaps "
         "that way)", default=False),
+    Key("marker_names", _optional(lambda c, v, k: c.marker_names(v, k)), "names of the items of every NDI binary "
+        "(`.n3d`) trial, in order; a trial entry `{file: x.n3d, marker_names: [...]}` may give its own"),
+    Key("warn_tip_spread_mm", _positive, "warn when a digitized point wanders more than this (RMS) over its trial",
+        default=1.0),
+    Key("warn_residual_mm", _positive, "warn when a body fit's RMS residual exceeds this", default=1.0),
+    Key("warn_origin_outside", _flag, "warn when V's origin O lies outside segment PQ (`false`: e.g. an elbow "
+        "whose P is on the acromion)", default=True),
+    Key("axis_min_deg", _positive, "below this net rotation the helical axis columns are empty (with 0.1 mm "
+        "marker noise the axis is off by ~14 deg at 1 deg)", default=1.0, setting="axis_min_deg"),
 )
 KEYS = {k.name: k for k in SCHEMA}
+TOP_JOINT_KEYS = ("reference", "moving", "virtual_points")
 
 
 def _parse(data: Any, path: Path | None, base: Path) -> Session:
+    """Validate ``data``; the warnings raised on the way are passed on and kept in ``Session.warnings``."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", AnkleKinWarning)
+        session = _parse_quietly(data, path, base)
+    for w in caught:
+        if issubclass(w.category, AnkleKinWarning):
+            session.warnings.append(str(w.message))
+        warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return session
+
+
+def _parse_quietly(data: Any, path: Path | None, base: Path) -> Session:
     label = str(path) if path is not None else "session"
     if not isinstance(data, dict):
         raise ConfigError(f"{label}: a session file must be a YAML mapping of keys (specimen, rigid_bodies, ...)")
-    c = _Checker(label, base, path.stem if path is not None else "session")
+    c = _Checker(label, base, path.stem if path is not None else "session", has_joints=data.get("joints") is not None)
     c.unknown(data, set(KEYS), "")
     for key in SCHEMA:
-        if key.default is REQUIRED and key.name not in data:
+        required = key.default is REQUIRED and not (c.has_joints and key.name in TOP_JOINT_KEYS)
+        if required and key.name not in data:
             raise c.fail(key.name, "missing; it is required (see configs/example_session.yaml)")
     for key in SCHEMA:
-        value = data.get(key.name)
-        if value is None:
+        if key.name in data:  # present, even if empty: the parser decides (an empty `neutral:` is an error)
+            value = data[key.name]
+        elif key.default is REQUIRED:  # absent and required: only the top-level joint keys, with `joints:`
+            value = None
+        else:
             value = key.default(c) if callable(key.default) else key.default
         c.parsed[key.name] = key.parse(c, value, key.name)
-    return Session(path=path, base_dir=base, raw=data, **c.parsed)
+    p = c.parsed
+    joints = p["joints"] or {p["joint_name"]: JointSpec(p["joint_name"], p["reference"], p["moving"],
+                                                        p["virtual_points"], p["neutral"], p["decomposition"],
+                                                        p["side"], p["names"])}
+    nominal = [t for t in p["trials"] if t.nominal_deg is not None]
+    for j in joints.values():
+        if nominal and j.neutral.kind == "first":
+            where = f"joints.{j.name}.neutral" if c.has_joints and j.neutral is not p["neutral"] else "neutral"
+            raise c.fail(where, f"a static series (trials[].nominal_deg, e.g. {nominal[0].name}) needs one neutral "
+                                "for all its trials, but `first` zeroes each trial at its own first frame; give "
+                                "neutral: {trial: FILE} (the neutral position's trial)")
+    if data.get("neutral") is None and any(j.neutral is p["neutral"] for j in joints.values()):
+        warnings.warn(AnkleKinWarning(
+            f"{label}: no `neutral` key: each trial is zeroed at its own first valid frame; give "
+            "neutral: {trial: FILE} for a static trial, or say `neutral: first` to keep this"), stacklevel=3)
+    return Session(path=path, base_dir=base, raw=data, **{**p, "joints": joints}, joints_given=c.has_joints)
 
 
 def settings(session: Session) -> dict[str, Any]:
@@ -498,10 +676,10 @@ def schema_markdown() -> str:
     """The README's table of session keys, generated from :data:`SCHEMA`."""
     lines = ["| key | default | meaning |", "|---|---|---|"]
     for k in SCHEMA:
-        if k.default is REQUIRED:
-            default = "required"
-        elif k.default_doc is not None:
+        if k.default_doc is not None:
             default = k.default_doc
+        elif k.default is REQUIRED:
+            default = "required"
         elif k.default is None:
             default = "none"
         else:

@@ -17,7 +17,8 @@ from .errors import AnkleKinError, AnkleKinWarning, ConfigError
 from .model.body import RigidBody
 from .model.neutral import static_neutral
 from .model.points import digitize, fixed_point, marker_point
-from .model.specimen import TABLE_COLUMNS, Specimen
+from .model.joint import TABLE_COLUMNS, Joint
+from .model.specimen import Specimen
 from .table import Table
 from .trial import Trial
 
@@ -29,7 +30,7 @@ class TrialSource:
         self.session = session
         self._cache: dict[Path, Trial] = {}
         self.keep = {m for body in session.rigid_bodies.values() for m in body.markers}
-        self.keep |= {spec.marker for spec in session.virtual_points.values() if spec.marker}
+        self.keep |= {sp.marker for j in session.joints.values() for sp in j.virtual_points.values() if sp.marker}
 
     def get(self, path: Path) -> Trial:
         """The trial read from ``path`` (a file the session names)."""
@@ -53,7 +54,8 @@ class TrialSource:
 
 def body_from_session(session: Session, inputs: TrialSource, name: str) -> RigidBody:
     """A body's geometry: from its ``.rig`` file, else measured in its geometry trials (the probe: its
-    digitization trials; the others: ``geometry_trial``, else the neutral trial, else the first trial)."""
+    digitization trials; the others: ``geometry_trial``, else the neutral trial (the session's, else that of the
+    first joint with a static neutral that uses the body), else the first trial)."""
     body = session.rigid_bodies[name]
     if body.rig is not None:
         from .io.ndi_binary import read_rig
@@ -65,37 +67,62 @@ def body_from_session(session: Session, inputs: TrialSource, name: str) -> Rigid
         return RigidBody.from_points(name, body.markers, p_rig, str(body.rig))
     paths = None
     if session.probe is not None and name == session.probe.body:
-        paths = list(dict.fromkeys(sp.trial for sp in session.virtual_points.values() if sp.kind == "digitize"))
+        paths = list(dict.fromkeys(sp.trial for j in session.joints.values() for sp in j.virtual_points.values()
+                                   if sp.kind == "digitize"))
     if not paths:
+        statics = [j.neutral.trial for j in session.joints.values()
+                   if j.neutral.kind == "trial" and name in (j.reference, j.moving)]
         if session.geometry_trial is not None:
             paths = [session.geometry_trial]
         elif session.neutral.kind == "trial":
             paths = [session.neutral.trial]
+        elif statics:
+            paths = [statics[0]]
         else:
             paths = [session.trials[0].path]
     return RigidBody.from_trials(name, body.markers, [inputs.get(p) for p in paths])
 
 
 def specimen_from_session(session: Session, inputs: TrialSource) -> Specimen:
-    """The session's bodies, virtual points, V and neutral (every check done before any trial is computed)."""
+    """The session's bodies, probe, and joints (virtual points, V, neutral), every check done before any
+    trial is computed."""
     s = session
-    digitized = any(spec.kind == "digitize" for spec in s.virtual_points.values())
-    A, B = body_from_session(s, inputs, s.reference), body_from_session(s, inputs, s.moving)
+    digitized = any(sp.kind == "digitize" for j in s.joints.values() for sp in j.virtual_points.values())
+    bodies: dict[str, RigidBody] = {}
+    for j in s.joints.values():
+        for name in (j.reference, j.moving):
+            if name not in bodies:
+                bodies[name] = body_from_session(s, inputs, name)
     probe = body_from_session(s, inputs, s.probe.body) if digitized else None
-    points = {}
-    for name, spec in s.virtual_points.items():
-        if spec.kind == "fixed":
-            points[name] = fixed_point(spec.xyz)
-        elif spec.kind == "digitize":
-            points[name] = digitize(name, inputs.get(spec.trial), A, probe, s.probe.tip, s.fit, s.warn_tip_spread_mm)
+    tip, probe_tip = None, None
+    if digitized:
+        if s.probe.tip_from is not None:
+            from .model.pivot import pivot_calibration
+
+            pivot = pivot_calibration(inputs.get(s.probe.tip_from), probe, s.fit)
+            tip, probe_tip = pivot.tip_mm, {"tip_from": str(s.probe.tip_from), **pivot.as_record()}
         else:
-            points[name] = marker_point(name, inputs.get(spec.trial), A, spec.marker, s.fit, s.warn_tip_spread_mm)
-    rule = {"first": "first", "frame": s.neutral.frame}.get(s.neutral.kind)
-    specimen = Specimen.build(A, B, points, rule, fit=s.fit, net_rotation=s.net_rotation,
-                              warn_residual_mm=s.warn_residual_mm, probe=probe, label=s.label)
-    if s.neutral.kind == "trial":
-        specimen.neutral = static_neutral(inputs.get(s.neutral.trial), A, B, s.fit)
-    return specimen
+            tip, probe_tip = np.asarray(s.probe.tip, float), {"tip_mm": list(s.probe.tip)}
+    joints = {}
+    for spec in s.joints.values():
+        A, B = bodies[spec.reference], bodies[spec.moving]
+        points = {}
+        for name, sp in spec.virtual_points.items():
+            if sp.kind == "fixed":
+                points[name] = fixed_point(sp.xyz)
+            elif sp.kind == "digitize":
+                points[name] = digitize(name, inputs.get(sp.trial), A, probe, tip, s.fit, s.warn_tip_spread_mm)
+            else:
+                points[name] = marker_point(name, inputs.get(sp.trial), A, sp.marker, s.fit, s.warn_tip_spread_mm)
+        rule = {"first": "first", "frame": spec.neutral.frame}.get(spec.neutral.kind)
+        joint = Joint.build(A, B, points, rule, label=s.label, warn_origin_outside=s.warn_origin_outside,
+                            fit=s.fit, net_rotation=s.net_rotation, warn_residual_mm=s.warn_residual_mm, probe=probe,
+                            name=spec.name, decomposition=spec.decomposition, side=spec.side, names=spec.names,
+                            axis_min_deg=s.axis_min_deg)
+        if spec.neutral.kind == "trial":
+            joint.neutral = static_neutral(inputs.get(spec.neutral.trial), A, B, s.fit)
+        joints[spec.name] = joint
+    return Specimen(joints, probe, probe_tip)
 
 
 @dataclass
@@ -113,6 +140,7 @@ class Result:
     columns: dict[str, Table]
     summary_table: Table
     record: dict[str, Any]
+    joint_of: dict[str, str] = field(default_factory=dict)  # table name -> its joint
     warnings: list[str] = field(default_factory=list)
     written: list[Path] = field(default_factory=list)
     _pandas: dict[str, Any] = field(default_factory=dict, repr=False)
@@ -131,6 +159,10 @@ class Result:
             self._pandas["summary"] = self.summary_table.to_pandas()
         return self._pandas["summary"]
 
+    def __repr__(self) -> str:
+        return (f"Result(specimen={self.session.specimen!r}, tables={list(self.columns)}, "
+                f"warnings={len(self.warnings)}, written={len(self.written)})")
+
     def write(self, out_dir: str | Path | None = None, format: str = "csv", report: bool = False,
               extra: dict[str, Any] | None = None) -> list[Path]:
         """Write every table, ``summary`` and ``run.json`` (and the report) into ``out_dir`` (default: the
@@ -143,8 +175,10 @@ class Result:
         AnkleKinError
             The folder cannot be written (nothing is left half-written).
         """
-        from .io.writers import StagedOutputs
+        from .io.writers import TABLE_FORMATS, StagedOutputs
 
+        if format not in TABLE_FORMATS:
+            raise AnkleKinError(f"format {format!r}: not a table format; use one of {', '.join(TABLE_FORMATS)}")
         target = Path(out_dir) if out_dir is not None else self.session.output
         try:
             with StagedOutputs(target) as staged:
@@ -175,14 +209,16 @@ def process(session: Session | str | Path) -> Result:
     AnkleKinError
         For any bad input: nothing has been written.
     """
-    if not isinstance(session, Session):
-        from .config import load_session
-
-        session = load_session(session)
     messages: list[str] = []
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", AnkleKinWarning)
+            if not isinstance(session, Session):
+                from .config import load_session
+
+                session = load_session(session)
+            else:  # validated earlier: its warnings were shown then; keep them for the record
+                messages += session.warnings
             result = _compute(session)
     finally:  # pass every warning on once (also when the run failed), and keep the tool's own for the record
         for w in caught:
@@ -202,20 +238,23 @@ def _compute(s: Session) -> Result:
 
     inputs = TrialSource(s)
     specimen = specimen_from_session(s, inputs)
-    results, per_trial = {}, []
+    results, per_trial, columns, joint_of = {}, [], {}, {}
     for spec in s.trials:
         trial = inputs.get(spec.path)
-        res = results[spec.name] = specimen.angles(trial)
-        valid = int(np.isfinite(res.table["theta_deg"]).sum())
-        per_trial.append({
-            "trial": spec.name, "file": relative(spec.path, s.base_dir), "frames": trial.n_frames,
-            "valid_frames": valid, "valid_frac": valid / trial.n_frames if trial.n_frames else 0.0,
-            "rate_hz": trial.rate_hz, "units": trial.units,
-            "neutral": None if res.neutral is None else res.neutral.as_record(specimen.R_A_V),
-        })
-    columns = {name: res.table for name, res in results.items()}
-    return Result(s, specimen, inputs, columns, specimen.summary(results, s.nominal_deg),
-                  run_record(s, specimen, per_trial))
+        for joint_name, res in specimen.angles(trial).items():
+            results[joint_name, spec.name] = res
+            columns[s.table_name(joint_name, spec)] = res.table
+            joint_of[s.table_name(joint_name, spec)] = joint_name
+            valid = int(np.isfinite(res.table["theta_deg"]).sum())
+            per_trial.append({
+                **({"joint": joint_name} if s.joints_given else {}),
+                "trial": spec.name, "file": relative(spec.path, s.base_dir), "frames": trial.n_frames,
+                "valid_frames": valid, "valid_frac": valid / trial.n_frames if trial.n_frames else 0.0,
+                "rate_hz": trial.rate_hz, "units": trial.units,
+                "neutral": None if res.neutral is None else res.neutral.as_record(specimen.joints[joint_name].R_A_V),
+            })
+    summary = specimen.summary(results, s.nominal_deg, with_joint=s.joints_given)
+    return Result(s, specimen, inputs, columns, summary, run_record(s, specimen, per_trial), joint_of)
 
 
 __all__ = ["process", "Result", "TrialSource", "specimen_from_session", "body_from_session", "TABLE_COLUMNS"]

@@ -29,7 +29,16 @@ def session_sha256(session: Session) -> str:
     """The session file's hash; for a session built from a dict, the hash of its canonical JSON."""
     if session.path is not None:
         return sha256_file(session.path)
-    return hashlib.sha256(json.dumps(session.raw, sort_keys=True, default=str).encode()).hexdigest()
+    return hashlib.sha256(json.dumps(_str_keys(session.raw), sort_keys=True, default=str).encode()).hexdigest()
+
+
+def _str_keys(obj):
+    """Mapping keys as strings (YAML allows any), so that the canonical JSON can sort them."""
+    if isinstance(obj, dict):
+        return {str(k): _str_keys(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_str_keys(v) for v in obj]
+    return obj
 
 
 def relative(path: Path | str, base: Path) -> str:
@@ -78,11 +87,8 @@ def run_record(session: Session, specimen, trials: list[dict[str, Any]]) -> dict
 
     ``specimen`` is the :class:`~ankle_kin.model.specimen.Specimen` used; ``trials`` the per-trial entries.
     """
-    from .model.neutral import Neutral
-
     base = session.base_dir
-    bodies = [specimen.reference, specimen.moving] + ([specimen.probe] if specimen.probe is not None else [])
-    neutral = specimen.neutral if isinstance(specimen.neutral, Neutral) else None
+    joints = {name: _joint_record(j, base) for name, j in specimen.joints.items()}
     record = {
         "tool": "ankle-kin", "versions": versions(),
         "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
@@ -91,26 +97,39 @@ def run_record(session: Session, specimen, trials: list[dict[str, Any]]) -> dict
         "inputs": [{"file": relative(p, base), "sha256": sha256_file(p), "bytes": p.stat().st_size}
                    for p in session.input_files() + sorted(set(session.rig_files().values()))],
         "bodies": {b.name: {"markers": b.markers, "geometry_mm": b.geometry_mm,
-                            "geometry_trials": [relative(p, base) for p in b.sources]} for b in bodies},
-        "virtual_points_A_mm": {k: _relative_trial(v.as_record(), base) for k, v in specimen.points.items()},
-        "O_A_mm": specimen.O_A, "R_A_V": specimen.R_A_V, "O_fraction_P_to_Q": specimen.O_fraction,
-        "neutral": None if neutral is None else _relative_trial(neutral.as_record(specimen.R_A_V), base),
-        "trials": trials,
+                            "geometry_trials": [relative(p, base) for p in b.sources]}
+                   for b in specimen.bodies.values()},
+        "probe": specimen.probe_tip,
     }
+    if not session.joints_given:  # the one joint's entries where they have always been
+        (only,) = joints.values()
+        record.update({k: only[k] for k in ("virtual_points_A_mm", "O_A_mm", "R_A_V", "O_fraction_P_to_Q", "neutral")})
+    record.update({"joints": joints, "trials": trials})
     return to_json(record)
 
 
+def _joint_record(joint, base: Path) -> dict[str, Any]:
+    from .model.neutral import Neutral
+
+    neutral = joint.neutral if isinstance(joint.neutral, Neutral) else None
+    return {
+        "reference": joint.reference.name, "moving": joint.moving.name, "decomposition": joint.decomposition,
+        "side": joint.side, "names": joint.names, "columns": joint.columns,
+        "virtual_points_A_mm": {k: _relative_trial(v.as_record(), base) for k, v in joint.points.items()},
+        "O_A_mm": joint.O_A, "R_A_V": joint.R_A_V, "O_fraction_P_to_Q": joint.O_fraction,
+        "neutral": None if neutral is None else _relative_trial(neutral.as_record(joint.R_A_V), base),
+    }
+
+
 def _relative_trial(entry: dict, base: Path) -> dict:
-    if "trial" in entry:
-        return {**entry, "trial": relative(entry["trial"], base) if entry["trial"] else None}
-    return entry
+    return {**entry, "trial": relative(entry["trial"], base) if entry.get("trial") else None}
 
 
 def is_up_to_date(session: Session, out_dir: Path, fmt: str) -> bool:
     """True if ``out_dir`` holds every table of ``session``, newer than every input, with a run record whose
     session and input hashes and :func:`~ankle_kin.config.settings` match the current ones."""
     record_path = out_dir / "run.json"
-    tables = [out_dir / f"{t.name}.{fmt}" for t in session.trials] + [out_dir / f"summary.{fmt}"]
+    tables = [out_dir / f"{name}.{fmt}" for name in session.table_names()] + [out_dir / f"summary.{fmt}"]
     if session.path is None or not record_path.is_file() or not all(t.is_file() for t in tables):
         return False
     try:

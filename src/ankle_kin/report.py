@@ -17,6 +17,15 @@ ANGLES = (("alpha_deg", "alpha (about V x)"), ("beta_deg", "beta (about V y)"),
           ("gamma_deg", "gamma (about V z)"), ("theta_deg", "theta (helical)"))
 
 
+def angle_labels(joint) -> list[tuple[str, str]]:
+    """(column, axis label) of a joint's angle panels: its anatomical names where it has them."""
+    from .model.joint import _named
+
+    cols = joint.columns[2:5]
+    named = _named(cols, joint.names)
+    return [(c, named.get(c, c[:-4]).replace("_", " ")) for c in cols] + [("theta_deg", "theta")]
+
+
 def _plt():
     import matplotlib
 
@@ -26,15 +35,17 @@ def _plt():
     return plt
 
 
-def trial_figure(df, title: str, path: Path) -> None:
-    """alpha/beta/gamma/theta against time; frames without an angle are shaded."""
+def trial_figure(df, title: str, path: Path, labels=None) -> None:
+    """The angles and theta against time (``labels``: (column, name) per panel; default alpha, beta, gamma,
+    theta); frames without an angle are shaded."""
     plt = _plt()
+    labels = labels or [(c, label.split(" ")[0]) for c, label in ANGLES]
     fig, axes = plt.subplots(4, 1, figsize=FIG_SIZE_IN, dpi=DPI, sharex=True)
     t = df["time_s"].to_numpy()
     invalid = df["theta_deg"].isna().to_numpy()
-    for ax, (col, label) in zip(axes, ANGLES):
+    for ax, (col, label) in zip(axes, labels):
         ax.plot(t, df[col].to_numpy(), lw=1.0)
-        ax.set_ylabel(label.split(" ")[0] + " (deg)")
+        ax.set_ylabel(f"{label} (deg)")
         if invalid.any():
             ax.fill_between(t, 0, 1, where=invalid, transform=ax.get_xaxis_transform(), color="0.85", step="mid",
                             label="no angle (see status)")
@@ -48,7 +59,7 @@ def trial_figure(df, title: str, path: Path) -> None:
     plt.close(fig)
 
 
-def static_figures(summary, theta_path: Path, rpy_path: Path) -> None:
+def static_figures(summary, theta_path: Path, rpy_path: Path, columns=("alpha_deg", "beta_deg", "gamma_deg")) -> None:
     """Figure 7A (theta vs nominal) and Figure 7B (alpha, beta, gamma vs nominal)."""
     plt = _plt()
     s = summary.dropna(subset=["nominal_deg"]).sort_values("nominal_deg")
@@ -59,7 +70,7 @@ def static_figures(summary, theta_path: Path, rpy_path: Path) -> None:
     _finish(plt, fig, ax, "net rotation theta (deg)",
             "Net rotation against the nominal angle (cf. Pontius & Kim 2021, Fig. 7A)", theta_path)
     fig, ax = plt.subplots(figsize=FIG_SIZE_IN, dpi=DPI)
-    for col, marker in (("alpha_deg", "o"), ("beta_deg", "s"), ("gamma_deg", "^")):
+    for col, marker in zip(columns, ("o", "s", "^")):
         ax.plot(nominal, s[col], marker=marker, label=col.replace("_deg", ""))
     _finish(plt, fig, ax, "angle in V (deg)", "RPY angles in V against the nominal angle (cf. Fig. 7B)", rpy_path)
 
@@ -93,27 +104,33 @@ def write_report(result, staged, folder: str = "report") -> str:
              f"neutral `{session.neutral.kind}`.", ""]
     if result.warnings:
         parts += ["## Warnings", ""] + [f"- {w}" for w in result.warnings] + [""]
-    parts += ["## Trials", "", _md_table(summary, ["trial", "frames", "valid_frac", "alpha_deg", "beta_deg",
-                                                   "gamma_deg", "theta_deg", "theta_sd_deg"]), ""]
+    angle_cols = [c for c in ("alpha_deg", "beta_deg", "gamma_deg", "angle1_deg", "angle2_deg", "angle3_deg")
+                  if c in summary]
+    head = ["joint", "trial"] if "joint" in summary else ["trial"]
+    parts += ["## Trials", "", _md_table(summary, head + ["frames", "valid_frac", *angle_cols, "theta_deg",
+                                                          "theta_sd_deg"]), ""]
     if "nominal_deg" in summary and summary["nominal_deg"].notna().any():
-        s = summary.dropna(subset=["nominal_deg"]).sort_values("nominal_deg").copy()
-        s["theta_error_deg"] = s["theta_deg"] - s["nominal_deg"].abs()
-        moving = s[s["nominal_deg"] != 0]
-        staged_theta = staged.path_for(f"{folder}/static_theta.png")
-        staged_rpy = staged.path_for(f"{folder}/static_rpy.png")
-        static_figures(summary, staged_theta, staged_rpy)
-        parts += ["## Static series", "",
-                  f"Mean |theta error| over the {len(moving)} non-neutral positions: "
-                  f"{moving['theta_error_deg'].abs().mean():.4f} deg "
-                  f"(SD {moving['theta_error_deg'].abs().std():.4f} deg).", "",
-                  f"![theta against nominal]({folder}/static_theta.png)", "",
-                  f"![RPY against nominal]({folder}/static_rpy.png)", "",
-                  _md_table(s, ["trial", "nominal_deg", "theta_deg", "theta_error_deg", "alpha_deg", "beta_deg",
-                                "gamma_deg"]), ""]
+        groups = summary.groupby("joint", sort=False) if "joint" in summary else [(None, summary)]
+        for joint, part in groups:
+            suffix = f"_{joint}" if joint else ""
+            s = part.dropna(subset=["nominal_deg"]).sort_values("nominal_deg").copy()
+            s["theta_error_deg"] = s["theta_deg"] - s["nominal_deg"].abs()
+            moving = s[s["nominal_deg"] != 0]
+            cols = [c for c in angle_cols if part[c].notna().any()]
+            static_figures(part, staged.path_for(f"{folder}/static_theta{suffix}.png"),
+                           staged.path_for(f"{folder}/static_rpy{suffix}.png"), cols)
+            parts += [f"## Static series{f' ({joint})' if joint else ''}", "",
+                      f"Mean |theta error| over the {len(moving)} non-neutral positions: "
+                      f"{moving['theta_error_deg'].abs().mean():.4f} deg "
+                      f"(SD {moving['theta_error_deg'].abs().std():.4f} deg).", "",
+                      f"![theta against nominal]({folder}/static_theta{suffix}.png)", "",
+                      f"![angles against nominal]({folder}/static_rpy{suffix}.png)", "",
+                      _md_table(s, ["trial", "nominal_deg", "theta_deg", "theta_error_deg", *cols]), ""]
     parts += ["## Per-trial angles", ""]
-    for stem, df in result.tables.items():
-        png = staged.path_for(f"{folder}/{stem}.png")
-        trial_figure(df, f"{session.specimen}: {stem}", png)
-        parts += [f"### {stem}", "", f"![{stem}]({folder}/{stem}.png)", ""]
+    for name, df in result.tables.items():
+        joint = result.specimen.joints[result.joint_of[name]]
+        png = staged.path_for(f"{folder}/{name}.png")
+        trial_figure(df, f"{session.specimen}: {name} ({joint.decomposition}, {joint.side})", png, angle_labels(joint))
+        parts += [f"### {name}", "", f"![{name}]({folder}/{name}.png)", ""]
     staged.write_text("report.md", "\n".join(parts))
     return "report.md"

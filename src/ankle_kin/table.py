@@ -68,6 +68,11 @@ class Table:
             data[name] = pd.Categorical.from_codes(v.codes, v.categories) if isinstance(v, Categorical) else v
         return pd.DataFrame(data, columns=self.names)
 
+    def rows(self) -> list[dict]:
+        """The table as one dict per row (for printing small tables)."""
+        cols = {n: self[n] for n in self.names}
+        return [{n: c[i] for n, c in cols.items()} for i in range(len(self))]
+
     @classmethod
     def from_rows(cls, rows: list[dict], names: list[str] | None = None) -> "Table":
         """A small table (e.g. one row per trial) from dicts with the same keys (``names``, else the first

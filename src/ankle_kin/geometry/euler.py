@@ -62,12 +62,18 @@ def mat2euler(R: np.ndarray, seq: str) -> np.ndarray:
     NaN in gives NaN out. See the module docstring for ranges and gimbal lock.
     """
     R = np.asarray(R, dtype=float)
-    first, middle, last = _euler(lambda i, j: R[..., i, j], parse_sequence(seq))
+    first, middle, last = euler_from_elements(lambda i, j: R[..., i, j], parse_sequence(seq))
     return np.stack([first, middle, last], axis=-1)
 
 
-def _euler(get, seq: str):
-    """The three angles of a valid sequence, from ``get(i, j)`` -> element (i, j) over frames (any layout)."""
+def euler_from_elements(get, seq: str):
+    """:func:`mat2euler` for rotations in any layout: ``get(i, j)`` returns element (i, j) of every rotation
+    (e.g. the kernels' frames-last rows); ``seq`` must be valid (see :func:`parse_sequence`).
+
+    Returns
+    -------
+    first, middle, last : arrays of the elements' shape, radians
+    """
     intrinsic = seq.isupper()
     axes = [_AXES[c] for c in (seq.lower() if intrinsic else seq.lower()[::-1])]  # the intrinsic form
     i, j = axes[0], axes[1]

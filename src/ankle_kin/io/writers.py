@@ -9,6 +9,8 @@ import os
 from pathlib import Path
 from typing import Any
 
+TABLE_FORMATS = ("csv", "parquet")
+
 
 class StagedOutputs:
     """Collect output files under temporary names; ``commit()`` renames them all into place.

@@ -77,12 +77,46 @@ def decompose(R_net_V: np.ndarray) -> dict[str, np.ndarray]:
 
 
 ANGLE_COLUMNS = ("alpha_deg", "beta_deg", "gamma_deg", "theta_deg", "axis_x", "axis_y", "axis_z")
+CARDAN_COLUMNS = {"x": "alpha_deg", "y": "beta_deg", "z": "gamma_deg"}  # the angle about V's x, y, z
+EULER_COLUMNS = ("angle1_deg", "angle2_deg", "angle3_deg")  # Euler sequences: first, second, third rotation
+SCREW_COLUMNS = ("axis_px_mm", "axis_py_mm", "axis_pz_mm", "axis_shift_mm", "tx_mm", "ty_mm", "tz_mm")
 
 
-def angles_from_poses(R_G_A: np.ndarray, R_G_B: np.ndarray, R_A_V: np.ndarray, R_A_B0: np.ndarray) -> dict:
+def angle_columns(seq: str = "xyz") -> list[str]:
+    """The angle columns of a decomposition: alpha/beta/gamma (about V's x, y, z) for a Cardan sequence,
+    angle1/2/3 (in the order of the sequence) for an Euler sequence."""
+    from ..geometry.euler import is_euler
+
+    return list(EULER_COLUMNS) if is_euler(seq) else list(CARDAN_COLUMNS.values())
+
+
+def decompose_sequence(R_net_V: np.ndarray, seq: str = "xyz") -> dict[str, np.ndarray]:
+    """The angles of ``R_net_V`` (..., 3, 3) in sequence ``seq``, radians, keyed by :func:`angle_columns`
+    (without the ``_deg``): ``xyz`` is eq. 12 (:func:`decompose`)."""
+    R_net_V = np.asarray(R_net_V, dtype=float)
+    return _sequence_angles(lambda i, j: R_net_V[..., i, j], seq, None)
+
+
+def _sequence_angles(get, seq: str, rpy) -> dict[str, np.ndarray]:
+    """Angles keyed by column (without ``_deg``) from elements ``get(i, j)``; ``rpy``: eq. 12's (alpha, beta,
+    gamma) when already computed."""
+    from ..geometry.euler import euler_from_elements, is_euler
+
+    if seq == "xyz":
+        alpha, beta, gamma = rpy if rpy is not None else mat2rpy(np.stack(
+            [np.stack([get(i, j) for j in range(3)], -1) for i in range(3)], -2))
+        return {"alpha": alpha, "beta": beta, "gamma": gamma}
+    angles = euler_from_elements(get, seq)
+    if is_euler(seq):
+        return {c[:-4]: a for c, a in zip(EULER_COLUMNS, angles)}
+    return {CARDAN_COLUMNS[axis.lower()][:-4]: a for axis, a in zip(seq, angles)}
+
+
+def angles_from_poses(R_G_A: np.ndarray, R_G_B: np.ndarray, R_A_V: np.ndarray, R_A_B0: np.ndarray,
+                      seq: str = "xyz") -> dict:
     """The output's angle columns from poses computed elsewhere (eqs. 9-12), B relative to A.
 
-    ``R_net_V = R_A_V^T (R_G_A^T R_G_B) (R_A_V^T R_A_B0)^T``, decomposed as :func:`decompose` does.
+    ``R_net_V = R_A_V^T (R_G_A^T R_G_B) (R_A_V^T R_A_B0)^T``, decomposed in sequence ``seq`` (default: eq. 12).
 
     Parameters
     ----------
@@ -92,32 +126,45 @@ def angles_from_poses(R_G_A: np.ndarray, R_G_B: np.ndarray, R_A_V: np.ndarray, R
         V's axes in A (see :func:`~ankle_kin.model.virtual.virtual_frame`).
     R_A_B0 : array_like, shape (3, 3)
         B's axes in A at neutral.
+    seq : str
+        A rotation sequence (see :mod:`ankle_kin.geometry.euler`).
 
     Returns
     -------
     dict of ndarray, shape (F,)
-        ``alpha_deg``, ``beta_deg``, ``gamma_deg``, ``theta_deg``, ``axis_x``, ``axis_y``, ``axis_z``
-        (the helical axis in V); NaN in every column where a pose is missing.
+        The angle columns (:func:`angle_columns`), ``theta_deg``, ``axis_x``, ``axis_y``, ``axis_z`` (the
+        helical axis in V); NaN in every column where a pose is missing.
     """
+    from ..geometry.euler import parse_sequence
+
     R_G_A, R_G_B = np.asarray(R_G_A, dtype=float), np.asarray(R_G_B, dtype=float)
     R_A_V = np.asarray(R_A_V, dtype=float)
     valid = np.isfinite(R_G_A).all(axis=(1, 2)) & np.isfinite(R_G_B).all(axis=(1, 2))
-    columns, _, _ = _net_angles(R_G_A, R_G_B, R_A_V, R_A_V.T @ np.asarray(R_A_B0, dtype=float), valid)
+    columns, _, _ = net_motion(R_G_A, R_G_B, R_A_V, R_A_V.T @ np.asarray(R_A_B0, dtype=float), valid,
+                                seq=parse_sequence(seq))
     return columns
 
 
-def _net_angles(R_G_A: np.ndarray, R_G_B: np.ndarray, R_L: np.ndarray, R_V_B0: np.ndarray, valid: np.ndarray):
-    """The fast path behind :func:`angles_from_poses`: ``R_net_V = R_L^T (R_G_A^T R_G_B) R_V_B0^T`` and its
-    angle columns, computed frames-last by the kernels.
+def net_motion(R_G_A: np.ndarray, R_G_B: np.ndarray, R_L: np.ndarray, R_V_B0: np.ndarray, valid: np.ndarray, *,
+                seq: str = "xyz", mirror: bool = False, t_V_B: np.ndarray | None = None,
+                t_V_B0: np.ndarray | None = None, axis_min: float = 0.0):
+    """The fast path behind :func:`angles_from_poses` and :meth:`~ankle_kin.model.joint.Joint.angles`: the net
+    rotation ``R_net_V = R_L^T (R_G_A^T R_G_B) R_V_B0^T``, its angles, helical axis and, with translations,
+    the screw columns; computed frames-last by the kernels.
 
-    ``R_G_A`` is (F, 3, 3), or one (3, 3) rotation for all frames (the paper's global form passes
-    ``R_G_B0`` and ``R_L = R_V_B0^T``). ``valid`` (F,) marks the frames to report.
+    ``R_G_A`` is (F, 3, 3), or one (3, 3) rotation for all frames (the paper's global form passes ``R_G_B0``
+    and ``R_L = R_V_B0^T``). ``valid`` (F,) marks the frames to report. ``mirror``: report in V with z
+    reversed, ``R* = D R D``, ``d* = D d`` with ``D = diag(1, 1, -1)`` (a left limb). ``t_V_B`` (F, 3) and
+    ``t_V_B0`` (3,): B's origin in V per frame and at neutral, mm; the net motion carries a point p of B
+    (in V at neutral) to ``R_net_V p + d``, ``d = t_V_B - R_net_V t_V_B0``. Axis columns are empty where
+    theta < ``axis_min`` (radians).
 
     Returns
     -------
-    columns : dict of (F,) arrays, as :func:`angles_from_poses` (degrees; NaN outside ``valid``)
+    columns : dict of (F,) arrays: the angle columns (degrees), theta_deg, axis_x/y/z and, with translations,
+        :data:`SCREW_COLUMNS`; NaN outside ``valid``
     R_net_sum : ndarray, shape (3, 3)
-        Sum of ``R_net_V`` over the reported frames (for the trial's mean pose).
+        Sum of (mirrored) ``R_net_V`` over the reported frames (for the trial's mean pose).
     n : int
         Frames reported (``valid`` and a finite angle).
     """
@@ -126,11 +173,33 @@ def _net_angles(R_G_A: np.ndarray, R_G_B: np.ndarray, R_L: np.ndarray, R_V_B0: n
     def frames_last(R):
         return R if R.ndim == 2 else np.ascontiguousarray(R.transpose(1, 2, 0))
 
-    R_net = net_rotation_T(frames_last(R_G_A), frames_last(R_G_B), R_L, R_V_B0)
-    alpha, beta, gamma, theta, axis = angles_T(R_net)
+    R = net_rotation_T(frames_last(R_G_A), frames_last(R_G_B), R_L, R_V_B0)
+    d = None
+    if t_V_B is not None and t_V_B0 is not None:  # the displacement of O, in V
+        d = [t_V_B[:, i] - (R[i][0] * t_V_B0[0] + R[i][1] * t_V_B0[1] + R[i][2] * t_V_B0[2]) for i in range(3)]
+    if mirror:  # D R D: the entries with exactly one index z change sign; D d: z changes sign
+        R = [[-R[i][j] if (i == 2) != (j == 2) else R[i][j] for j in range(3)] for i in range(3)]
+        if d is not None:
+            d[2] = -d[2]
+    alpha, beta, gamma, theta, axis = angles_T(R)
     valid = valid & np.isfinite(theta)
-    columns = {}
-    for name, v in zip(ANGLE_COLUMNS, (alpha, beta, gamma, theta, axis[0], axis[1], axis[2])):
-        columns[name] = np.where(valid, np.degrees(v) if name.endswith("_deg") else v, np.nan)
-    R_sum = np.array([[np.sum(R_net[i][j][valid]) for j in range(3)] for i in range(3)])
+    angles = _sequence_angles(lambda i, j: R[i][j], seq, (alpha, beta, gamma))
+    with np.errstate(invalid="ignore"):
+        has_axis = valid & (theta >= axis_min)
+    columns = {f"{k}_deg": np.where(valid, np.degrees(v), np.nan) for k, v in angles.items()}
+    columns["theta_deg"] = np.where(valid, np.degrees(theta), np.nan)
+    for k, name in enumerate(("axis_x", "axis_y", "axis_z")):
+        columns[name] = np.where(has_axis, axis[k], np.nan)
+    if d is not None:
+        n = axis
+        s = n[0] * d[0] + n[1] * d[1] + n[2] * d[2]  # the slide along the axis
+        with np.errstate(invalid="ignore", divide="ignore"):
+            cot = 1.0 / np.tan(0.5 * theta)
+        n_x_d = (n[1] * d[2] - n[2] * d[1], n[2] * d[0] - n[0] * d[2], n[0] * d[1] - n[1] * d[0])
+        for k, name in enumerate(("axis_px_mm", "axis_py_mm", "axis_pz_mm")):  # the axis point nearest O
+            columns[name] = np.where(has_axis, 0.5 * ((d[k] - s * n[k]) + cot * n_x_d[k]), np.nan)
+        columns["axis_shift_mm"] = np.where(has_axis, s, np.nan)
+        for k, name in enumerate(("tx_mm", "ty_mm", "tz_mm")):  # where O, carried by B, has gone
+            columns[name] = np.where(valid, d[k], np.nan)
+    R_sum = np.array([[np.sum(R[i][j][valid]) for j in range(3)] for i in range(3)])
     return columns, R_sum, int(valid.sum())

@@ -23,6 +23,8 @@ class Neutral:
         B's axes in A at neutral (the relative net rotation starts here).
     R_G_B : ndarray, shape (3, 3) or None
         B's axes in the lab at neutral (only the paper's global form needs it).
+    t_A_B : ndarray, shape (3,) or None
+        B's origin in A at neutral, mm (for the translation columns; None: they stay empty).
     kind : str
         ``trial`` (a static trial's mean pose), ``first``, ``frame`` or ``given``.
     trial : str or None
@@ -37,6 +39,7 @@ class Neutral:
 
     R_A_B: np.ndarray
     R_G_B: np.ndarray | None = None
+    t_A_B: np.ndarray | None = None
     kind: str = "given"
     trial: str | None = None
     frames_used: int | None = None
@@ -47,7 +50,7 @@ class Neutral:
         """The run record's entry (with ``R_V_B = R_A_V^T R_A_B``)."""
         head = ({"kind": self.kind, "trial": self.trial, "frames_used": self.frames_used} if self.kind == "trial"
                 else {"kind": self.kind, "frame": self.frame})
-        return {**head, "R_A_B": self.R_A_B, "R_V_B": R_A_V.T @ self.R_A_B, "R_G_B": self.R_G_B}
+        return {**head, "R_A_B": self.R_A_B, "R_V_B": R_A_V.T @ self.R_A_B, "R_G_B": self.R_G_B, "t_A_B_mm": self.t_A_B}
 
 
 def static_neutral(trial: Trial, reference: RigidBody, moving: RigidBody, fit: str = "svd") -> Neutral:
@@ -66,11 +69,12 @@ def static_neutral(trial: Trial, reference: RigidBody, moving: RigidBody, fit: s
             "are fitted; use another static trial or `neutral: first`"
         )
     R_A_B = np.swapaxes(A.R[ok], -1, -2) @ B.R[ok]
-    return Neutral(mean_rotation(R_A_B), mean_rotation(B.R[ok]), "trial", str(trial.source), int(ok.sum()))
+    t_A_B = np.einsum("fji,fj->fi", A.R[ok], B.t[ok] - A.t[ok]).mean(axis=0)
+    return Neutral(mean_rotation(R_A_B), mean_rotation(B.R[ok]), t_A_B, "trial", str(trial.source), int(ok.sum()))
 
 
-FIRST_WINDOWS = (0, 64, 4096)  # `first`: frames searched in windows of growing length
-WINDOW = 16384
+FIRST_WINDOWS = (0, 64, 4096)  # `first`: frames searched in windows of growing length, then chunks
+TRIAL_CHUNK = 16384  # frames per pass over a trial: bounds the memory of long trials
 
 
 def neutral_in_trial(trial: Trial, reference: RigidBody, moving: RigidBody, rule: str | int = "first",
@@ -89,7 +93,7 @@ def neutral_in_trial(trial: Trial, reference: RigidBody, moving: RigidBody, rule
         return reference.fit(trial.xyz[sl][:, cols_A], fit), moving.fit(trial.xyz[sl][:, cols_B], fit)
 
     if rule == "first":  # windows of growing length: usually the first few frames settle it
-        starts = list(FIRST_WINDOWS[:2]) + list(range(FIRST_WINDOWS[2], max(trial.n_frames, FIRST_WINDOWS[2]), WINDOW))
+        starts = list(FIRST_WINDOWS[:2]) + list(range(FIRST_WINDOWS[2], max(trial.n_frames, FIRST_WINDOWS[2]), TRIAL_CHUNK))
         for start, stop in zip(starts, starts[1:] + [trial.n_frames]):
             if start >= trial.n_frames:
                 return None
@@ -117,4 +121,4 @@ def neutral_in_trial(trial: Trial, reference: RigidBody, moving: RigidBody, rule
                 "both bodies are visible"
             )
     kind = "first" if rule == "first" else "frame"
-    return Neutral(A.R[j].T @ B.R[j], B.R[j], kind, frame=int(trial.frames[i]), index=i)
+    return Neutral(A.R[j].T @ B.R[j], B.R[j], A.R[j].T @ (B.t[j] - A.t[j]), kind, frame=int(trial.frames[i]), index=i)

@@ -1,0 +1,290 @@
+"""One joint, file-free: a reference body A carrying the virtual frame V, a moving body B, the neutral, and
+the per-frame angles, helical axis and translation of B relative to A in any trial (the paper's steps 1-4;
+the symbols are mapped in :mod:`ankle_kin.model`)."""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass, field
+from typing import Any, Union
+
+import numpy as np
+
+from ..errors import AnkleKinWarning, DegenerateGeometryError
+from ..geometry.rotations import polar_rotation
+from ..table import Categorical, Table
+from ..trial import Trial
+from .angles import CARDAN_COLUMNS, SCREW_COLUMNS, net_motion, angle_columns, decompose, decompose_sequence
+from .body import RigidBody
+from .neutral import TRIAL_CHUNK, Neutral, neutral_in_trial
+from .points import VirtualPoint
+from .pose import OK, status_text
+from .virtual import origin_fraction, virtual_frame
+
+GIMBAL_WARN_DEG = 5.0
+NO_NEUTRAL = "no neutral: no frame with both bodies visible"
+QUALITY_COLUMNS = ["reference_rms_mm", "moving_rms_mm", "reference_markers", "moving_markers", "reference_filled",
+                   "moving_filled", "status"]
+
+NeutralRule = Union[Neutral, str, int]  # a fixed Neutral, "first", or a source frame number
+
+
+def _named(angles: list[str], names: dict[str, str]) -> dict[str, str]:
+    """Angle column -> its anatomical name (keys x/y/z or 1/2/3, as in the session's ``names``)."""
+    keys = ("x", "y", "z") if angles[0] == "alpha_deg" else ("1", "2", "3")
+    return {col: names[k] for k, col in zip(keys, angles) if k in names}
+
+
+def table_columns(decomposition: str = "xyz", names: dict[str, str] | None = None) -> list[str]:
+    """The columns of a joint's per-frame table, in order."""
+    angles = angle_columns(decomposition)
+    named = [f"{n}_deg" for n in _named(angles, names or {}).values()]
+    return (["frame", "time_s", *angles, *named, "theta_deg", "axis_x", "axis_y", "axis_z", *SCREW_COLUMNS]
+            + QUALITY_COLUMNS)
+
+
+TABLE_COLUMNS = table_columns()
+
+
+def _joint_words(name: str) -> str:
+    """How messages name a joint: not at all for the default name of a session's only joint."""
+    return "" if name == "joint" else f"joint {name}: "
+
+
+@dataclass
+class TrialAngles:
+    """One trial's result for one joint: the per-frame table, the neutral used, and the sum of ``R_net_V``
+    over its ``n_valid`` reported frames (for the trial's mean pose)."""
+
+    table: Table
+    neutral: Neutral | None
+    R_net_sum: np.ndarray
+    n_valid: int
+
+
+@dataclass
+class Joint:
+    """Everything the method fixes for one joint before any trial is computed.
+
+    Build it with :meth:`build` (which checks the points and warns); then :meth:`angles` gives any trial's
+    per-frame table.
+
+    Attributes
+    ----------
+    reference, moving : RigidBody
+        Segment A (carries V) and segment B.
+    points : dict of str to VirtualPoint
+        ``P``, ``Q``, ``R`` in A.
+    O_A : ndarray, shape (3,)
+        V's origin in A (eqs. 2-4).
+    R_A_V : ndarray, shape (3, 3)
+        V's axes in A (eq. 5).
+    neutral : Neutral, "first" or int
+        A fixed neutral (e.g. a static trial's mean pose), or the rule that picks one frame in each trial.
+    fit : str
+        ``svd`` or ``eq1`` (see :meth:`RigidBody.fit`).
+    net_rotation : str
+        ``relative`` (B relative to A) or ``paper`` (the paper's global form: rotation only, no translation).
+    warn_residual_mm : float
+        Fit residual above which a trial gets a warning.
+    probe : RigidBody or None
+        The probe that digitized the points (kept for the record).
+    name : str
+        The joint's name (tables; messages name it unless it is ``joint``, the default of a one-joint session).
+    decomposition : str
+        Rotation sequence (:mod:`ankle_kin.geometry.euler`): ``xyz`` is the paper's eq. 12.
+    side : str
+        ``right``, or ``left``: everything is reported in V with z reversed, so that a mirror-image motion of
+        a left limb gives the numbers of the right one (angles about x and y change sign, about z not).
+    names : dict of str to str
+        Anatomical names of the angles (keys x, y, z; Euler sequences 1, 2, 3): extra ``<name>_deg`` columns.
+    axis_min_deg : float
+        Below this net rotation the helical axis columns are empty.
+    """
+
+    reference: RigidBody
+    moving: RigidBody
+    points: dict[str, VirtualPoint]
+    O_A: np.ndarray
+    R_A_V: np.ndarray
+    neutral: NeutralRule = "first"
+    fit: str = "svd"
+    net_rotation: str = "relative"
+    warn_residual_mm: float = 1.0
+    probe: RigidBody | None = None
+    name: str = "joint"
+    decomposition: str = "xyz"
+    side: str = "right"
+    names: dict[str, str] = field(default_factory=dict)
+    axis_min_deg: float = 1.0
+
+    @classmethod
+    def build(cls, reference: RigidBody, moving: RigidBody, points: dict[str, VirtualPoint],
+              neutral: NeutralRule = "first", *, label: str = "specimen", warn_origin_outside: bool = True,
+              **options: Any) -> "Joint":
+        """V from the points (eqs. 2-5), with the checks; ``label`` starts the messages; ``options`` are the
+        other attributes (``fit``, ``decomposition``, ``side``, ...).
+
+        Raises
+        ------
+        DegenerateGeometryError
+            P = Q, or R on line PQ.
+        """
+        from ..geometry.euler import parse_sequence
+
+        options["decomposition"] = parse_sequence(options.get("decomposition", "xyz"))
+        P, Q, R = (points[k].xyz_A_mm for k in "PQR")
+        try:
+            O_A, R_A_V = virtual_frame(P, Q, R)
+        except DegenerateGeometryError as err:
+            raise DegenerateGeometryError(f"{label}: {err}") from err
+        frac = origin_fraction(P, Q, O_A)
+        if warn_origin_outside and not 0.0 <= frac <= 1.0:
+            warnings.warn(AnkleKinWarning(
+                f"{label}: {_joint_words(options.get('name', 'joint'))}the origin O of V lies outside segment PQ (at {frac:.2f} of the way from P "
+                "to Q), as the foot of the perpendicular from R; check the digitization of P, Q and R, or set "
+                "warn_origin_outside: false if that is where they are"), stacklevel=2)
+        return cls(reference, moving, points, O_A, R_A_V, neutral, **options)
+
+    @property
+    def O_fraction(self) -> float:
+        """Where O lies along P -> Q (0 at P, 1 at Q)."""
+        return origin_fraction(self.points["P"].xyz_A_mm, self.points["Q"].xyz_A_mm, self.O_A)
+
+    @property
+    def columns(self) -> list[str]:
+        """The per-frame table's columns."""
+        return table_columns(self.decomposition, self.names)
+
+    def poses(self, trial: Trial):
+        """The reference's and the moving body's :class:`~ankle_kin.model.pose.Pose` in every frame."""
+        return self.reference.pose(trial, self.fit), self.moving.pose(trial, self.fit)
+
+    def neutral_for(self, trial: Trial) -> Neutral | None:
+        """The neutral that :meth:`angles` uses for ``trial`` (None: no frame qualifies)."""
+        if isinstance(self.neutral, Neutral):
+            return self.neutral
+        used = neutral_in_trial(trial, self.reference, self.moving, self.neutral, self.fit)
+        if used is not None and self.neutral == "first" and used.index > 0:
+            warnings.warn(AnkleKinWarning(
+                f"{trial.source}: {_joint_words(self.name)}the first frame with both bodies fitted is frame {used.frame} "
+                f"(the trial starts at frame {int(trial.frames[0])}); the trial is zeroed there"), stacklevel=3)
+        return used
+
+    def angles(self, trial: Trial) -> TrialAngles:
+        """Per-frame angles, helical axis, translation and quality of one trial (:attr:`columns`).
+
+        Computed in chunks of frames, vectorized within each; a frame without both poses (or, with
+        ``net_rotation: paper``, without B's) has empty angles and a status saying why.
+        """
+        A_body, B_body = self.reference, self.moving
+        cols_A, cols_B = A_body.columns(trial), B_body.columns(trial)
+        neutral = self.neutral_for(trial)
+        F = trial.n_frames
+        angle_cols = angle_columns(self.decomposition)
+        motion_cols = angle_cols + ["theta_deg", "axis_x", "axis_y", "axis_z", *SCREW_COLUMNS]
+        out = {c: np.full(F, np.nan) for c in motion_cols + ["reference_rms_mm", "moving_rms_mm"]}
+        n_A, n_B = np.zeros(F, np.int16), np.zeros(F, np.int16)
+        code_A, code_B = np.zeros(F, np.int8), np.zeros(F, np.int8)
+        fill_A, fill_B = np.zeros(F, np.int16), np.zeros(F, np.int16)
+        R_sum, n_valid = np.zeros((3, 3)), 0
+        paper = self.net_rotation == "paper"
+        options = {"seq": self.decomposition, "mirror": self.side == "left", "axis_min": np.radians(self.axis_min_deg)}
+        if neutral is not None:
+            R_V_B0 = self.R_A_V.T @ neutral.R_A_B
+            t_V_B0 = None if neutral.t_A_B is None else (neutral.t_A_B - self.O_A) @ self.R_A_V
+        for start in range(0, F, TRIAL_CHUNK):
+            sl = slice(start, min(start + TRIAL_CHUNK, F))
+            A = A_body.fit(trial.xyz[sl][:, cols_A], self.fit)
+            B = B_body.fit(trial.xyz[sl][:, cols_B], self.fit)
+            out["reference_rms_mm"][sl], out["moving_rms_mm"][sl] = A.rms_mm, B.rms_mm
+            if trial.filled is not None:
+                fill_A[sl], fill_B[sl] = trial.filled[sl][:, cols_A].sum(axis=1), trial.filled[sl][:, cols_B].sum(axis=1)
+            n_A[sl], n_B[sl] = A.n_visible, B.n_visible
+            code_A[sl], code_B[sl] = A.codes(), B.codes()
+            if neutral is None:
+                continue
+            if paper:  # R_V_B0 (R_G_B0^T R_G_B) R_V_B0^T: the paper's global form, rotation only
+                columns, R_chunk, n = net_motion(neutral.R_G_B, B.R, R_V_B0.T, R_V_B0, B.ok, **options)
+            else:  # R_A_V^T (R_G_A^T R_G_B) R_V_B0^T, and B's origin in V: R_A_V^T (R_G_A^T (t_G_B - t_G_A) - O_A)
+                t_V_B = (np.einsum("fji,fj->fi", A.R, B.t - A.t) - self.O_A) @ self.R_A_V
+                columns, R_chunk, n = net_motion(A.R, B.R, self.R_A_V, R_V_B0, A.ok & B.ok, t_V_B=t_V_B,
+                                                  t_V_B0=t_V_B0, **options)
+            for name, v in columns.items():
+                out[name][sl] = v
+            R_sum += R_chunk
+            n_valid += n
+        if paper:
+            code_A[:] = OK  # the paper's form does not need the reference body in each frame
+        status = self._status(code_A, code_B, len(cols_A), len(cols_B), neutral is not None)
+        named = {f"{n}_deg": out[col] for col, n in _named(angle_cols, self.names).items()}
+        table = Table({
+            "frame": trial.frames.astype(np.int64), "time_s": trial.time_s,
+            **{c: out[c] for c in angle_cols}, **named, **{c: out[c] for c in motion_cols[3:]},
+            "reference_rms_mm": out["reference_rms_mm"], "moving_rms_mm": out["moving_rms_mm"],
+            "reference_markers": n_A, "moving_markers": n_B, "reference_filled": fill_A, "moving_filled": fill_B,
+            "status": status,
+        })
+        self._warn(trial, out)
+        return TrialAngles(table, neutral, R_sum, n_valid)
+
+    def _status(self, code_A, code_B, n_A: int, n_B: int, has_neutral: bool) -> Categorical:
+        combined = code_A.astype(np.int16) * 8 + code_B
+        uniq, inverse = np.unique(combined, return_inverse=True)
+        texts = []
+        for u in uniq:  # a loop over the few distinct statuses, not over frames
+            parts = [status_text("reference", int(u) // 8, n_A, self.fit), status_text("moving", int(u) % 8, n_B, self.fit)]
+            texts.append("; ".join(p for p in parts if p) or "ok")
+        if not has_neutral:
+            texts = [NO_NEUTRAL for _ in texts]
+        return Categorical(inverse.reshape(-1).astype(np.int32), texts)
+
+    def _warn(self, trial: Trial, out: dict) -> None:
+        from ..geometry.euler import is_euler
+
+        seq = self.decomposition
+        angles = angle_columns(seq)
+        middle = angles[1] if is_euler(seq) else CARDAN_COLUMNS[seq[1].lower()]
+        lock, where = ((0.0, 180.0), "0 or 180") if is_euler(seq) else ((90.0,), "+-90")
+        with np.errstate(invalid="ignore"):
+            near = np.zeros(len(out[middle]), dtype=bool)
+            for value in lock:
+                near |= np.abs(np.abs(out[middle]) - value) < GIMBAL_WARN_DEG
+        if near.any():
+            outer = " and ".join(c[:-4] for c in angles if c != middle)
+            warnings.warn(AnkleKinWarning(
+                f"{trial.source}: {middle[:-4]} is within {GIMBAL_WARN_DEG:g} deg of {where} in {int(near.sum())} "
+                f"frames (gimbal lock): {outer} are ill-defined there; theta stays valid"), stacklevel=3)
+        for role in ("reference", "moving"):
+            rms = out[f"{role}_rms_mm"]
+            with np.errstate(invalid="ignore"):
+                big = rms > self.warn_residual_mm
+            if big.any():
+                warnings.warn(AnkleKinWarning(
+                    f"{trial.source}: {role} body fit residual above {self.warn_residual_mm:g} mm in {int(big.sum())} "
+                    f"frames (max {np.nanmax(rms):.2f} mm): loose cluster or swapped markers?"), stacklevel=3)
+
+    def summary_row(self, res: TrialAngles, nominal: dict[str, float] | None = None) -> dict[str, Any]:
+        """The summary's entries for one trial: the angles of its mean pose (a rotation mean over valid frames,
+        relative to neutral; a mean of per-frame theta is biased near 0), their per-frame SDs, the mean fit
+        residuals and the spread of each digitization. ``nominal``: ``{"nominal_deg": value}`` of a static
+        series, placed after ``valid_frac``."""
+        t = res.table
+        valid = ~np.isnan(t["theta_deg"])
+        row: dict[str, Any] = {"frames": len(t), "valid_frac": float(valid.mean()) if len(t) else 0.0, **(nominal or {})}
+        n = res.n_valid
+        R_mean = polar_rotation(res.R_net_sum / n)[None] if n else None
+        mean = {**decompose_sequence(R_mean, self.decomposition), "theta": decompose(R_mean)["theta"]} if n else {}
+        angles = [c[:-4] for c in angle_columns(self.decomposition)] + ["theta"]
+        for k in angles:
+            row[f"{k}_deg"] = float(np.degrees(mean[k][0])) if n else np.nan
+        for k in angles:
+            col = t[f"{k}_deg"][valid]
+            row[f"{k}_sd_deg"] = float(np.std(col, ddof=1)) if len(col) > 1 else np.nan
+        for k in ("reference_rms_mm", "moving_rms_mm"):
+            col = t[k][valid]
+            row[k] = float(np.mean(col)) if len(col) else np.nan
+        for p in "PQR":
+            v = self.points[p].spread_rms_mm
+            row[f"{p}_spread_mm"] = np.nan if v is None else v
+        return row

@@ -1,0 +1,92 @@
+"""Pivot calibration of a digitizing probe: the tip rests in a divot while the probe sweeps a cone, so in
+every frame ``R_G_P p_tip + t_G_P = p_pivot``; both unknown points follow by linear least squares."""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import AnkleKinError, AnkleKinWarning
+from ..trial import Trial
+from .body import RigidBody
+
+MIN_SWEEP_DEG = 10.0  # below this the tip's position along the probe is poorly determined
+MAX_TIP_SD_MM = 0.5
+
+
+@dataclass
+class PivotResult:
+    """The tip in the probe's eq. 1 frame and the pivot point in the lab, with the fit's quality.
+
+    Attributes
+    ----------
+    tip_mm : ndarray, shape (3,)
+        What ``probe.tip`` wants.
+    pivot_G_mm : ndarray, shape (3,)
+    rms_mm : float
+        RMS distance of the per-frame tip from the pivot point.
+    sweep_deg : float
+        95th percentile of the tilt of the line pivot -> probe centroid from its mean direction.
+    tip_sd_mm : ndarray, shape (3,)
+        Standard errors of ``tip_mm`` from the fit.
+    frames_used : int
+    """
+
+    tip_mm: np.ndarray
+    pivot_G_mm: np.ndarray
+    rms_mm: float
+    sweep_deg: float
+    tip_sd_mm: np.ndarray
+    frames_used: int
+
+    def as_record(self) -> dict:
+        return {"tip_mm": self.tip_mm, "rms_mm": self.rms_mm, "sweep_deg": self.sweep_deg,
+                "tip_sd_mm": self.tip_sd_mm, "frames_used": self.frames_used, "pivot_G_mm": self.pivot_G_mm}
+
+
+def pivot_calibration(trial: Trial, probe: RigidBody, fit: str = "svd") -> PivotResult:
+    """Least-squares pivot calibration over the frames of ``trial`` where the probe is fitted.
+
+    Warns (AnkleKinWarning) when the sweep is under 10 deg or the tip's standard error over 0.5 mm.
+
+    Raises
+    ------
+    AnkleKinError
+        Fewer than 3 frames with the probe fitted.
+    """
+    pose = probe.pose(trial, fit)
+    R, t = pose.R[pose.ok], pose.t[pose.ok]
+    F = len(R)
+    if F < 3:
+        raise AnkleKinError(f"{trial.source}: pivot calibration needs frames with the probe {probe.name!r} fitted; "
+                            f"{F} found; record the pivot trial with all its markers in view")
+    # normal equations of [R_i, -I] [tip; pivot] = -t_i, summed over frames (6 x 6)
+    N = np.zeros((6, 6))
+    N[:3, :3] = F * np.eye(3)
+    N[3:, 3:] = F * np.eye(3)
+    N[:3, 3:] = -R.sum(axis=0).T
+    N[3:, :3] = -R.sum(axis=0)
+    rhs = np.concatenate([-np.einsum("fji,fj->i", R, t), t.sum(axis=0)])
+    x = np.linalg.lstsq(N, rhs, rcond=None)[0]
+    tip, pivot = x[:3], x[3:]
+    resid = np.einsum("fij,j->fi", R, tip) + t - pivot
+    rms = float(np.sqrt((resid**2).sum(axis=1).mean()))
+    dof = max(3 * F - 6, 1)
+    sigma2 = float((resid**2).sum()) / dof
+    with np.errstate(invalid="ignore", divide="ignore"):
+        tip_sd = np.sqrt(np.maximum(np.diag(np.linalg.pinv(N))[:3] * sigma2, 0.0))
+    # the sweep: how far the line pivot -> probe centroid tilts from its mean (spinning about it does not count)
+    u = np.einsum("fij,j->fi", R, probe.geometry_mm.mean(axis=0)) + t - pivot
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    mean_u = u.mean(axis=0) / np.linalg.norm(u.mean(axis=0))
+    tilt = np.arccos(np.clip(u @ mean_u, -1.0, 1.0))
+    sweep = float(np.degrees(np.percentile(tilt, 95)))
+    result = PivotResult(tip, pivot, rms, sweep, tip_sd, F)
+    if sweep < MIN_SWEEP_DEG or tip_sd.max() > MAX_TIP_SD_MM:
+        warnings.warn(AnkleKinWarning(
+            f"{trial.source}: pivot sweep too small to trust the tip (the probe tilts {sweep:.1f} deg, tip standard "
+            f"error up to {tip_sd.max():.2f} mm; want >= {MIN_SWEEP_DEG:g} deg and <= {MAX_TIP_SD_MM:g} mm); record "
+            "the pivot again, sweeping a wider cone"), stacklevel=2)
+    return result
