@@ -299,3 +299,19 @@ def test_anatomical_signs_of_the_jcs_ankle(side):
     for row, (_, expected) in enumerate(moves.values(), start=1):
         got = [table[c][row] for c in ("alpha_deg", "beta_deg", "gamma_deg")]
         np.testing.assert_allclose(got, expected, atol=1e-9, err_msg=f"{side} {list(moves)[row - 1]}")
+
+
+def test_uncertainty_honours_fit_net_rotation_decomposition_and_side(specimen, cli):
+    path = edit_session(specimen, fit="eq1", net_rotation="paper", decomposition="ZXZ", side="left")
+    rc, out, err = cli("uncertainty", path, "--draws", "20", "--out", specimen / "u")
+    assert rc == 0, err
+    table = pd.read_csv(specimen / "u" / "uncertainty.csv")
+    assert list(table["angle"][:5]) == ["angle1_deg", "angle2_deg", "angle3_deg", "theta_deg", "axis_deg"]
+    assert (table["sd_deg"].dropna() > 0).all()
+
+
+def test_presets_and_sides_ignore_case_and_names_cannot_shadow_columns(specimen):
+    s = ak.load_session(edit_session(specimen, decomposition="JCS", side="Left"))
+    assert s.joints["joint"].decomposition == "XZY" and s.joints["joint"].side == "left"
+    with pytest.raises(ak.AnkleKinError, match=r"at key names.x: 'theta' would give a column the table already has"):
+        ak.load_session(edit_session(specimen, names={"x": "theta"}))

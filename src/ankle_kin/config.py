@@ -33,6 +33,7 @@ FIT_MODES = ("svd", "eq1")
 NET_MODES = ("relative", "paper")
 SIDES = ("right", "left")
 POINT_NAMES = ("P", "Q", "R")
+RESERVED_NAMES = ("alpha", "beta", "gamma", "theta", "angle1", "angle2", "angle3")
 JOINT_KEYS = ("reference", "moving", "virtual_points", "decomposition", "side", "names", "neutral")
 
 
@@ -359,7 +360,7 @@ def _decomposition(c: _Checker, value: Any, key: str) -> str:
 
 
 def _side(c: _Checker, value: Any, key: str) -> str:
-    return c.one_of(value, key, SIDES)
+    return c.one_of(str(value).lower() if isinstance(value, str) else value, key, SIDES)
 
 
 def _names(c: _Checker, value: Any, key: str, decomposition: str | None = None) -> dict[str, str]:
@@ -378,6 +379,9 @@ def _names(c: _Checker, value: Any, key: str, decomposition: str | None = None) 
         text = c.string(name, f"{key}.{axis}")
         if not text.replace("_", "a").isalnum() or not text[0].isalpha():
             raise c.fail(f"{key}.{axis}", f"{text!r} cannot name a column; use letters, digits and _ (e.g. dorsiflexion)")
+        if text in RESERVED_NAMES:
+            raise c.fail(f"{key}.{axis}", f"{text!r} would give a column the table already has ({text}_deg); "
+                                          "choose an anatomical name (e.g. dorsiflexion)")
         out[str(axis)] = text
     if len(set(out.values())) != len(out):
         raise c.fail(key, "two angles share a name; give each its own")

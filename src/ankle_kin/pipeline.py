@@ -24,7 +24,10 @@ from .trial import Trial
 
 
 class TrialSource:
-    """Reads each trial file of a session once, with the session's reader options and marker processing."""
+    """Reads each trial file of a session once, with the session's reader options and marker processing.
+
+    :meth:`release` drops what was read (a later :meth:`get` reads the file again): a :class:`Result` keeps its
+    source, but not the trials' arrays, so that writing does not hold every input in memory."""
 
     def __init__(self, session: Session):
         self.session = session
@@ -50,6 +53,10 @@ class TrialSource:
                     raise ConfigError(f"{s.label}: at key processing: {err}; lower the cutoff") from err
             self._cache[path] = trial
         return self._cache[path]
+
+    def release(self) -> None:
+        """Forget the trials read so far."""
+        self._cache.clear()
 
 
 def body_from_session(session: Session, inputs: TrialSource, name: str) -> RigidBody:
@@ -254,6 +261,7 @@ def _compute(s: Session) -> Result:
                 "neutral": None if res.neutral is None else res.neutral.as_record(specimen.joints[joint_name].R_A_V),
             })
     summary = specimen.summary(results, s.nominal_deg, with_joint=s.joints_given)
+    inputs.release()
     return Result(s, specimen, inputs, columns, summary, run_record(s, specimen, per_trial), joint_of)
 
 

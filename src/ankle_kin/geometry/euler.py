@@ -29,7 +29,7 @@ _AXES = {"x": 0, "y": 1, "z": 2}
 
 def parse_sequence(seq: str) -> str:
     """A valid sequence (a preset name resolved), or ValueError saying what is accepted."""
-    seq = PRESETS.get(seq, seq)
+    seq = PRESETS.get(seq.lower(), seq) if isinstance(seq, str) else seq
     if (len(seq) != 3 or not (seq.isupper() or seq.islower()) or any(c not in "xyz" for c in seq.lower())
             or seq[0].lower() == seq[1].lower() or seq[1].lower() == seq[2].lower()):
         raise ValueError(
