@@ -153,7 +153,7 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
     """
     import concurrent.futures as cf
 
-    workers = jobs or os.cpu_count() or 1
+    workers = max(1, min(jobs or os.cpu_count() or 1, len(sessions)))  # never more workers than specimens
     outcome = BatchOutcome(list(sessions), workers=workers)
     preload()  # import the pipeline once here: forked workers inherit it instead of importing it each
     started = time.perf_counter()
@@ -188,7 +188,11 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
     order = {str(s): i for i, s in enumerate(sessions)}
     outcome.results.sort(key=lambda r: order.get(r["session"], 0))
     outcome.summary_path = (out_root or Path(".")) / "batch_summary.csv"
-    write_summary(outcome.summary_path, outcome.results)
+    try:
+        write_summary(outcome.summary_path, outcome.results)
+    except OSError as err:
+        raise AnkleKinError(f"{outcome.summary_path}: cannot write the batch summary ({err.strerror or err}); "
+                            "choose a writable --out-root") from err
     outcome.seconds = time.perf_counter() - started
     return outcome
 

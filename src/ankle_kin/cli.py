@@ -121,14 +121,16 @@ def uncertainty(
     out: Optional[Path] = OUT_OPT,
     noise_mm: float = typer.Option(0.1, "--noise-mm", help="Marker noise SD per coordinate, mm."),
     tip_error_mm: float = typer.Option(1.0, "--tip-error-mm", help="Landmark digitization error SD per coordinate, mm."),
-    draws: int = typer.Option(200, "--draws", min=2, help="Monte Carlo draws."),
+    draws: int = typer.Option(200, "--draws", min=2, max=100_000, help="Monte Carlo draws."),
     seed: int = typer.Option(0, help="Random seed."),
 ) -> None:
     """Monte Carlo over marker noise and landmark digitization error on the session's own geometry: per trial
     and angle, the SD and 95% range of the error, and the sensitivity to moving P, Q or R by 1 mm.
     Writes OUT/uncertainty.csv."""
-    if min(noise_mm, tip_error_mm) < 0:
-        _fail("--noise-mm and --tip-error-mm must be 0 or more")
+    import math
+
+    if not all(math.isfinite(v) and v >= 0 for v in (noise_mm, tip_error_mm)):
+        _fail("--noise-mm and --tip-error-mm must be finite numbers, 0 or more")
 
     def job():
         from .pipeline import process as compute
@@ -139,7 +141,15 @@ def uncertainty(
         result.write(out, "csv", extra={"uncertainty.csv": table})
         return result, table
 
-    result, table = _guarded(job)
+    def guarded_job():
+        try:
+            return job()
+        except MemoryError as err:
+            from .errors import AnkleKinError
+
+            raise AnkleKinError(f"{session}: not enough memory for {draws} draws; use fewer --draws") from err
+
+    result, table = _guarded(guarded_job)
     typer.echo(f"Monte Carlo: {draws} draws, marker noise {noise_mm:g} mm, landmark error {tip_error_mm:g} mm")
     typer.echo(f"{'trial':<16}{'angle':<11}{'SD':>8}{'95% range':>20}{'mean SD':>9}{'dP/mm':>8}{'dQ/mm':>8}{'dR/mm':>8}")
     for r in table.rows():
@@ -295,7 +305,8 @@ def batch(
                                        soft_wrap=True)
             progress.update(task, completed=len(outcome.results), failed=outcome.counts["failed"])
 
-        outcome = run_batch(sessions, out_root, jobs, fmt.value, skip_existing, fail_fast, on_result=show)
+        outcome = _guarded(lambda: run_batch(sessions, out_root, jobs, fmt.value, skip_existing, fail_fast,
+                                             on_result=show))
     counts = outcome.counts
     typer.echo(f"{counts['ok']} processed, {counts['skipped']} skipped, {counts['failed']} failed, "
                f"{outcome.not_run} not run, of {len(sessions)} specimens in {outcome.seconds:.1f} s with "
@@ -308,8 +319,12 @@ def batch(
 
 
 def main() -> None:
-    """Console-script entry point."""
-    app()
+    """Console-script entry point; Ctrl-C while starting up is one line and exit code 130, as during a run."""
+    try:
+        app()
+    except KeyboardInterrupt:
+        typer.echo("Error: interrupted", err=True)
+        sys.exit(130)
 
 
 if __name__ == "__main__":  # pragma: no cover

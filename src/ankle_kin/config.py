@@ -22,6 +22,7 @@ The contract (README, "The session file")::
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -33,6 +34,11 @@ FIT_MODES = ("svd", "eq1")
 NET_MODES = ("relative", "paper")
 SIDES = ("right", "left")
 POINT_NAMES = ("P", "Q", "R")
+RESERVED_TABLES = ("summary", "uncertainty")  # output tables beside the trials' own
+RESERVED_JOINTS = ("report",)  # the report's figures folder
+MAX_SESSION_BYTES = 1 << 20  # a session file is a page of YAML; this bounds what parsing it can cost
+MAX_DEPTH = 64
+MAX_NODES = 100_000  # YAML nodes after expanding aliases (a "billion laughs" file stops here)
 RESERVED_NAMES = ("alpha", "beta", "gamma", "theta", "angle1", "angle2", "angle3")
 JOINT_KEYS = ("reference", "moving", "virtual_points", "decomposition", "side", "names", "neutral")
 
@@ -145,6 +151,7 @@ class Session:
     net_rotation: str = "relative"
     geometry_trial: Path | None = None
     axis_min_deg: float = 1.0
+    max_residual_mm: float = 5.0
     warn_tip_spread_mm: float = 1.0
     warn_residual_mm: float = 1.0
     warn_origin_outside: bool = True
@@ -235,6 +242,8 @@ class _Checker:
     def number(self, value: Any, key: str, positive: bool = False) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.fail(key, f"expected a number, got {_show(value)}")
+        if not _finite(value):
+            raise self.fail(key, f"expected a finite number, got {_show(value)[:40]}")
         if positive and not value > 0:
             raise self.fail(key, f"expected a positive number, got {value}")
         return float(value)
@@ -283,6 +292,26 @@ class _Checker:
         if text not in choices:
             raise self.fail(key, f"expected one of {', '.join(choices)}, got {text!r}")
         return text
+
+
+def _finite(value) -> bool:
+    """A number a float can hold (YAML integers may be huge; .inf and .nan are floats)."""
+    try:
+        return math.isfinite(float(value))
+    except OverflowError:
+        return False
+
+
+def _check_numbers(c: "_Checker", data: Any, where: str = "") -> None:
+    """Non-finite or overflowing numbers have no meaning anywhere in a session."""
+    if isinstance(data, (int, float)) and not isinstance(data, bool) and not _finite(data):
+        raise c.fail(where or "(top)", f"{_show(data)[:40]} is not a finite number; give a finite value")
+    if isinstance(data, dict):
+        for k, v in data.items():
+            _check_numbers(c, v, f"{where}.{k}" if where else str(k))
+    elif isinstance(data, list):
+        for i, v in enumerate(data):
+            _check_numbers(c, v, f"{where}[{i}]")
 
 
 def _show(value: Any) -> str:
@@ -394,6 +423,9 @@ def _joints(c: _Checker, value: Any, key: str) -> dict[str, JointSpec] | None:
     joints = {}
     for name, spec in c.mapping(value, key).items():
         here = f"{key}.{name}"
+        _plain_name(c, str(name), here)
+        if str(name) in RESERVED_JOINTS:
+            raise c.fail(here, f"a joint named {name!r} would collide with the report's folder; rename the joint")
         spec = c.mapping(spec, here, set(JOINT_KEYS))
         for k in ("reference", "moving", "virtual_points"):
             if k not in spec:
@@ -477,12 +509,20 @@ def _trials(c: _Checker, value: Any, key: str) -> list[TrialSpec]:
             entry = entry["file"]
         trials.append(TrialSpec(c.resolve(c.string(entry, here)), nominal, names))
     stems = [t.name for t in trials]
-    if "summary" in stems:
-        raise c.fail(key, "a trial named 'summary' would collide with the output's summary table; rename the file")
+    for reserved in RESERVED_TABLES:
+        if reserved in stems:
+            raise c.fail(key, f"a trial named {reserved!r} would collide with the output's {reserved} table; rename the file")
     dup = sorted({s for s in stems if stems.count(s) > 1})
     if dup:
         raise c.fail(key, f"two trials share the file stem {dup[0]!r}, so their output tables would collide; rename one")
     return trials
+
+
+def _plain_name(c: _Checker, name: str, key: str) -> str:
+    """A name that becomes part of a path: no separators, not . or .."""
+    if any(ch in name for ch in "/\\") or name in (".", "..") or not name.strip():
+        raise c.fail(key, f"{name!r} becomes part of an output path; use a plain name without / or \\ or ..")
+    return name
 
 
 def _processing(c: _Checker, value: Any, key: str) -> Processing:
@@ -582,7 +622,7 @@ SCHEMA: tuple[Key, ...] = (
     Key("names", _names, "anatomical names of the angles, `{x: dorsiflexion, y: internal_rotation, z: eversion}` "
         "(Euler sequences: `{1: ..., 2: ..., 3: ...}`): adds `<name>_deg` columns; a joint may give its own",
         default_doc="none"),
-    Key("joint_name", lambda c, v, k: c.string(str(v), k), "name of the top-level form's one joint (exports, the "
+    Key("joint_name", lambda c, v, k: _plain_name(c, c.string(str(v), k), k), "name of the top-level form's one joint (exports, the "
         "library face)", default="joint"),
     Key("joints", _joints, "`{NAME: {reference, moving, virtual_points, decomposition, side, names, neutral}}`: "
         "several joints of one specimen; tables go to `OUT/<joint>/<trial>.csv`", default_doc="one joint from "
@@ -591,7 +631,7 @@ SCHEMA: tuple[Key, ...] = (
     Key("trials", _trials, "list of trial files (`.c3d`, `.csv`, `.tsv`, `.txt`, `.n3d`); an entry may be "
         "`{file: F, nominal_deg: N}` (a static position of a series: report, summary) or "
         "`{file: x.n3d, marker_names: [...]}`", default=REQUIRED),
-    Key("specimen", lambda c, v, k: c.string(str(v), k), "name, for the record",
+    Key("specimen", lambda c, v, k: _plain_name(c, c.string(str(v), k), k), "name, for the record and the default output",
         default=lambda c: c.stem, default_doc="the file stem"),
     Key("units", _units, "unit of NDI text exports without a `Units:` line (`mm`, `cm`, `m`); C3D files state "
         "their own", setting="units"),
@@ -614,6 +654,8 @@ SCHEMA: tuple[Key, ...] = (
     Key("warn_tip_spread_mm", _positive, "warn when a digitized point wanders more than this (RMS) over its trial",
         default=1.0),
     Key("warn_residual_mm", _positive, "warn when a body fit's RMS residual exceeds this", default=1.0),
+    Key("max_residual_mm", _positive, "a frame whose body fit residual exceeds this gets no angles and a status "
+        "saying so (stuck, swapped or loose markers)", default=5.0, setting="max_residual_mm"),
     Key("warn_origin_outside", _flag, "warn when V's origin O lies outside segment PQ (`false`: e.g. an elbow "
         "whose P is on the acromion)", default=True),
     Key("axis_min_deg", _positive, "below this net rotation the helical axis columns are empty (with 0.1 mm "
@@ -641,6 +683,7 @@ def _parse_quietly(data: Any, path: Path | None, base: Path) -> Session:
         raise ConfigError(f"{label}: a session file must be a YAML mapping of keys (specimen, rigid_bodies, ...)")
     c = _Checker(label, base, path.stem if path is not None else "session", has_joints=data.get("joints") is not None)
     c.unknown(data, set(KEYS), "")
+    _check_numbers(c, data)
     for key in SCHEMA:
         required = key.default is REQUIRED and not (c.has_joints and key.name in TOP_JOINT_KEYS)
         if required and key.name not in data:
@@ -692,6 +735,60 @@ def schema_markdown() -> str:
     return "\n".join(lines)
 
 
+def _loader(path: Path):
+    """A SafeLoader that refuses duplicate keys (naming both lines), nesting deeper than MAX_DEPTH and documents
+    whose aliases expand beyond MAX_NODES nodes."""
+    import yaml
+
+    class Loader(yaml.SafeLoader):
+        depth = 0
+
+        def compose_node(self, parent, index):
+            Loader.depth += 1
+            try:
+                if Loader.depth > MAX_DEPTH:
+                    mark = self.peek_event().start_mark
+                    raise ConfigError(f"{path}: YAML nested deeper than {MAX_DEPTH} levels at line {mark.line + 1}; "
+                                      "a session is a shallow mapping")
+                return super().compose_node(parent, index)
+            finally:
+                Loader.depth -= 1
+
+        def compose_document(self):
+            node = super().compose_document()
+            sizes: dict[int, int] = {}
+
+            def size(n) -> int:  # aliases share their node: count it each time it is used
+                if id(n) not in sizes:
+                    sizes[id(n)] = 1  # (a node that contains itself counts once)
+                    if isinstance(n, yaml.MappingNode):
+                        sizes[id(n)] = 1 + sum(size(k) + size(v) for k, v in n.value)
+                    elif isinstance(n, yaml.SequenceNode):
+                        sizes[id(n)] = 1 + sum(size(v) for v in n.value)
+                return sizes[id(n)]
+
+            if node is not None and size(node) > MAX_NODES:
+                raise ConfigError(f"{path}: the YAML expands to more than {MAX_NODES} values (anchors and aliases); "
+                                  "write the session out without alias bombs")
+            return node
+
+        def construct_mapping(self, node, deep=False):
+            seen: dict = {}
+            for key_node, _ in node.value:
+                key = self.construct_object(key_node, deep=True) if isinstance(key_node, yaml.ScalarNode) else None
+                try:
+                    hash(key)
+                except TypeError:
+                    continue
+                if key is not None and key in seen:
+                    raise ConfigError(f"{path}: key {key!r} appears twice (lines {seen[key] + 1} and "
+                                      f"{key_node.start_mark.line + 1}); keep one")
+                seen[key] = key_node.start_mark.line
+            return super().construct_mapping(node, deep)
+
+    return Loader
+
+
 def load_session(path: str | Path) -> Session:
     """Read and validate a session file.
 
@@ -706,11 +803,15 @@ def load_session(path: str | Path) -> Session:
     if not path.is_file():
         raise ConfigError(f"{path}: session file not found; give the path to a session .yaml file")
     try:
+        size = path.stat().st_size
+        if size > MAX_SESSION_BYTES:
+            raise ConfigError(f"{path}: the session file is {size} bytes; a session is at most {MAX_SESSION_BYTES} "
+                              "bytes of YAML; list trials, not data, in it")
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as err:
         raise ConfigError(f"{path}: cannot read the session file ({err}); check the file") from err
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_loader(path))  # noqa: S506 -- a SafeLoader with limits
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""

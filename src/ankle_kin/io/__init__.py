@@ -17,12 +17,18 @@ def read_trial(path: str | Path, **options) -> Trial:
     import struct
 
     try:
-        return _read_trial(path, **options)
+        trial = _read_trial(path, **options)
     except TrialReadError:
         raise
     except (ValueError, IndexError, KeyError, OverflowError, UnicodeDecodeError, MemoryError, struct.error) as err:
         detail = " ".join(str(err).split())[:120] or type(err).__name__
         raise TrialReadError(f"{path}: corrupt or unreadable trial file ({detail}); re-export the trial") from err
+    import math
+
+    if not (math.isfinite(trial.rate_hz) and trial.rate_hz > 0):
+        raise TrialReadError(f"{path}: the file's rate is {trial.rate_hz!r} Hz, not a positive finite number; fix the "
+                             "export or give the session's rate_hz")
+    return trial
 
 
 def _read_trial(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
@@ -52,13 +58,15 @@ def _read_trial(path: str | Path, *, units: str | None = None, rate_hz: float | 
     path = Path(path)
     if not path.exists():
         raise TrialReadError(f"{path}: trial file not found; check the path (relative paths start at the session file's folder)")
-    if not path.is_file():
+    if path.is_dir():
         raise TrialReadError(f"{path}: is a directory, not a trial file; name a .c3d or NDI text file")
+    if not path.is_file():
+        raise TrialReadError(f"{path}: is not a regular file (a pipe, socket or device); name a .c3d or NDI text file")
     try:
         with open(path, "rb") as fh:
             head = fh.read(512)
     except OSError as err:
-        raise TrialReadError(f"{path}: cannot be read ({err.strerror}); check its permissions") from err
+        raise TrialReadError(f"{path}: cannot be read ({err.strerror or type(err).__name__}); check its permissions") from err
     if not head:
         raise TrialReadError(f"{path}: the file is empty; export the trial again")
     suffix = path.suffix.lower()

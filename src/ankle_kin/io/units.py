@@ -41,7 +41,9 @@ def resolve_rate(path, rate: float | None, session_rate: float | None, *, missin
     """The file's rate if positive, else the session's ``rate_hz``; ``missing`` phrases the failure."""
     from ..errors import TrialReadError
 
-    if rate is not None and rate > 0:
+    import math
+
+    if rate is not None and math.isfinite(rate) and rate > 0:  # a NaN or infinite rate counts as none
         return float(rate)
     if session_rate is None:
         raise TrialReadError(f"{path}: {missing}; set `rate_hz` in the session file")

@@ -100,6 +100,8 @@ class Joint:
         Anatomical names of the angles (keys x, y, z; Euler sequences 1, 2, 3): extra ``<name>_deg`` columns.
     axis_min_deg : float
         Below this net rotation the helical axis columns are empty.
+    max_residual_mm : float
+        A frame whose body fit residual is above this has no angles (status ``... fit residual above ...``).
     """
 
     reference: RigidBody
@@ -117,6 +119,7 @@ class Joint:
     side: str = "right"
     names: dict[str, str] = field(default_factory=dict)
     axis_min_deg: float = 1.0
+    max_residual_mm: float = np.inf
 
     @classmethod
     def build(cls, reference: RigidBody, moving: RigidBody, points: dict[str, VirtualPoint],
@@ -164,7 +167,7 @@ class Joint:
         """The neutral that :meth:`angles` uses for ``trial`` (None: no frame qualifies)."""
         if isinstance(self.neutral, Neutral):
             return self.neutral
-        used = neutral_in_trial(trial, self.reference, self.moving, self.neutral, self.fit)
+        used = neutral_in_trial(trial, self.reference, self.moving, self.neutral, self.fit, self.max_residual_mm)
         if used is not None and self.neutral == "first" and used.index > 0:
             warnings.warn(AnkleKinWarning(
                 f"{trial.source}: {_joint_words(self.name)}the first frame with both bodies fitted is frame {used.frame} "
@@ -201,14 +204,15 @@ class Joint:
             if trial.filled is not None:
                 fill_A[sl], fill_B[sl] = trial.filled[sl][:, cols_A].sum(axis=1), trial.filled[sl][:, cols_B].sum(axis=1)
             n_A[sl], n_B[sl] = A.n_visible, B.n_visible
-            code_A[sl], code_B[sl] = A.codes(), B.codes()
+            limit = self.max_residual_mm
+            code_A[sl], code_B[sl] = A.codes(limit), B.codes(limit)
             if neutral is None:
                 continue
             if paper:  # R_V_B0 (R_G_B0^T R_G_B) R_V_B0^T: the paper's global form, rotation only
-                columns, R_chunk, n = net_motion(neutral.R_G_B, B.R, R_V_B0.T, R_V_B0, B.ok, **options)
+                columns, R_chunk, n = net_motion(neutral.R_G_B, B.R, R_V_B0.T, R_V_B0, B.trusted(limit), **options)
             else:  # R_A_V^T (R_G_A^T R_G_B) R_V_B0^T, and B's origin in V: R_A_V^T (R_G_A^T (t_G_B - t_G_A) - O_A)
                 t_V_B = (np.einsum("fji,fj->fi", A.R, B.t - A.t) - self.O_A) @ self.R_A_V
-                columns, R_chunk, n = net_motion(A.R, B.R, self.R_A_V, R_V_B0, A.ok & B.ok, t_V_B=t_V_B,
+                columns, R_chunk, n = net_motion(A.R, B.R, self.R_A_V, R_V_B0, A.trusted(limit) & B.trusted(limit), t_V_B=t_V_B,
                                                   t_V_B0=t_V_B0, **options)
             for name, v in columns.items():
                 out[name][sl] = v
@@ -233,7 +237,8 @@ class Joint:
         uniq, inverse = np.unique(combined, return_inverse=True)
         texts = []
         for u in uniq:  # a loop over the few distinct statuses, not over frames
-            parts = [status_text("reference", int(u) // 8, n_A, self.fit), status_text("moving", int(u) % 8, n_B, self.fit)]
+            parts = [status_text("reference", int(u) // 8, n_A, self.fit, self.max_residual_mm),
+                     status_text("moving", int(u) % 8, n_B, self.fit, self.max_residual_mm)]
             texts.append("; ".join(p for p in parts if p) or "ok")
         if not has_neutral:
             texts = [NO_NEUTRAL for _ in texts]

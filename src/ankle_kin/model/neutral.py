@@ -53,8 +53,10 @@ class Neutral:
         return {**head, "R_A_B": self.R_A_B, "R_V_B": R_A_V.T @ self.R_A_B, "R_G_B": self.R_G_B, "t_A_B_mm": self.t_A_B}
 
 
-def static_neutral(trial: Trial, reference: RigidBody, moving: RigidBody, fit: str = "svd") -> Neutral:
-    """The chordal mean of ``R_A_B`` over the frames of a static trial where both bodies are fitted.
+def static_neutral(trial: Trial, reference: RigidBody, moving: RigidBody, fit: str = "svd",
+                   max_residual_mm: float = np.inf) -> Neutral:
+    """The chordal mean of ``R_A_B`` over the frames of a static trial where both bodies are fitted (with a
+    residual of at most ``max_residual_mm``).
 
     Raises
     ------
@@ -62,7 +64,7 @@ def static_neutral(trial: Trial, reference: RigidBody, moving: RigidBody, fit: s
         No frame has both bodies.
     """
     A, B = reference.pose(trial, fit), moving.pose(trial, fit)
-    ok = A.ok & B.ok
+    ok = A.trusted(max_residual_mm) & B.trusted(max_residual_mm)
     if not ok.any():
         raise AnkleKinError(
             f"{trial.source}: the neutral trial has no frame where both {reference.name!r} and {moving.name!r} "
@@ -78,7 +80,7 @@ TRIAL_CHUNK = 16384  # frames per pass over a trial: bounds the memory of long t
 
 
 def neutral_in_trial(trial: Trial, reference: RigidBody, moving: RigidBody, rule: str | int = "first",
-                     fit: str = "svd") -> Neutral | None:
+                     fit: str = "svd", max_residual_mm: float = np.inf) -> Neutral | None:
     """The neutral of one trial: ``rule`` ``"first"`` (the first frame where both bodies are fitted; None when
     there is none) or a source frame number.
 
@@ -98,7 +100,7 @@ def neutral_in_trial(trial: Trial, reference: RigidBody, moving: RigidBody, rule
             if start >= trial.n_frames:
                 return None
             A, B = fit_rows(slice(start, stop))
-            ok = np.flatnonzero(A.ok & B.ok)
+            ok = np.flatnonzero(A.trusted(max_residual_mm) & B.trusted(max_residual_mm))
             if len(ok):
                 j = int(ok[0])
                 i = start + j
@@ -115,7 +117,7 @@ def neutral_in_trial(trial: Trial, reference: RigidBody, moving: RigidBody, rule
             )
         i, j = int(hits[0]), 0
         A, B = fit_rows(slice(i, i + 1))
-        if not (A.ok & B.ok)[0]:
+        if not (A.trusted(max_residual_mm) & B.trusted(max_residual_mm))[0]:
             raise AnkleKinError(
                 f"{trial.source}: at the neutral frame {rule} a body cannot be fitted; choose a frame where "
                 "both bodies are visible"

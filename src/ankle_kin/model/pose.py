@@ -8,7 +8,7 @@ from functools import cached_property
 import numpy as np
 
 # Status codes of one body in one frame; a row's status joins the reference's and the moving body's.
-OK, FEW0, FEW1, FEW2, COLLINEAR, FAILED = range(6)
+OK, FEW0, FEW1, FEW2, COLLINEAR, FAILED, MISFIT = range(7)
 
 
 @dataclass
@@ -43,19 +43,30 @@ class Pose:
         """(F,) bool: the frame has a pose (fit_rigid NaNs whole failed frames)."""
         return np.isfinite(self.rms_mm) & np.isfinite(self.R[:, 0, 0])
 
-    def codes(self) -> np.ndarray:
-        """Why each frame has no pose: OK, FEW0..FEW2 (0-2 markers visible), COLLINEAR or FAILED; (F,) int8."""
+    def trusted(self, max_residual_mm: float = np.inf) -> np.ndarray:
+        """(F,) bool: the frame has a pose whose fit residual is at most ``max_residual_mm`` (beyond it the
+        cluster no longer matches its geometry: stuck, swapped or loose markers)."""
+        with np.errstate(invalid="ignore"):
+            return self.ok & (self.rms_mm <= max_residual_mm)
+
+    def codes(self, max_residual_mm: float = np.inf) -> np.ndarray:
+        """Why each frame has no trusted pose: OK, FEW0..FEW2 (0-2 markers visible), COLLINEAR, FAILED or MISFIT
+        (residual above ``max_residual_mm``); (F,) int8."""
         code = np.where(self.ok, OK, FAILED).astype(np.int8)
+        with np.errstate(invalid="ignore"):
+            code[self.ok & (self.rms_mm > max_residual_mm)] = MISFIT
         few = self.n_visible < 3
         code[few] = FEW0 + self.n_visible[few]
         code[self.degenerate] = COLLINEAR
         return code
 
 
-def status_text(role: str, code: int, n_markers: int, fit: str) -> str:
+def status_text(role: str, code: int, n_markers: int, fit: str, max_residual_mm: float = np.inf) -> str:
     """The words for one body's status code; ``""`` when the body is fitted."""
     if code == OK:
         return ""
+    if code == MISFIT:
+        return f"{role}: fit residual above {max_residual_mm:g} mm (markers do not match the body's geometry)"
     if code == COLLINEAR:
         return f"{role}: visible markers collinear"
     if code == FAILED:

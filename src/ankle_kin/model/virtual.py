@@ -50,7 +50,12 @@ def virtual_frame(P_A: np.ndarray, Q_A: np.ndarray, R_A: np.ndarray) -> tuple[np
     P_A, Q_A, R_A = (np.asarray(v, dtype=float) for v in (P_A, Q_A, R_A))
     QP = P_A - Q_A
     length = np.linalg.norm(QP)
-    if not np.isfinite(length) or length < 1e-6:
+    if not np.isfinite(length):
+        raise DegenerateGeometryError(
+            f"virtual points P and Q are too far apart to compute with (|PQ| = {length:.3g} mm); "
+            "give P, Q and R in mm, as digitized"
+        )
+    if length < 1e-6:
         raise DegenerateGeometryError(
             f"virtual points P and Q coincide (|PQ| = {length:.3g} mm), so the joint axis is undefined; "
             "digitize P and Q at the two ends of the axis"
