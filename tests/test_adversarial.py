@@ -113,3 +113,181 @@ def test_nan_rate_in_a_file_falls_back_to_the_session_rate(specimen):
     write_c3d(specimen / "walk_01.c3d", trial.labels, trial.xyz, float("inf"))
     with pytest.raises(ak.AnkleKinError, match="walk_01.c3d"):
         ak.process(edit_session(specimen, rate_hz=None))
+
+
+# --- item 1: an output never replaces an input -----------------------------------------------------------
+
+
+def snapshot(folder):
+    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_output_folder_that_holds_the_inputs_is_refused_before_computing(specimen, cli, monkeypatch):
+    before = snapshot(specimen)
+    rc, _, err = cli("process", "session.yaml", "--out", ".", cwd=specimen)
+    assert rc == 1
+    assert one_error(err) == ("Error: .: writing walk_02.csv there would replace walk_02.csv, which the session reads; "
+                              "choose another output folder (--out, or the session's `output`)")
+    assert snapshot(specimen) == before
+    path = edit_session(specimen, output=".")
+    before = snapshot(specimen)
+    computed = []
+    monkeypatch.setattr("ankle_kin.pipeline._compute", lambda s: computed.append(s))
+    rc, _, err = cli("process", path)
+    assert rc == 1 and "would replace" in one_error(err) and not computed  # refused before any work
+    assert snapshot(specimen) == before
+
+
+def test_batch_into_the_specimens_own_folders_is_refused(specimen, tmp_path, cli):
+    before = snapshot(specimen)
+    rc, out, err = cli("batch", specimen / "session.yaml", "--out-root", specimen.parent, "--jobs", "1")
+    assert rc == 1 and "would replace" in err
+    assert snapshot(specimen) == before
+
+
+# --- item 2: the set is the unit --------------------------------------------------------------------------
+
+
+def test_a_failed_rename_puts_the_earlier_set_back(specimen, tmp_path, monkeypatch):
+    from ankle_kin.io import writers
+
+    out = tmp_path / "out"
+    ak.process(specimen / "session.yaml").write(out)
+    before = snapshot(out)
+    real, calls = os.replace, []
+
+    def immutable(src, dst):
+        calls.append(dst)
+        if str(dst).endswith("walk_02.csv"):
+            raise PermissionError(1, "Operation not permitted")
+        return real(src, dst)
+
+    result = ak.process(edit_session(specimen, fit="eq1"))
+    monkeypatch.setattr(writers.os, "replace", immutable)
+    with pytest.raises(ak.AnkleKinError, match="cannot write the output"):
+        result.write(out)
+    assert any(str(c).endswith("walk_01.csv") for c in calls)  # walk_01 had been replaced, then put back
+    monkeypatch.undo()
+    assert snapshot(out) == before  # the earlier set, whole, and no temporaries or backups
+
+
+def test_a_second_run_into_a_folder_in_use_is_refused(specimen, tmp_path, cli):
+    import subprocess
+    import sys
+
+    out = tmp_path / "out"
+    out.mkdir()
+    holder = subprocess.Popen([sys.executable, "-c", "import fcntl, os, sys, time; fd = os.open(sys.argv[1], os.O_RDONLY); "
+                               "fcntl.flock(fd, fcntl.LOCK_EX); print('held', flush=True); time.sleep(30)", str(out)],
+                              stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        rc, _, err = cli("process", specimen / "session.yaml", "--out", out)
+        assert rc == 1
+        assert one_error(err) == (f"Error: {out}: another ankle-kin run is writing into this folder; wait for it to "
+                                  "finish or choose another folder")
+        assert list(out.iterdir()) == []
+    finally:
+        holder.kill()
+        holder.wait()
+    assert cli("process", specimen / "session.yaml", "--out", out)[0] == 0  # a killed holder leaves no lock
+
+
+def test_ctrl_c_during_commit_finishes_the_set_first(specimen, tmp_path, monkeypatch):
+    import signal
+
+    from ankle_kin.io import writers
+
+    out = tmp_path / "out"
+    ak.process(specimen / "session.yaml").write(out)
+    result = ak.process(edit_session(specimen, fit="eq1"))
+    real, sent = os.replace, []
+
+    def interrupted(src, dst):
+        if not sent:
+            sent.append(dst)
+            os.kill(os.getpid(), signal.SIGINT)  # held back until the commit is done
+        return real(src, dst)
+
+    monkeypatch.setattr(writers.os, "replace", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        result.write(out)
+    monkeypatch.undo()
+    import json
+
+    record = json.loads((out / "run.json").read_text())
+    assert record["settings"]["fit"] == "eq1"  # the new set is complete
+    assert sorted(record["outputs"]) == sorted(p for p in snapshot(out))
+
+
+def test_a_commit_killed_half_way_is_finished_by_the_next_run(specimen, tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    out = tmp_path / "out"
+    ak.process(specimen / "session.yaml").write(out)
+    code = ("import os, sys\nfrom ankle_kin.io import writers\nimport ankle_kin as ak\nreal, n = os.replace, [0]\n"
+            "def dying(src, dst):\n    n[0] += 1\n    if n[0] == 3:\n        os._exit(9)  # as SIGKILL: nothing runs after\n"
+            "    return real(src, dst)\nwriters.os.replace = dying\n"
+            "ak.process(sys.argv[1]).write(sys.argv[2])\n")
+    path = edit_session(specimen, fit="eq1")
+    proc = subprocess.run([sys.executable, "-c", code, str(path), str(out)], capture_output=True, text=True)
+    assert proc.returncode == 9, proc.stderr
+    assert (out / writers_journal()).exists() and not (out / "run.json").exists()  # half-done, and visibly so
+    ak.process(path).write(out)  # the next run finishes (then replaces) the set
+    record = json.loads((out / "run.json").read_text())
+    assert sorted(record["outputs"]) == sorted(snapshot(out)) and not (out / writers_journal()).exists()
+
+
+def writers_journal():
+    from ankle_kin.io.writers import JOURNAL_NAME
+
+    return JOURNAL_NAME
+
+
+def test_outputs_of_a_dropped_trial_are_removed_but_user_files_stay(specimen, tmp_path):
+    out = tmp_path / "out"
+    ak.process(specimen / "session.yaml").write(out)
+    (out / "notes.txt").write_text("mine")
+    (out / "walk_99.csv").write_text("also mine: not in the run record")
+    ak.process(edit_session(specimen, trials=["walk_01.c3d"])).write(out)
+    assert sorted(snapshot(out)) == ["notes.txt", "run.json", "summary.csv", "walk_01.csv", "walk_99.csv"]
+
+
+# --- item 4: the record holds the hash of what was read ----------------------------------------------------
+
+
+def test_a_trial_changed_while_being_read_is_an_error(specimen, monkeypatch):
+    import ankle_kin.io as io
+
+    real = io.read_trial
+
+    def replaced_meanwhile(path, **kw):
+        trial = real(path, **kw)
+        if path.name == "walk_01.c3d":
+            data = path.read_bytes()
+            path.unlink()
+            path.write_bytes(data)  # the same bytes, but another file
+        return trial
+
+    monkeypatch.setattr(io, "read_trial", replaced_meanwhile)
+    with pytest.raises(ak.AnkleKinError, match=r"walk_01.c3d: the file changed while it was being read"):
+        ak.process(specimen / "session.yaml")
+
+
+def test_a_trial_deleted_after_reading_keeps_its_hash(specimen, monkeypatch):
+    import hashlib
+
+    from ankle_kin.model.joint import Joint
+
+    digest = hashlib.sha256((specimen / "walk_01.c3d").read_bytes()).hexdigest()
+    real = Joint.angles
+
+    def deleting(self, trial):
+        (specimen / "walk_01.c3d").unlink(missing_ok=True)  # read already: the record must not need it again
+        return real(self, trial)
+
+    monkeypatch.setattr(Joint, "angles", deleting)
+    result = ak.process(specimen / "session.yaml")
+    assert {i["file"]: i["sha256"] for i in result.record["inputs"]}["walk_01.c3d"] == digest

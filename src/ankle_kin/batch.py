@@ -78,7 +78,7 @@ def run_one(session_path: str, out_dir: str | None, fmt: str = "csv", skip_exist
 
     from .config import load_session
     from .errors import AnkleKinWarning
-    from .pipeline import process
+    from .pipeline import process_and_write
     from .record import is_up_to_date
 
     start = time.perf_counter()
@@ -94,8 +94,7 @@ def run_one(session_path: str, out_dir: str | None, fmt: str = "csv", skip_exist
             if skip_existing and is_up_to_date(s, target, fmt):
                 result["status"] = "skipped"
             else:
-                run = process(s)
-                run.write(target, fmt)
+                run = process_and_write(s, target, fmt)
                 result["trials"] = [{"trial": _table_name(t), "frames": t["frames"], "valid_frac": t["valid_frac"]}
                                     for t in run.record["trials"]]
         result["warnings"] = [str(w.message) for w in caught if issubclass(w.category, AnkleKinWarning)]

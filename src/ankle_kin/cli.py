@@ -82,12 +82,10 @@ def _print_run(result, quiet: bool) -> None:
 
 
 def _process(session: Path, out: Optional[Path], fmt: str = "csv", report: bool = False):
-    """Load, compute and write a session: the library's ``process(session).write(out, ...)``."""
-    from .pipeline import process as compute
+    """Load, compute and write a session (the output folder checked and locked first)."""
+    from .pipeline import process_and_write
 
-    result = compute(session)
-    result.write(out, fmt, report)
-    return result
+    return process_and_write(session, out, fmt, report)
 
 
 @app.command()
@@ -133,12 +131,16 @@ def uncertainty(
         _fail("--noise-mm and --tip-error-mm must be finite numbers, 0 or more")
 
     def job():
-        from .pipeline import process as compute
+        from .config import load_session
+        from .pipeline import process as compute, reserved_output
         from .uncertainty import monte_carlo
 
-        result = compute(session)
-        table = monte_carlo(result, noise_mm, tip_error_mm, draws, seed=seed)
-        result.write(out, "csv", extra={"uncertainty.csv": table})
+        s = load_session(session)
+        target = out if out is not None else s.output
+        with reserved_output(s, target, "csv", extra=["uncertainty.csv"]):
+            result = compute(s)
+            table = monte_carlo(result, noise_mm, tip_error_mm, draws, seed=seed)
+            result.write(target, "csv", extra={"uncertainty.csv": table})
         return result, table
 
     def guarded_job():

@@ -161,6 +161,7 @@ class Session:
     raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
     joints_given: bool = False  # `joints:` was given: tables go to OUT/<joint>/<trial>
     warnings: list[str] = field(default_factory=list, compare=False)  # raised while validating
+    source_sha256: str | None = field(default=None, compare=False)  # of the bytes the session was read from
 
     @classmethod
     def from_dict(cls, data: Any, base_dir: str | Path = ".", path: str | Path | None = None) -> "Session":
@@ -807,7 +808,8 @@ def load_session(path: str | Path) -> Session:
         if size > MAX_SESSION_BYTES:
             raise ConfigError(f"{path}: the session file is {size} bytes; a session is at most {MAX_SESSION_BYTES} "
                               "bytes of YAML; list trials, not data, in it")
-        text = path.read_text(encoding="utf-8")
+        raw = path.read_bytes()
+        text = raw.decode("utf-8")
     except (OSError, UnicodeDecodeError) as err:
         raise ConfigError(f"{path}: cannot read the session file ({err}); check the file") from err
     try:
@@ -817,4 +819,8 @@ def load_session(path: str | Path) -> Session:
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark is not None else ""
         problem = getattr(err, "problem", None) or str(err).splitlines()[0]
         raise ConfigError(f"{path}: YAML syntax error at {where}{problem}; fix the YAML") from err
-    return _parse(data, path, path.parent)
+    import hashlib
+
+    session = _parse(data, path, path.parent)
+    session.source_sha256 = hashlib.sha256(raw).hexdigest()
+    return session

@@ -7,13 +7,15 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, field
+import os
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from .config import Session
-from .errors import AnkleKinError, AnkleKinWarning, ConfigError
+from .errors import AnkleKinError, AnkleKinWarning, ConfigError, TrialReadError
 from .model.body import RigidBody
 from .model.neutral import static_neutral
 from .model.points import digitize, fixed_point, marker_point
@@ -32,6 +34,7 @@ class TrialSource:
     def __init__(self, session: Session):
         self.session = session
         self._cache: dict[Path, Trial] = {}
+        self.hashes: dict[Path, tuple[str, int]] = {}  # path -> (SHA-256, bytes) of what was read
         self.keep = {m for body in session.rigid_bodies.values() for m in body.markers}
         self.keep |= {sp.marker for j in session.joints.values() for sp in j.virtual_points.values() if sp.marker}
 
@@ -41,8 +44,9 @@ class TrialSource:
             from .io import read_trial
 
             s = self.session
-            trial = read_trial(path, units=s.units, rate_hz=s.rate_hz, keep=self.keep,
-                               marker_names=s.marker_names_for(path), zeros_are_missing=s.zeros_are_missing)
+            with self.hashed(path):
+                trial = read_trial(path, units=s.units, rate_hz=s.rate_hz, keep=self.keep,
+                                   marker_names=s.marker_names_for(path), zeros_are_missing=s.zeros_are_missing)
             proc = s.processing
             if proc.gap_fill_max_frames or proc.lowpass_hz:
                 from . import processing
@@ -55,8 +59,31 @@ class TrialSource:
         return self._cache[path]
 
     def release(self) -> None:
-        """Forget the trials read so far."""
+        """Forget the trials read so far (their hashes stay)."""
         self._cache.clear()
+
+    @contextmanager
+    def hashed(self, path: Path):
+        """Hash ``path`` around reading it: the record holds the hash of the bytes that were read, and a file
+        replaced or changed while it was read is an error."""
+        from .record import sha256_file
+
+        import stat
+
+        try:
+            before = os.stat(path)
+            if not stat.S_ISREG(before.st_mode):
+                raise OSError("not a regular file")
+            digest = sha256_file(path)
+        except OSError:
+            yield  # the reader gives the one-line error for a missing, unreadable or special file
+            return
+        yield
+        after = os.stat(path) if os.path.exists(path) else None
+        if after is None or (after.st_ino, after.st_size, after.st_mtime_ns) != (
+                before.st_ino, before.st_size, before.st_mtime_ns):
+            raise TrialReadError(f"{path}: the file changed while it was being read; run again once it is complete")
+        self.hashes[path] = (digest, before.st_size)
 
 
 def body_from_session(session: Session, inputs: TrialSource, name: str) -> RigidBody:
@@ -67,7 +94,8 @@ def body_from_session(session: Session, inputs: TrialSource, name: str) -> Rigid
     if body.rig is not None:
         from .io.ndi_binary import read_rig
 
-        p_rig = read_rig(body.rig)
+        with inputs.hashed(body.rig):
+            p_rig = read_rig(body.rig)
         if len(p_rig) != len(body.markers):
             raise ConfigError(f"{body.rig}: the rigid-body file defines {len(p_rig)} markers but rigid_bodies.{name} "
                               f"lists {len(body.markers)}; list them in the file's order")
@@ -182,11 +210,12 @@ class Result:
         AnkleKinError
             The folder cannot be written (nothing is left half-written).
         """
-        from .io.writers import TABLE_FORMATS, StagedOutputs
+        from .io.writers import TABLE_FORMATS, FolderInUseError, StagedOutputs
 
         if format not in TABLE_FORMATS:
             raise AnkleKinError(f"format {format!r}: not a table format; use one of {', '.join(TABLE_FORMATS)}")
         target = Path(out_dir) if out_dir is not None else self.session.output
+        check_target(self.session, target, format, report, list(extra or ()))
         try:
             with StagedOutputs(target) as staged:
                 for name, table in self.columns.items():
@@ -198,11 +227,91 @@ class Result:
                     from .report import write_report
 
                     write_report(self, staged)
+                self.record["outputs"] = staged.names + ["run.json"]  # what a later run may replace or remove
                 staged.write_json("run.json", self.record)
                 self.written = staged.commit()
+        except FolderInUseError as err:
+            raise AnkleKinError(f"{target}: {err}; wait for it to finish or choose another folder") from err
         except OSError as err:
             raise AnkleKinError(f"{target}: cannot write the output ({err.strerror}); check the folder") from err
         return self.written
+
+
+def planned_outputs(session: Session, fmt: str = "csv", report: bool = False, extra: list[str] | None = None) -> list[str]:
+    """The files a run writes into its output folder, relative to it (the report's figures: under ``report/``)."""
+    names = [f"{name}.{fmt}" for name in session.table_names()] + [f"summary.{fmt}", *(extra or []), "run.json"]
+    return names + (["report.md"] if report else [])
+
+
+def check_target(session: Session, target: Path, fmt: str = "csv", report: bool = False,
+                 extra: list[str] | None = None) -> None:
+    """Refuse an output folder where an output would replace a file the session reads.
+
+    Raises
+    ------
+    ConfigError
+    """
+    reads = [p for p in [session.path, *session.input_files(), *session.rig_files().values()] if p is not None]
+    resolved = {Path(os.path.realpath(p)): p for p in reads}
+    for name in planned_outputs(session, fmt, report, extra):
+        out = Path(os.path.realpath(target / name))
+        if out in resolved:
+            raise ConfigError(f"{target}: writing {name} there would replace {resolved[out]}, which the session reads; "
+                              "choose another output folder (--out, or the session's `output`)")
+    if report:
+        figures = Path(os.path.realpath(target / "report"))
+        for out, p in resolved.items():
+            if figures in out.parents:
+                raise ConfigError(f"{target}: the report's figures would go beside {p}, which the session reads; "
+                                  "choose another output folder")
+
+
+@contextmanager
+def reserved_output(session: Session, target: Path, fmt: str = "csv", report: bool = False,
+                    extra: list[str] | None = None):
+    """Check ``target`` (:func:`check_target`) and hold its lock while the caller computes and writes, so that
+    a bad folder is refused before any work and a second run into it is refused at once.
+
+    Raises
+    ------
+    AnkleKinError
+    """
+    from .io.writers import FolderInUseError, OutputLock
+
+    check_target(session, target, fmt, report, extra)
+    new_dirs = [p for p in [target, *target.parents] if not p.exists()]  # made for the lock: gone if the run fails
+    try:
+        lock = OutputLock(target).__enter__()
+    except FolderInUseError as err:
+        raise AnkleKinError(f"{target}: {err}; wait for it to finish or choose another folder") from err
+    except OSError as err:
+        raise AnkleKinError(f"{target}: cannot write the output ({err.strerror or err}); check the folder") from err
+    try:
+        yield target
+    except BaseException:
+        lock.__exit__()
+        for folder in new_dirs:  # deepest first; only if still empty
+            try:
+                folder.rmdir()
+            except OSError:
+                break
+        raise
+    lock.__exit__()
+
+
+def process_and_write(session: Session | str | Path, out_dir: str | Path | None = None, format: str = "csv",
+                      report: bool = False) -> Result:
+    """:func:`process` then :meth:`Result.write`, with the output folder checked and locked before any work:
+    what ``ankle-kin process`` and each specimen of ``batch`` do."""
+    if not isinstance(session, Session):
+        from .config import load_session
+
+        session = load_session(session)
+    target = Path(out_dir) if out_dir is not None else session.output
+    with reserved_output(session, target, format, report):
+        result = process(session)
+        result.write(target, format, report)
+    return result
 
 
 def process(session: Session | str | Path) -> Result:
@@ -262,7 +371,7 @@ def _compute(s: Session) -> Result:
             })
     summary = specimen.summary(results, s.nominal_deg, with_joint=s.joints_given)
     inputs.release()
-    return Result(s, specimen, inputs, columns, summary, run_record(s, specimen, per_trial), joint_of)
+    return Result(s, specimen, inputs, columns, summary, run_record(s, specimen, per_trial, inputs.hashes), joint_of)
 
 
-__all__ = ["process", "Result", "TrialSource", "specimen_from_session", "body_from_session", "TABLE_COLUMNS"]
+__all__ = ["process", "process_and_write", "reserved_output", "check_target", "Result", "TrialSource", "specimen_from_session", "body_from_session", "TABLE_COLUMNS"]

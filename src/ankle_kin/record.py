@@ -27,6 +27,8 @@ def sha256_file(path: Path) -> str:
 
 def session_sha256(session: Session) -> str:
     """The session file's hash; for a session built from a dict, the hash of its canonical JSON."""
+    if session.source_sha256 is not None:
+        return session.source_sha256
     if session.path is not None:
         return sha256_file(session.path)
     return hashlib.sha256(json.dumps(_str_keys(session.raw), sort_keys=True, default=str).encode()).hexdigest()
@@ -82,11 +84,18 @@ def versions() -> dict[str, str]:
     return out
 
 
-def run_record(session: Session, specimen, trials: list[dict[str, Any]]) -> dict[str, Any]:
-    """The whole ``run.json`` (without its ``warnings``), JSON-ready.
+def run_record(session: Session, specimen, trials: list[dict[str, Any]],
+               hashes: dict[Path, tuple[str, int]] | None = None) -> dict[str, Any]:
+    """The whole ``run.json`` (without its ``warnings`` and ``outputs``), JSON-ready.
 
-    ``specimen`` is the :class:`~ankle_kin.model.specimen.Specimen` used; ``trials`` the per-trial entries.
+    ``specimen`` is the :class:`~ankle_kin.model.specimen.Specimen` used; ``trials`` the per-trial entries;
+    ``hashes`` the (SHA-256, bytes) of each input as it was read (files not in it are hashed now).
     """
+    hashes = hashes or {}
+
+    def digest(p: Path) -> tuple[str, int]:
+        return hashes[p] if p in hashes else (sha256_file(p), p.stat().st_size)
+
     base = session.base_dir
     joints = {name: _joint_record(j, base) for name, j in specimen.joints.items()}
     record = {
@@ -94,7 +103,7 @@ def run_record(session: Session, specimen, trials: list[dict[str, Any]]) -> dict
         "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "session": {"file": session.path, "sha256": session_sha256(session), "specimen": session.specimen},
         "settings": settings(session),
-        "inputs": [{"file": relative(p, base), "sha256": sha256_file(p), "bytes": p.stat().st_size}
+        "inputs": [{"file": relative(p, base), "sha256": digest(p)[0], "bytes": digest(p)[1]}
                    for p in session.input_files() + sorted(set(session.rig_files().values()))],
         "bodies": {b.name: {"markers": b.markers, "geometry_mm": b.geometry_mm,
                             "geometry_trials": [relative(p, base) for p in b.sources]}

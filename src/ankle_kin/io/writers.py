@@ -1,35 +1,100 @@
-"""Every file the tool writes goes through here: staged under a temporary name and renamed into
-place only when the whole run has succeeded, so a failed run leaves no partial output and an
-earlier good output stays intact."""
+"""Every file the tool writes goes through here. An output folder holds one run's outputs as a set:
+
+- a lock (an ``flock`` on the folder itself, which the kernel drops when the process dies, so a killed run
+  cannot leave it stuck) keeps a second run out of a folder in use;
+- every file is staged under a temporary name; only when all are written are they renamed into place, with
+  SIGINT/SIGTERM held back meanwhile, the earlier run's ``run.json`` moved aside first and the new one
+  renamed last (a folder with ``run.json`` and no commit journal is complete);
+- a journal (``.ankle-kin-commit.json``) lists the renames; if the process is killed mid-commit, the next run
+  into the folder finishes them (every staged file was complete before the journal was written);
+- if a rename fails (e.g. an immutable file), the files already replaced are restored from hard-linked
+  backups: the folder keeps the earlier set, whole;
+- outputs of the earlier run that this run does not produce are removed, but only files that the earlier
+  ``run.json`` lists under ``outputs``, never a user's own files.
+"""
 
 from __future__ import annotations
 
 import json
 import os
+import signal
 from pathlib import Path
 from typing import Any
 
 TABLE_FORMATS = ("csv", "parquet")
+JOURNAL_NAME = ".ankle-kin-commit.json"
+RECORD_NAME = "run.json"
+
+
+class FolderInUseError(OSError):
+    """Another live process holds the output folder's lock."""
+
+
+class OutputLock:
+    """An exclusive ``flock`` on the output folder (re-entrant within one process)."""
+
+    _held: dict[Path, int] = {}
+
+    def __init__(self, folder: str | Path):
+        self.folder = Path(folder)
+        self.key = self.folder.resolve()
+        self.fd: int | None = None
+
+    def __enter__(self) -> "OutputLock":
+        import fcntl
+
+        if self.key in OutputLock._held:  # this process holds it already (e.g. process then write)
+            return self
+        self.folder.mkdir(parents=True, exist_ok=True)
+        fd = os.open(self.folder, os.O_RDONLY)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            os.close(fd)
+            raise FolderInUseError("another ankle-kin run is writing into this folder") from None
+        self.fd = fd
+        OutputLock._held[self.key] = fd
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.fd is not None:
+            OutputLock._held.pop(self.key, None)
+            os.close(self.fd)  # releases the flock
+            self.fd = None
 
 
 class StagedOutputs:
-    """Collect output files under temporary names; ``commit()`` renames them all into place.
+    """Collect output files under temporary names; ``commit()`` puts them all into place as one set.
 
-    Use as a context manager: on an exception every staged file is deleted.
+    Use as a context manager (it takes the folder's lock): on an exception every staged file is deleted.
+    ``clean_stale=False``: a folder that is not ours alone (the current folder a batch summary goes to): no
+    lock, no journal, no stale-output removal, just a staged single file.
     """
 
     def __init__(self, folder: str | Path, clean_stale: bool = True):
         self.folder = Path(folder)
         self._staged: list[tuple[Path, Path]] = []
-        if clean_stale:  # an output folder of ours; not, e.g., the current folder a batch summary goes to
-            remove_stale_temporaries(self.folder)
+        self.managed = clean_stale
+        self._lock = OutputLock(self.folder) if clean_stale else None
 
     def __enter__(self) -> "StagedOutputs":
+        if self._lock is not None:
+            self._lock.__enter__()
+            try:
+                recover(self.folder)  # a commit a killed run left half-done is finished first
+                remove_stale_temporaries(self.folder)
+            except BaseException:
+                self._lock.__exit__()
+                raise
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
-        if exc_type is not None:
-            self.discard()
+        try:
+            if exc_type is not None:
+                self.discard()
+        finally:
+            if self._lock is not None:
+                self._lock.__exit__()
 
     def path_for(self, name: str) -> Path:
         """A temporary path to write ``name`` to; it becomes ``folder/name`` on commit."""
@@ -38,6 +103,11 @@ class StagedOutputs:
         tmp = final.with_name(f".{final.name}.tmp-{os.getpid()}")
         self._staged.append((tmp, final))
         return tmp
+
+    @property
+    def names(self) -> list[str]:
+        """The staged files, relative to the folder (POSIX form)."""
+        return [final.relative_to(self.folder).as_posix() for _, final in self._staged]
 
     def write_table(self, name: str, table, fmt: str = "csv") -> None:
         """Write a :class:`~ankle_kin.table.Table` (or a pandas DataFrame) as CSV or Parquet."""
@@ -50,11 +120,50 @@ class StagedOutputs:
         self.path_for(name).write_text(text)
 
     def commit(self) -> list[Path]:
-        done = []
-        for tmp, final in self._staged:
-            os.replace(tmp, final)
-            done.append(final)
-        self._staged = []
+        """Rename every staged file into place, as one set (see the module docstring); returns the finals."""
+        if not self.managed:
+            for tmp, final in self._staged:
+                os.replace(tmp, final)
+            done, self._staged = [final for _, final in self._staged], []
+            return done
+        staged = sorted(self._staged, key=lambda tf: tf[1].name == RECORD_NAME)  # run.json last
+        stale = [f for f in _previous_outputs(self.folder) if f not in {final for _, final in staged}]
+        journal = self.folder / JOURNAL_NAME
+        blocked = _hold_signals()
+        try:
+            _write_atomically(journal, json.dumps({
+                "pid": os.getpid(), "renames": [[str(t), str(f)] for t, f in staged], "remove": [str(f) for f in stale],
+            }))
+            backups: list[tuple[Path, Path]] = []  # (final, its backup) for the finals replaced so far
+            created: list[Path] = []  # finals that did not exist before
+            try:
+                record = self.folder / RECORD_NAME
+                if record.exists():  # a reader sees no run.json while the set is changing
+                    backups.append((record, _backup(record, move=True)))
+                for tmp, final in staged:
+                    bak = _backup(final) if final != record and final.exists() else None
+                    try:
+                        os.replace(tmp, final)
+                    except OSError:
+                        if bak is not None:  # this final was not touched: its backup is not needed
+                            bak.unlink(missing_ok=True)
+                        raise
+                    if bak is not None:
+                        backups.append((final, bak))
+                    elif final != record or not backups or backups[0][0] != record:
+                        created.append(final)
+            except OSError:
+                _roll_back(backups, created, staged)
+                journal.unlink(missing_ok=True)
+                raise
+            for f in stale:
+                f.unlink(missing_ok=True)
+            for _, bak in backups:
+                bak.unlink(missing_ok=True)
+            journal.unlink(missing_ok=True)
+        finally:
+            _release_signals(blocked)
+        done, self._staged = [final for _, final in staged], []
         return done
 
     def discard(self) -> None:
@@ -64,6 +173,116 @@ class StagedOutputs:
             except FileNotFoundError:
                 pass
         self._staged = []
+
+
+def _backup(final: Path, move: bool = False) -> Path:
+    bak = final.with_name(f".{final.name}.bak-{os.getpid()}")
+    bak.unlink(missing_ok=True)
+    if move:
+        os.replace(final, bak)
+    else:
+        os.link(final, bak)  # a second name for the old bytes: restoring it is a rename
+    return bak
+
+
+def _roll_back(backups: list[tuple[Path, Path]], created: list[Path], staged: list[tuple[Path, Path]]) -> None:
+    """Put the earlier set back: restore replaced files, remove ones this commit created, drop temporaries."""
+    for final, bak in reversed(backups):
+        try:
+            os.replace(bak, final)
+        except OSError:
+            pass
+    for final in created:
+        final.unlink(missing_ok=True)
+    for tmp, _ in staged:
+        tmp.unlink(missing_ok=True)
+
+
+def _previous_outputs(folder: Path) -> list[Path]:
+    """The files the folder's current run.json says that run wrote (none for records without the list)."""
+    try:
+        listed = json.loads((folder / RECORD_NAME).read_text()).get("outputs") or []
+    except (OSError, ValueError, AttributeError):
+        return []
+    out = []
+    for name in listed:
+        p = (folder / str(name))
+        try:  # only files inside the folder: a record cannot make us delete anything elsewhere
+            p.resolve().relative_to(folder.resolve())
+        except ValueError:
+            continue
+        if p.is_file():
+            out.append(p)
+    return out
+
+
+def recover(folder: Path) -> None:
+    """Finish a commit that a killed run left half-done (its journal names a process that no longer runs)."""
+    journal = folder / JOURNAL_NAME
+    try:
+        entry = json.loads(journal.read_text())
+    except FileNotFoundError:
+        return
+    except (OSError, ValueError):
+        journal.unlink(missing_ok=True)
+        return
+    pid = int(entry.get("pid", -1))
+    if pid == os.getpid() or _alive(pid):
+        return
+    for tmp, final in entry.get("renames", []):
+        if Path(tmp).exists():
+            os.replace(tmp, final)
+    for f in entry.get("remove", []):
+        Path(f).unlink(missing_ok=True)
+    for bak in folder.rglob(f".*.bak-{pid}"):
+        bak.unlink(missing_ok=True)
+    journal.unlink(missing_ok=True)
+
+
+def _alive(pid: int) -> bool:
+    if pid <= 0:
+        return False
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _write_atomically(path: Path, text: str) -> None:
+    tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}")
+    with open(tmp, "w") as fh:
+        fh.write(text)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def _hold_signals():
+    """Hold SIGINT/SIGTERM back while a commit runs, so that Ctrl-C never leaves it half-done.
+
+    The Python-level handlers are swapped for ones that only note the signal (a thread mask would not do:
+    pyarrow's threads would take the signal); :func:`_release_signals` restores them and then acts on what
+    came. Main thread only (elsewhere signals cannot be handled anyway)."""
+    received: list[int] = []
+    try:
+        old = {sig: signal.signal(sig, lambda signum, frame: received.append(signum))
+               for sig in (signal.SIGINT, signal.SIGTERM)}
+    except ValueError:  # not the main thread
+        return None
+    return old, received
+
+
+def _release_signals(held) -> None:
+    if held is None:
+        return
+    old, received = held
+    for sig, handler in old.items():
+        signal.signal(sig, handler)
+    if received:  # now act on it, as if it had come just after the commit
+        os.kill(os.getpid(), received[0])
 
 
 def write_table(path: Path, table, fmt: str = "csv") -> None:
@@ -96,19 +315,14 @@ def write_table(path: Path, table, fmt: str = "csv") -> None:
 
 
 def remove_stale_temporaries(folder: Path) -> None:
-    """Delete ``.*.tmp-PID`` files left in ``folder`` by a run that was killed (its PID no longer runs)."""
+    """Delete ``.*.tmp-PID`` and ``.*.bak-PID`` files left in ``folder`` by a run that was killed (its PID no
+    longer runs)."""
     if not folder.is_dir():
         return
-    for tmp in folder.rglob(".*.tmp-*"):
+    for tmp in [*folder.rglob(".*.tmp-*"), *folder.rglob(".*.bak-*")]:
         try:
             pid = int(tmp.name.rsplit("-", 1)[1])
         except ValueError:
             continue
-        if pid == os.getpid():
-            continue
-        try:
-            os.kill(pid, 0)
-        except ProcessLookupError:
+        if pid != os.getpid() and not _alive(pid):
             tmp.unlink(missing_ok=True)
-        except PermissionError:
-            pass
