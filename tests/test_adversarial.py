@@ -291,3 +291,102 @@ def test_a_trial_deleted_after_reading_keeps_its_hash(specimen, monkeypatch):
     monkeypatch.setattr(Joint, "angles", deleting)
     result = ak.process(specimen / "session.yaml")
     assert {i["file"]: i["sha256"] for i in result.record["inputs"]}["walk_01.c3d"] == digest
+
+
+# --- item 8: one odd cell keeps the fast path ------------------------------------------------------------------
+
+
+def test_one_odd_missing_cell_stays_on_the_fast_path(tmp_path, monkeypatch):
+    from ankle_kin.io import ndi_text
+    from ankle_kin.io.ndi_text import format_ndi_text
+
+    rng = np.random.default_rng(0)
+    xyz = rng.normal(0, 300, (5000, 3, 3))
+    text = format_ndi_text(["A", "B", "C"], xyz, 100.0).splitlines()
+    header = next(i for i, line in enumerate(text) if line.startswith("Frame"))
+    cells = text[header + 4000].split(",")
+    cells[2] = " null "
+    text[header + 4000] = ",".join(cells)
+    (tmp_path / "t.csv").write_text("\n".join(text) + "\n")
+
+    def slow(*args):
+        raise AssertionError("the slow path was taken")
+
+    monkeypatch.setattr(ndi_text, "_read_as_text", slow)
+    trial = read_trial(tmp_path / "t.csv", units="mm")
+    assert np.isnan(trial.xyz[3999, 0]).all() and np.isfinite(trial.xyz[np.arange(5000) != 3999]).all()
+    monkeypatch.undo()
+    cells[2] = "garbage"
+    text[header + 4000] = ",".join(cells)
+    (tmp_path / "t.csv").write_text("\n".join(text) + "\n")
+    with pytest.raises(ak.AnkleKinError, match="malformed data rows"):
+        read_trial(tmp_path / "t.csv", units="mm")
+
+
+def test_out_of_memory_while_reading_says_so(specimen, monkeypatch):
+    from ankle_kin.io import c3d
+
+    def no_memory(*args, **kw):
+        raise MemoryError()
+
+    monkeypatch.setattr(c3d, "read_points", no_memory)
+    with pytest.raises(ak.AnkleKinError, match=r"walk_01.c3d: not enough memory to read the trial \(MemoryError\)"):
+        read_trial(specimen / "walk_01.c3d")
+
+
+# --- the adversarial pass, as a property: whatever the session says ---------------------------------------
+
+GARBAGE = [None, "", "x", "first", "../x", "walk_01.c3d", -1, 0, 1, 2.5, 1e308, True, [], {}, [1, 2], [1, 2, 3],
+           {"a": 1}, {"trial": "static.c3d"}, {"frame": 3}, ["walk_01.c3d", "walk_01.c3d"], "XZY", "ZXZ", "left",
+           {"P": [1, 0, 0], "Q": [-1, 0, 0], "R": [0, 1, 0]}, {"body": "probe", "tip_from": "static.c3d"}]
+PATHS = ["specimen", "units", "rate_hz", "rigid_bodies", "rigid_bodies.foot", "probe", "probe.tip", "probe.body",
+         "reference", "moving", "virtual_points", "virtual_points.P", "virtual_points.R", "neutral", "trials",
+         "trials.0", "output", "fit", "net_rotation", "geometry_trial", "decomposition", "side", "names", "joints",
+         "joint_name", "processing", "processing.lowpass_hz", "marker_names", "zeros_are_missing", "axis_min_deg",
+         "max_residual_mm", "warn_residual_mm", "nonsense_key"]
+
+
+def _set(data, path, value):
+    *parents, last = path.split(".")
+    node = data
+    for p in parents:
+        node = node[int(p)] if isinstance(node, list) else node.setdefault(p, {}) if isinstance(node, dict) else None
+        if not isinstance(node, (dict, list)):
+            return
+    if isinstance(node, list):
+        if int(last) < len(node):
+            node[int(last)] = value
+    else:
+        node[last] = value
+
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(edits=st.lists(st.tuples(st.sampled_from(PATHS), st.sampled_from(GARBAGE)), min_size=1, max_size=3))
+def test_adversarial_sessions_give_one_line_and_never_touch_inputs(specimen, cli, edits):
+    import json
+
+    import yaml
+
+    path = specimen / "session.yaml"
+    original = path.read_text()
+    data = yaml.safe_load(original)
+    for key, value in edits:
+        _set(data, key, value)
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    before = {k: v for k, v in snapshot(specimen).items() if not k.startswith("out/")}
+    try:
+        rc, out, err = cli("process", path, "--out", specimen / "out")  # the cli fixture fails on any traceback
+        assert rc in (0, 1), (rc, err)
+        if rc == 1:
+            one_error(err)
+        after = snapshot(specimen)
+        assert {k: v for k, v in after.items() if not k.startswith("out/")} == before  # no input changed
+        if (specimen / "out" / "run.json").exists():  # whatever is there is one run's set
+            listed = json.loads((specimen / "out" / "run.json").read_text())["outputs"]
+            assert sorted(listed) == sorted(k[4:] for k in after if k.startswith("out/"))
+    finally:
+        path.write_text(original)

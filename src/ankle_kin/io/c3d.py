@@ -46,10 +46,10 @@ def read_c3d(path: str | Path, *, units: str | None = None, rate_hz: float | Non
             raise TrialReadError(f"{path}: not a C3D file ({err}); export the trial as C3D or NDI text") from err
         raise TrialReadError(f"{path}: corrupt C3D file ({err}); re-export the trial") from err
     except MemoryError as err:
-        raise TrialReadError(f"{path}: not enough memory to read the trial ({err or 'MemoryError'}); read it on a "
+        raise TrialReadError(f"{path}: not enough memory to read the trial ({str(err) or 'MemoryError'}); read it on a "
                              "machine with more memory, or export fewer frames") from err
     except OSError as err:
-        raise TrialReadError(f"{path}: cannot be read ({err.strerror or err or type(err).__name__}); check the file") from err
+        raise TrialReadError(f"{path}: cannot be read ({err.strerror or str(err) or type(err).__name__}); check the file") from err
     n_markers = xyz.shape[1]
     labels: list[str] = []
     for key in ["LABELS"] + [f"LABELS{i}" for i in range(2, 100)]:

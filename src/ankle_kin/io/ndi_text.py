@@ -154,11 +154,13 @@ def read_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float 
         n_hint = int(meta.get("number of frames", "0").split()[0])
     except ValueError:
         n_hint = 0
-    frames_parts: list[np.ndarray] = []
     n_hint = min(max(n_hint, 0), path.stat().st_size // (2 * len(wanted)) + 1)  # never more rows than bytes allow
-    xyz = np.empty((n_hint, len(columns), 3))
-    filled = 0
-    try:
+
+    def stream(null_values: list[str]):
+        """Blocks of rows into one preallocated array: a loop over blocks, not rows."""
+        frames_parts: list[np.ndarray] = []
+        xyz = np.empty((n_hint, len(columns), 3))
+        filled = 0
         with open(path, "rb") as fh:
             fh.seek(offset)
             reader = pv.open_csv(
@@ -168,10 +170,10 @@ def read_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float 
                 parse_options=pv.ParseOptions(delimiter=delim, ignore_empty_lines=True),
                 convert_options=pv.ConvertOptions(
                     column_types={c: pa.float64() for c in wanted}, include_columns=wanted,
-                    null_values=_NA, strings_can_be_null=True, quoted_strings_can_be_null=True),
+                    null_values=null_values, strings_can_be_null=True, quoted_strings_can_be_null=True),
                 memory_pool=pa.system_memory_pool(),  # malloc hands the parser's blocks back; mimalloc keeps them
             )
-            for batch in reader:  # blocks of rows into the preallocated array: a loop over blocks, not rows
+            for batch in reader:
                 n = batch.num_rows
                 if filled + n > len(xyz):
                     xyz = np.concatenate([xyz[:filled], np.empty((max(n, filled), len(columns), 3))])
@@ -180,9 +182,24 @@ def read_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float 
                     for k, c in enumerate(triple):
                         xyz[filled : filled + n, m, k] = to_float64(batch.column(1 + 3 * m + k))
                 filled += n
-    except (pa.ArrowInvalid, pa.ArrowTypeError, ValueError) as err:
-        frames_parts, xyz = _read_as_text(path, offset, read_names, wanted, columns, delim, encoding, err)
-        filled = len(xyz)
+        return frames_parts, xyz[:filled]
+
+    null_values = list(_NA)
+    while True:
+        try:
+            frames_parts, xyz = stream(null_values)
+            break
+        except (pa.ArrowInvalid, pa.ArrowTypeError, ValueError) as err:
+            # an odd spelling of "missing" (e.g. ' null '): add that exact cell to the missing words and stay
+            # on the fast path; anything else goes to the slow path, which says which row is malformed
+            odd = _invalid_cell(err)  # pyarrow names the cell without its surrounding spaces
+            if odd is not None and odd not in null_values and len(null_values) < len(_NA) + 16 * MAX_ODD_SPELLINGS \
+                    and odd.strip().lower() in _MISSING_WORDS:
+                null_values += [" " * i + odd + " " * j for i in range(4) for j in range(4)]
+                continue
+            frames_parts, xyz = _read_as_text(path, offset, read_names, wanted, columns, delim, encoding, err)
+            break
+    filled = len(xyz)
     xyz = xyz[:filled]
     frame_col = np.concatenate(frames_parts) if frames_parts else np.zeros(0)
     if np.isnan(frame_col).any():
@@ -233,6 +250,13 @@ def format_ndi_text(labels: list[str], xyz_mm: np.ndarray, rate_hz: float, *, de
 
 
 _MISSING_WORDS = {"", "nan", "-nan", "missing", "n/a", "na", "null", "none"}
+MAX_ODD_SPELLINGS = 16  # distinct odd spellings of "missing" the fast path takes before the slow one
+
+
+def _invalid_cell(err: Exception) -> str | None:
+    """The cell pyarrow could not convert, from its message (``... invalid value ' null '``)."""
+    match = re.search(r"invalid value '(.*)'\s*$", str(err).splitlines()[0] if str(err) else "")
+    return match.group(1) if match else None
 
 
 def _read_as_text(path, offset, read_names, wanted, columns, delim, encoding, first_error):
