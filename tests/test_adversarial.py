@@ -32,11 +32,27 @@ def test_a_stuck_cluster_is_not_ok(specimen, tmp_path, cli):
     table = pd.read_csv(tmp_path / "o" / "walk_01.csv")
     stuck = table.iloc[100:120]
     assert stuck["theta_deg"].isna().all()
-    misfit = "reference: fit residual above 5 mm (markers do not match the body's geometry)"
+    misfit = ("reference: markers do not match the body's geometry (fit residual or a marker distance off by more "
+              "than 10 mm)")
     assert stuck["status"].str.startswith(misfit).all()  # (some frames also have a foot marker missing)
     assert not table.drop(index=range(100, 120))["status"].str.startswith(misfit).any()
     rc, _, _ = cli("process", edit_session(specimen, max_residual_mm=1000.0), "--out", tmp_path / "loose")
-    assert rc == 0 and not pd.read_csv(tmp_path / "loose" / "walk_01.csv")["status"].str.contains("residual").any()
+    assert rc == 0 and not pd.read_csv(tmp_path / "loose" / "walk_01.csv")["status"].str.contains("geometry").any()
+
+
+def test_swapped_markers_are_not_ok(specimen, tmp_path):
+    """SH1 and SH3 swapped for 50 frames (a mislabelled export). (In a nearly equilateral 3-marker cluster, like
+    this specimen's foot, a swap changes no distance by much: one frame's geometry cannot show it.)"""
+    trial = read_trial(specimen / "walk_01.c3d")
+    xyz = trial.xyz.copy()
+    a, b = trial.labels.index("SH1"), trial.labels.index("SH3")
+    xyz[100:150, [a, b]] = xyz[100:150, [b, a]]
+    write_c3d(specimen / "walk_01.c3d", trial.labels, xyz, trial.rate_hz)
+    with pytest.warns(ak.AnkleKinWarning):
+        table = ak.process(specimen / "session.yaml").tables["walk_01"]
+    swapped = table.iloc[100:150]
+    assert swapped["theta_deg"].isna().all()
+    assert swapped["status"].astype(str).str.contains("reference: markers do not match the body's geometry").all()
 
 
 @pytest.mark.parametrize("changes,where", [
@@ -98,6 +114,12 @@ def test_points_too_far_apart_are_not_said_to_coincide(specimen, cli):
 def test_uncertainty_and_batch_options_are_checked(specimen, tmp_path, cli):
     rc, _, err = cli("uncertainty", specimen / "session.yaml", "--noise-mm", "nan")
     assert rc == 1 and "--noise-mm and --tip-error-mm must be finite numbers, 0 or more" in one_error(err)
+    rc, _, err = cli("uncertainty", specimen / "session.yaml", "--noise-mm", "1e308")
+    assert rc == 1 and "at most 100" in one_error(err)
+    rc, _, err = cli("simulate", "goniometer", tmp_path / "g", "--misalign-deg", "nan")
+    assert rc == 1 and "--misalign-deg must be a finite angle" in one_error(err)
+    rc, _, err = cli("simulate", "goniometer", tmp_path / "g", "--noise-mm", "nan")
+    assert rc == 1 and not (tmp_path / "g").exists()
     rc, _, err = cli("uncertainty", specimen / "session.yaml", "--draws", "10000000")
     assert rc == 2  # beyond the option's range: usage error
     rc, out, err = cli("batch", specimen / "session.yaml", "--jobs", "99999999999", "--out-root", tmp_path / "b")
@@ -390,3 +412,109 @@ def test_adversarial_sessions_give_one_line_and_never_touch_inputs(specimen, cli
             assert sorted(listed) == sorted(k[4:] for k in after if k.startswith("out/"))
     finally:
         path.write_text(original)
+
+
+# --- the second adversarial review -----------------------------------------------------------------------
+
+
+def _session_reading(source, target, **changes):
+    """``source``'s session, its files named by absolute path, written to ``target``."""
+    import yaml
+
+    data = yaml.safe_load(source.read_text())
+    folder = source.parent
+    data["virtual_points"] = {k: str(folder / v) for k, v in data["virtual_points"].items()}
+    data["neutral"] = {"trial": str(folder / data["neutral"]["trial"])}
+    data["trials"] = [str(folder / t) for t in data["trials"]]
+    data.update(changes)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    target.write_text(yaml.safe_dump(data))
+
+
+def test_batch_never_writes_over_another_specimens_inputs_or_folder(tmp_path, cli):
+    from ankle_kin.simulate import write_ankle_specimen
+
+    root = tmp_path / "r"
+    write_ankle_specimen(root / "p", seed=1, frames=60)  # p/session.yaml reads p/walk_02.csv
+    write_ankle_specimen(root / "d", seed=2, frames=60)
+    _session_reading(root / "d" / "session.yaml", root / "p.yaml")  # its outputs go to ./p under --out-root .
+    before = snapshot(root / "p")
+    rc, out, err = cli("batch", root / "p.yaml", root / "p" / "session.yaml", "--out-root", root, "--jobs", "1")
+    assert rc == 1 and "would replace an input of" in err
+    assert {k: v for k, v in snapshot(root / "p").items() if not k.startswith("out")} == before
+    for name in ("a", "b"):
+        _session_reading(root / "d" / "session.yaml", root / "q" / f"{name}.yaml", output=str(root / "shared_out"))
+    rc, out, err = cli("batch", root / "q" / "a.yaml", root / "q" / "b.yaml", "--jobs", "1")
+    assert rc == 1 and "writes into this folder too" in err and "1 processed" in out
+
+
+def test_stale_temporary_cleanup_leaves_user_files_alone(specimen, tmp_path):
+    out = tmp_path / "out"
+    (out / "notes" / "deep").mkdir(parents=True)
+    mine = [out / "notes" / "deep" / ".thesis.tex.tmp-4000000", out / ".data.bak-999999"]
+    for p in mine:
+        p.write_text("mine")
+    dead = out / ".walk_01.csv.tmp-4000001"  # ours, from a killed run
+    dead.write_text("half")
+    ak.process(specimen / "session.yaml").write(out)
+    assert all(p.exists() for p in mine) and not dead.exists()
+
+
+def test_a_half_done_commit_recovers_after_the_folder_was_moved(specimen, tmp_path):
+    import json
+    import shutil
+    import subprocess
+    import sys
+
+    out = tmp_path / "J"
+    code = ("import os, sys\nfrom ankle_kin.io import writers\nimport ankle_kin as ak\nreal, n = os.replace, [0]\n"
+            "def dying(src, dst):\n    n[0] += 1\n    if n[0] == 3:\n        os._exit(9)\n    return real(src, dst)\n"
+            "writers.os.replace = dying\nak.process(sys.argv[1]).write(sys.argv[2])\n")
+    proc = subprocess.run([sys.executable, "-c", code, str(specimen / "session.yaml"), str(out)], capture_output=True)
+    assert proc.returncode == 9
+    shutil.move(out, tmp_path / "J2")
+    ak.process(specimen / "session.yaml").write(tmp_path / "J2")
+    record = json.loads((tmp_path / "J2" / "run.json").read_text())
+    assert sorted(record["outputs"]) == sorted(snapshot(tmp_path / "J2"))
+
+
+def test_more_than_65535_frames_are_all_read(tmp_path, cli):
+    rc, _, err = cli("simulate", "ankle", tmp_path / "s", "--frames", "70000", "--format", "c3d", "--noise-mm", "0")
+    assert rc == 0, err
+    with pytest.warns(ak.AnkleKinWarning, match="frame counts stop at 65535 .* the data section holds 70000 frames"):
+        trial = read_trial(tmp_path / "s" / "walk_01.c3d")
+    assert trial.n_frames == 70000 and trial.frames[-1] == 70000
+    truth = pd.read_csv(tmp_path / "s" / "truth" / "walk_01.csv")
+    assert len(truth) == trial.n_frames
+
+
+@pytest.mark.parametrize("changes,expected", [
+    ({"specimen": "a\x00b"}, "at key specimen: the text holds a NUL character"),
+    ({"joints": {"run.json": {"reference": "shank", "moving": "foot", "virtual_points": {}}}, "reference": None,
+      "moving": None, "virtual_points": None},
+     "at key joints.run.json: 'run.json' names the joint's output folder"),
+    ({"decomposition": "ZXZ", "names": {"x": "flexion"}}, "at key names.x: expected one of 1, 2, 3"),
+])
+def test_more_config_refusals(specimen, cli, changes, expected):
+    rc, _, err = cli("process", edit_session(specimen, **changes))
+    assert rc == 1 and expected in one_error(err)
+
+
+def test_ctrl_c_during_process_says_so(specimen, cli, monkeypatch):
+    def interrupted(*args, **kw):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr("ankle_kin.pipeline._compute", interrupted)
+    rc, _, err = cli("process", specimen / "session.yaml")
+    assert rc == 130 and one_error(err).startswith("Error: interrupted")
+
+
+def test_printed_paths_are_the_output_folder_with_joints(tmp_path, cli):
+    from scipy.spatial.transform import Rotation
+
+    from chain import build
+
+    R = Rotation.from_euler("xyz", np.zeros((20, 3)))
+    session = build(tmp_path, {"ankle": (R, np.zeros((20, 3))), "mtp": (R, np.zeros((20, 3)))}, frames=20)
+    rc, out, _ = cli("report", session, "--out", tmp_path / "o")
+    assert rc == 0 and f"wrote 7 files to {tmp_path / 'o'}" in out and f"report: {tmp_path / 'o' / 'report.md'}" in out

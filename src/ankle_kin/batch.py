@@ -154,13 +154,19 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
 
     workers = max(1, min(jobs or os.cpu_count() or 1, len(sessions)))  # never more workers than specimens
     outcome = BatchOutcome(list(sessions), workers=workers)
+    refused = refuse_collisions(sessions, out_root, fmt)
+    for r in refused.values():
+        outcome.results.append(r)
+        if on_result is not None:
+            on_result(r, outcome)
+    runnable = [] if (fail_fast and refused) else [s for s in sessions if str(s) not in refused]
     preload()  # import the pipeline once here: forked workers inherit it instead of importing it each
     started = time.perf_counter()
     pool = cf.ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint, mp_context=_fork_context())
     futures: list = []
     try:
         jobs_list = [(str(s), None if out_root is None else str(output_folder(s, sessions, out_root)), fmt,
-                      skip_existing) for s in sessions]
+                      skip_existing) for s in runnable]
         per_task = 1 if fail_fast else max(1, min(2, len(jobs_list) // (8 * workers)))  # small: even ends
         futures = [pool.submit(run_many, jobs_list[i : i + per_task]) for i in range(0, len(jobs_list), per_task)]
         stop = False
@@ -194,6 +200,51 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
                             "choose a writable --out-root") from err
     outcome.seconds = time.perf_counter() - started
     return outcome
+
+
+def refuse_collisions(sessions: list[Path], out_root: Path | None, fmt: str = "csv") -> dict[str, dict]:
+    """Specimens that must not run, as failed results: one whose outputs would replace a file that any
+    session of the batch reads, or one that would write into the same folder as an earlier specimen.
+    Sessions that do not load are left to :func:`run_one` (it reports them)."""
+    import warnings
+
+    from .config import load_session
+    from .pipeline import planned_outputs
+
+    loaded: dict[Path, tuple] = {}
+    for path in sessions:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                s = load_session(path)
+        except AnkleKinError:
+            continue
+        target = output_folder(path, sessions, out_root) if out_root is not None else s.output
+        loaded[path] = (s, target)
+    reads: dict[Path, Path] = {}  # every input of every session -> the session that reads it
+    for path, (s, _) in loaded.items():
+        for p in [s.path, *s.input_files(), *s.rig_files().values()]:
+            reads.setdefault(Path(os.path.realpath(p)), path)
+    refused: dict[str, dict] = {}
+    folders: dict[Path, Path] = {}
+    for path, (s, target) in loaded.items():
+        folder = Path(os.path.realpath(target))
+        error = ""
+        if folder in folders:
+            error = (f"{target}: {folders[folder]} writes into this folder too; give one of them an `output` of its "
+                     "own (or name the session files apart)")
+        else:
+            folders[folder] = path
+            for name in planned_outputs(s, fmt):
+                hit = reads.get(Path(os.path.realpath(Path(target) / name)))
+                if hit is not None:
+                    error = (f"{target}: writing {name} there would replace an input of {hit}; choose another "
+                             "--out-root")
+                    break
+        if error:
+            refused[str(path)] = {"session": str(path), "specimen": s.specimen, "status": "failed", "error": error,
+                                  "trials": [], "out": str(target), "warnings": [], "seconds": 0.0}
+    return refused
 
 
 def summary_rows(results: list[dict]) -> list[dict]:

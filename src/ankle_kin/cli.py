@@ -67,6 +67,11 @@ def _guarded(job):
         except AnkleKinError as err:
             flush(caught)
             _fail(str(err))
+        except KeyboardInterrupt:
+            flush(caught)
+            typer.echo("Error: interrupted; an output folder holds the earlier set or the new one, never a mix",
+                       err=True)
+            raise typer.Exit(code=130) from None
     flush(caught)
     return value
 
@@ -77,8 +82,7 @@ def _print_run(result, quiet: bool) -> None:
     for t in result.record["trials"]:
         name = f"{t['joint']}/{t['trial']}" if "joint" in t else t["trial"]
         typer.echo(f"{name}: {t['valid_frames']}/{t['frames']} frames valid")
-    folder = result.written[0].parent if result.written else "?"
-    typer.echo(f"wrote {len(result.written)} files to {folder}")
+    typer.echo(f"wrote {len(result.written)} files to {result.out_dir}")
 
 
 def _process(session: Path, out: Optional[Path], fmt: str = "csv", report: bool = False):
@@ -110,7 +114,7 @@ def report(session: Path = SESSION_ARG, out: Optional[Path] = OUT_OPT, quiet: bo
     result = _guarded(lambda: _process(session, out, "csv", True))
     _print_run(result, quiet)
     if not quiet:
-        typer.echo(f"report: {result.written[0].parent / 'report.md'}")
+        typer.echo(f"report: {result.out_dir / 'report.md'}")
 
 
 @app.command()
@@ -127,8 +131,8 @@ def uncertainty(
     Writes OUT/uncertainty.csv."""
     import math
 
-    if not all(math.isfinite(v) and v >= 0 for v in (noise_mm, tip_error_mm)):
-        _fail("--noise-mm and --tip-error-mm must be finite numbers, 0 or more")
+    if not all(math.isfinite(v) and 0 <= v <= 100 for v in (noise_mm, tip_error_mm)):
+        _fail("--noise-mm and --tip-error-mm must be finite numbers, 0 or more (mm; at most 100)")
 
     def job():
         from .config import load_session
@@ -159,7 +163,7 @@ def uncertainty(
         name = f"{r['joint']}/{r['trial']}" if "joint" in r else r["trial"]
         typer.echo(f"{name:<16}{r['angle']:<11}{r['sd_deg']:8.3f}{rng:>20}{r['mean_pose_sd_deg']:9.3f}"
                    f"{r['sens_P_deg_per_mm']:8.3f}{r['sens_Q_deg_per_mm']:8.3f}{r['sens_R_deg_per_mm']:8.3f}")
-    typer.echo(f"(degrees) wrote {result.written[0].parent / 'uncertainty.csv'}")
+    typer.echo(f"(degrees) wrote {result.out_dir / 'uncertainty.csv'}")
 
 
 class Specimen(str, Enum):
@@ -190,8 +194,12 @@ def simulate(
     """Write a synthetic specimen with known ground truth: session.yaml, trials and truth/<trial>.csv."""
     from .simulate import write_ankle_specimen, write_goniometer
 
-    if min(noise_mm, tip_error_mm) < 0:
-        _fail("--noise-mm and --tip-error-mm must be 0 or more")
+    import math
+
+    if not all(math.isfinite(v) and 0 <= v <= 100 for v in (noise_mm, tip_error_mm)):
+        _fail("--noise-mm and --tip-error-mm must be finite numbers, 0 or more (mm; at most 100)")
+    if misalign_deg is not None and not (math.isfinite(misalign_deg) and abs(misalign_deg) <= 90):
+        _fail("--misalign-deg must be a finite angle between -90 and 90")
     if out_dir.exists() and not out_dir.is_dir():
         _fail(f"{out_dir}: exists and is not a folder; choose another OUT_DIR")
     kw = {"seed": seed, "noise_mm": noise_mm, "tip_error_mm": tip_error_mm}

@@ -23,6 +23,7 @@ The contract (README, "The session file")::
 from __future__ import annotations
 
 import math
+import re
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -151,7 +152,7 @@ class Session:
     net_rotation: str = "relative"
     geometry_trial: Path | None = None
     axis_min_deg: float = 1.0
-    max_residual_mm: float = 5.0
+    max_residual_mm: float = 10.0
     warn_tip_spread_mm: float = 1.0
     warn_residual_mm: float = 1.0
     warn_origin_outside: bool = True
@@ -238,6 +239,8 @@ class _Checker:
     def string(self, value: Any, key: str) -> str:
         if not isinstance(value, str) or not value.strip():
             raise self.fail(key, f"expected a non-empty string, got {_show(value)}")
+        if "\x00" in value:
+            raise self.fail(key, "the text holds a NUL character, which no file name or label can; remove it")
         return value.strip()
 
     def number(self, value: Any, key: str, positive: bool = False) -> float:
@@ -424,7 +427,9 @@ def _joints(c: _Checker, value: Any, key: str) -> dict[str, JointSpec] | None:
     joints = {}
     for name, spec in c.mapping(value, key).items():
         here = f"{key}.{name}"
-        _plain_name(c, str(name), here)
+        if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_-]*", str(name)):
+            raise c.fail(here, f"{name!r} names the joint's output folder; use letters, digits, _ and - "
+                               "(e.g. talocrural)")
         if str(name) in RESERVED_JOINTS:
             raise c.fail(here, f"a joint named {name!r} would collide with the report's folder; rename the joint")
         spec = c.mapping(spec, here, set(JOINT_KEYS))
@@ -439,7 +444,8 @@ def _joints(c: _Checker, value: Any, key: str) -> dict[str, JointSpec] | None:
             _virtual_points(c, spec["virtual_points"], f"{here}.virtual_points"),
             _neutral(c, spec["neutral"], f"{here}.neutral") if spec.get("neutral") is not None else c.parsed["neutral"],
             seq, _side(c, spec["side"], f"{here}.side") if spec.get("side") else c.parsed["side"],
-            _names(c, spec.get("names"), f"{here}.names", seq) if spec.get("names") is not None else c.parsed["names"])
+            _names(c, spec.get("names") if spec.get("names") is not None else c.parsed["names"],
+                   f"{here}.names" if spec.get("names") is not None else "names", seq))
     if not joints:
         raise c.fail(key, "expected at least one joint: {NAME: {reference, moving, virtual_points}}")
     return joints
@@ -655,8 +661,9 @@ SCHEMA: tuple[Key, ...] = (
     Key("warn_tip_spread_mm", _positive, "warn when a digitized point wanders more than this (RMS) over its trial",
         default=1.0),
     Key("warn_residual_mm", _positive, "warn when a body fit's RMS residual exceeds this", default=1.0),
-    Key("max_residual_mm", _positive, "a frame whose body fit residual exceeds this gets no angles and a status "
-        "saying so (stuck, swapped or loose markers)", default=5.0, setting="max_residual_mm"),
+    Key("max_residual_mm", _positive, "a frame whose body fit residual, or any inter-marker distance, is off by "
+        "more than this gets no angles and a status saying so (stuck, swapped or mislabelled markers; skin "
+        "markers deform by a few mm)", default=10.0, setting="max_residual_mm"),
     Key("warn_origin_outside", _flag, "warn when V's origin O lies outside segment PQ (`false`: e.g. an elbow "
         "whose P is on the acromion)", default=True),
     Key("axis_min_deg", _positive, "below this net rotation the helical axis columns are empty (with 0.1 mm "
@@ -703,10 +710,11 @@ def _parse_quietly(data: Any, path: Path | None, base: Path) -> Session:
                                                         p["side"], p["names"])}
     nominal = [t for t in p["trials"] if t.nominal_deg is not None]
     for j in joints.values():
-        if nominal and j.neutral.kind == "first":
+        if nominal and j.neutral.kind != "trial":
             where = f"joints.{j.name}.neutral" if c.has_joints and j.neutral is not p["neutral"] else "neutral"
+            how = "`first`" if j.neutral.kind == "first" else "{frame: N}"
             raise c.fail(where, f"a static series (trials[].nominal_deg, e.g. {nominal[0].name}) needs one neutral "
-                                "for all its trials, but `first` zeroes each trial at its own first frame; give "
+                                f"for all its trials, but {how} zeroes each trial at its own frame; give "
                                 "neutral: {trial: FILE} (the neutral position's trial)")
     if data.get("neutral") is None and any(j.neutral is p["neutral"] for j in joints.values()):
         warnings.warn(AnkleKinWarning(

@@ -177,6 +177,7 @@ class Result:
     record: dict[str, Any]
     joint_of: dict[str, str] = field(default_factory=dict)  # table name -> its joint
     warnings: list[str] = field(default_factory=list)
+    out_dir: Path | None = None  # where :meth:`write` wrote
     written: list[Path] = field(default_factory=list)
     _pandas: dict[str, Any] = field(default_factory=dict, repr=False)
 
@@ -230,6 +231,7 @@ class Result:
                 self.record["outputs"] = staged.names + ["run.json"]  # what a later run may replace or remove
                 staged.write_json("run.json", self.record)
                 self.written = staged.commit()
+                self.out_dir = target
         except FolderInUseError as err:
             raise AnkleKinError(f"{target}: {err}; wait for it to finish or choose another folder") from err
         except OSError as err:

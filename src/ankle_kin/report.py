@@ -59,8 +59,9 @@ def trial_figure(df, title: str, path: Path, labels=None) -> None:
     plt.close(fig)
 
 
-def static_figures(summary, theta_path: Path, rpy_path: Path, columns=("alpha_deg", "beta_deg", "gamma_deg")) -> None:
-    """Figure 7A (theta vs nominal) and Figure 7B (alpha, beta, gamma vs nominal)."""
+def static_figures(summary, theta_path: Path, rpy_path: Path, columns=("alpha_deg", "beta_deg", "gamma_deg"),
+                   labels: dict[str, str] | None = None) -> None:
+    """Figure 7A (theta vs nominal) and Figure 7B (the angles vs nominal; ``labels``: column -> name)."""
     plt = _plt()
     s = summary.dropna(subset=["nominal_deg"]).sort_values("nominal_deg")
     nominal = s["nominal_deg"].to_numpy()
@@ -71,8 +72,8 @@ def static_figures(summary, theta_path: Path, rpy_path: Path, columns=("alpha_de
             "Net rotation against the nominal angle (cf. Pontius & Kim 2021, Fig. 7A)", theta_path)
     fig, ax = plt.subplots(figsize=FIG_SIZE_IN, dpi=DPI)
     for col, marker in zip(columns, ("o", "s", "^")):
-        ax.plot(nominal, s[col], marker=marker, label=col.replace("_deg", ""))
-    _finish(plt, fig, ax, "angle in V (deg)", "RPY angles in V against the nominal angle (cf. Fig. 7B)", rpy_path)
+        ax.plot(nominal, s[col], marker=marker, label=(labels or {}).get(col, col.replace("_deg", "")))
+    _finish(plt, fig, ax, "angle in V (deg)", "Angles in V against the nominal angle (cf. Fig. 7B)", rpy_path)
 
 
 def _finish(plt, fig, ax, ylabel: str, title: str, path: Path) -> None:
@@ -101,7 +102,9 @@ def write_report(result, staged, folder: str = "report") -> str:
     summary = result.summary
     parts = [f"# ankle-kin report: {session.specimen}", "",
              f"Session `{Path(session.label).name}`; fit `{session.fit}`, net rotation `{session.net_rotation}`, "
-             f"neutral `{session.neutral.kind}`.", ""]
+             "neutral " + ", ".join(f"`{j.neutral.kind if hasattr(j.neutral, 'kind') else j.neutral}`"
+                                    + (f" ({name})" if session.joints_given else "")
+                                    for name, j in result.specimen.joints.items()) + ".", ""]
     if result.warnings:
         parts += ["## Warnings", ""] + [f"- {w}" for w in result.warnings] + [""]
     angle_cols = [c for c in ("alpha_deg", "beta_deg", "gamma_deg", "angle1_deg", "angle2_deg", "angle3_deg")
@@ -117,8 +120,10 @@ def write_report(result, staged, folder: str = "report") -> str:
             s["theta_error_deg"] = s["theta_deg"] - s["nominal_deg"].abs()
             moving = s[s["nominal_deg"] != 0]
             cols = [c for c in angle_cols if part[c].notna().any()]
+            joint_obj = result.specimen.joints[joint] if joint else next(iter(result.specimen.joints.values()))
+            names = dict(angle_labels(joint_obj)[:3])
             static_figures(part, staged.path_for(f"{folder}/static_theta{suffix}.png"),
-                           staged.path_for(f"{folder}/static_rpy{suffix}.png"), cols)
+                           staged.path_for(f"{folder}/static_rpy{suffix}.png"), cols, names)
             parts += [f"## Static series{f' ({joint})' if joint else ''}", "",
                       f"Mean |theta error| over the {len(moving)} non-neutral positions: "
                       f"{moving['theta_error_deg'].abs().mean():.4f} deg "

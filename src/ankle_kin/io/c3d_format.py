@@ -189,6 +189,26 @@ def parse(path: Path) -> C3DFile:
     )
 
 
+CAPPED = 65535  # the largest frame count a 16-bit header word or POINT:FRAMES can hold
+
+
+def _padding_frames(path: Path, offset: int, data_bytes: int, frame_bytes: int, available: int) -> int:
+    """How many of the last frames are the all-zero padding of the data section's last block."""
+    tail = min(available, BLOCK // frame_bytes + 1)
+    start = offset + (available - tail) * frame_bytes
+    with open(path, "rb") as fh:
+        fh.seek(start)
+        raw = fh.read(tail * frame_bytes)
+    rows = np.frombuffer(raw, dtype=np.uint8).reshape(tail, frame_bytes)
+    n = 0
+    for i in range(tail - 1, -1, -1):  # a loop over at most a block's worth of frames
+        frame_start = (available - tail + i) * frame_bytes
+        if rows[i].any() or frame_start < data_bytes - BLOCK:
+            break
+        n += 1
+    return n
+
+
 def read_points(path: Path, info: C3DFile):
     """POINT data: xyz (F, M, 3) float64 in the file's units, NaN where the residual is negative, the
     1-based first frame, and notes (truncation and other repairs)."""
@@ -243,10 +263,21 @@ def read_points(path: Path, info: C3DFile):
         promised = frames_param
     available = data_bytes // frame_bytes if frame_bytes else 0
     frames = promised
+
+    def unpadded(n: int) -> int:  # the zeros that pad the last block are not frames
+        return n - _padding_frames(path, (data_start - 1) * BLOCK, data_bytes, frame_bytes, n) if n else 0
+
+    if used and available > promised and CAPPED in (promised, header_frames, frames_param):
+        available = unpadded(available)
+        notes.append(f"frame counts stop at {CAPPED} (the header and POINT:FRAMES cannot hold more), but the data "
+                     f"section holds {available} frames; reading them all")
+        frames = promised = available
     if used and available < promised:
-        source = "the header says" if promised == header_frames else "the parameters (POINT:FRAMES or TRIAL) say"
-        notes.append(f"truncated: {source} {promised} frames but the file holds {available}; reading those")
-        frames = available
+        # another field's count that the file does hold (e.g. a LONG_FRAMES of 2^31 beside a header that is right)
+        fits = [c for c in (header_frames, frames_param) if c and c <= available]
+        frames = max(fits) if fits else unpadded(available)
+        source = "the header says" if promised == header_frames else "the parameters (POINT:FRAMES, LONG_FRAMES or TRIAL) say"
+        notes.append(f"truncated: {source} {promised} frames but the file holds {frames}; reading those")
     if used == 0:  # nothing to read: no frame count from the parameters is trusted
         return np.zeros((header_frames, 0, 3)), first, notes
     count = frames * per_frame

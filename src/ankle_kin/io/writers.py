@@ -82,7 +82,6 @@ class StagedOutputs:
             self._lock.__enter__()
             try:
                 recover(self.folder)  # a commit a killed run left half-done is finished first
-                remove_stale_temporaries(self.folder)
             except BaseException:
                 self._lock.__exit__()
                 raise
@@ -127,12 +126,15 @@ class StagedOutputs:
             done, self._staged = [final for _, final in self._staged], []
             return done
         staged = sorted(self._staged, key=lambda tf: tf[1].name == RECORD_NAME)  # run.json last
-        stale = [f for f in _previous_outputs(self.folder) if f not in {final for _, final in staged}]
+        previous = _previous_outputs(self.folder)
+        stale = [f for f in previous if f not in {final for _, final in staged}]
+        remove_stale_temporaries(self.folder, [final for _, final in staged] + previous + [self.folder / JOURNAL_NAME])
         journal = self.folder / JOURNAL_NAME
         blocked = _hold_signals()
         try:
+            rel = lambda p: p.relative_to(self.folder).as_posix()  # noqa: E731 (a moved folder still recovers)
             _write_atomically(journal, json.dumps({
-                "pid": os.getpid(), "renames": [[str(t), str(f)] for t, f in staged], "remove": [str(f) for f in stale],
+                "pid": os.getpid(), "renames": [[rel(t), rel(f)] for t, f in staged], "remove": [rel(f) for f in stale],
             }))
             backups: list[tuple[Path, Path]] = []  # (final, its backup) for the finals replaced so far
             created: list[Path] = []  # finals that did not exist before
@@ -229,13 +231,24 @@ def recover(folder: Path) -> None:
     pid = int(entry.get("pid", -1))
     if pid == os.getpid() or _alive(pid):
         return
+    def inside(name: str) -> Path | None:  # only paths inside the folder (a journal cannot point elsewhere)
+        p = folder / name
+        try:
+            p.resolve().relative_to(folder.resolve())
+        except ValueError:
+            return None
+        return p
+
     for tmp, final in entry.get("renames", []):
-        if Path(tmp).exists():
-            os.replace(tmp, final)
-    for f in entry.get("remove", []):
-        Path(f).unlink(missing_ok=True)
-    for bak in folder.rglob(f".*.bak-{pid}"):
-        bak.unlink(missing_ok=True)
+        t, f = inside(tmp), inside(final)
+        if t is not None and f is not None and t.exists():
+            os.replace(t, f)
+            bak = f.with_name(f".{f.name}.bak-{pid}")
+            bak.unlink(missing_ok=True)
+    for name in entry.get("remove", []):
+        f = inside(name)
+        if f is not None:
+            f.unlink(missing_ok=True)
     journal.unlink(missing_ok=True)
 
 
@@ -314,15 +327,15 @@ def write_table(path: Path, table, fmt: str = "csv") -> None:
         pv.write_csv(arrow, fh, pv.WriteOptions(include_header=False, quoting_style=quoting))
 
 
-def remove_stale_temporaries(folder: Path) -> None:
-    """Delete ``.*.tmp-PID`` and ``.*.bak-PID`` files left in ``folder`` by a run that was killed (its PID no
-    longer runs)."""
-    if not folder.is_dir():
-        return
-    for tmp in [*folder.rglob(".*.tmp-*"), *folder.rglob(".*.bak-*")]:
-        try:
-            pid = int(tmp.name.rsplit("-", 1)[1])
-        except ValueError:
-            continue
-        if pid != os.getpid() and not _alive(pid):
-            tmp.unlink(missing_ok=True)
+def remove_stale_temporaries(folder: Path, finals: list[Path]) -> None:
+    """Delete the ``.NAME.tmp-PID`` and ``.NAME.bak-PID`` files that a killed run (its PID no longer runs) left
+    beside ``finals`` (this run's outputs and the earlier run's): never anything else, a user's files included."""
+    for final in dict.fromkeys(finals):
+        for pattern in (f".{final.name}.tmp-*", f".{final.name}.bak-*"):
+            for tmp in final.parent.glob(pattern):
+                try:
+                    pid = int(tmp.name.rsplit("-", 1)[1])
+                except ValueError:
+                    continue
+                if pid != os.getpid() and not _alive(pid):
+                    tmp.unlink(missing_ok=True)

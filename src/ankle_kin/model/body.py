@@ -70,7 +70,18 @@ class RigidBody:
         """
         fit = fit_eq1 if method == "eq1" else fit_rigid
         R, t, rms, n, degenerate = fit(self.geometry_mm, xyz_G)
-        return Pose(R, t, rms, n, degenerate, xyz_G.shape[1])
+        return Pose(R, t, rms, n, degenerate, xyz_G.shape[1], self.distance_error(xyz_G))
+
+    def distance_error(self, xyz_G: np.ndarray) -> np.ndarray:
+        """The largest |observed - reference| inter-marker distance per frame over the visible pairs, mm
+        (F,); NaN where fewer than two markers are visible."""
+        g = self.geometry_mm
+        err = np.full(len(xyz_G), np.nan)
+        for i in range(len(g)):  # a loop over marker pairs, not frames
+            for j in range(i + 1, len(g)):
+                d = xyz_G[:, i] - xyz_G[:, j]
+                err = np.fmax(err, np.abs(np.sqrt((d * d).sum(axis=1)) - float(np.linalg.norm(g[i] - g[j]))))
+        return err
 
     def pose(self, trial: Trial, method: str = "svd") -> Pose:
         """Pose in every frame of ``trial``."""

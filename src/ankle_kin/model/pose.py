@@ -29,6 +29,9 @@ class Pose:
         Enough markers were visible, but collinear.
     n_markers : int
         Markers the body has.
+    distance_mm : ndarray, shape (F,) or None
+        The largest difference between an observed inter-marker distance and the body's (visible pairs):
+        a swapped or stuck marker shows here even when a flipped fit keeps the residual small.
     """
 
     R: np.ndarray
@@ -37,6 +40,7 @@ class Pose:
     n_visible: np.ndarray
     degenerate: np.ndarray
     n_markers: int
+    distance_mm: np.ndarray | None = None
 
     @cached_property
     def ok(self) -> np.ndarray:
@@ -47,14 +51,20 @@ class Pose:
         """(F,) bool: the frame has a pose whose fit residual is at most ``max_residual_mm`` (beyond it the
         cluster no longer matches its geometry: stuck, swapped or loose markers)."""
         with np.errstate(invalid="ignore"):
-            return self.ok & (self.rms_mm <= max_residual_mm)
+            return self.ok & ~self._misfit(max_residual_mm)
+
+    def _misfit(self, limit: float) -> np.ndarray:
+        with np.errstate(invalid="ignore"):
+            bad = self.rms_mm > limit
+            if self.distance_mm is not None:
+                bad |= self.distance_mm > limit
+        return bad
 
     def codes(self, max_residual_mm: float = np.inf) -> np.ndarray:
         """Why each frame has no trusted pose: OK, FEW0..FEW2 (0-2 markers visible), COLLINEAR, FAILED or MISFIT
         (residual above ``max_residual_mm``); (F,) int8."""
         code = np.where(self.ok, OK, FAILED).astype(np.int8)
-        with np.errstate(invalid="ignore"):
-            code[self.ok & (self.rms_mm > max_residual_mm)] = MISFIT
+        code[self.ok & self._misfit(max_residual_mm)] = MISFIT
         few = self.n_visible < 3
         code[few] = FEW0 + self.n_visible[few]
         code[self.degenerate] = COLLINEAR
@@ -66,7 +76,8 @@ def status_text(role: str, code: int, n_markers: int, fit: str, max_residual_mm:
     if code == OK:
         return ""
     if code == MISFIT:
-        return f"{role}: fit residual above {max_residual_mm:g} mm (markers do not match the body's geometry)"
+        return (f"{role}: markers do not match the body's geometry (fit residual or a marker distance off by more "
+                f"than {max_residual_mm:g} mm)")
     if code == COLLINEAR:
         return f"{role}: visible markers collinear"
     if code == FAILED:
