@@ -518,3 +518,10 @@ def test_printed_paths_are_the_output_folder_with_joints(tmp_path, cli):
     session = build(tmp_path, {"ankle": (R, np.zeros((20, 3))), "mtp": (R, np.zeros((20, 3)))}, frames=20)
     rc, out, _ = cli("report", session, "--out", tmp_path / "o")
     assert rc == 0 and f"wrote 7 files to {tmp_path / 'o'}" in out and f"report: {tmp_path / 'o' / 'report.md'}" in out
+
+
+def test_a_recursive_anchor_is_refused(tmp_path, cli):
+    path = tmp_path / "s.yaml"
+    path.write_text("trials: &t [a.c3d, *t]\n")
+    rc, _, err = cli("process", path)
+    assert rc == 1 and "contains itself (a recursive YAML anchor)" in one_error(err)

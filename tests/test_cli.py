@@ -212,10 +212,22 @@ def test_compare_reports_an_unreadable_table(tmp_path, cli):
     assert rc == 1 and "cannot read a table" in out and "Traceback" not in err
 
 
-@pytest.mark.parametrize("command", ["process", "batch", "simulate", "report", "uncertainty", "compare"])
+COMMANDS = ["process", "batch", "simulate", "report", "uncertainty", "compare", "pivot", "inspect"]
+
+
+def test_the_command_list_is_complete():
+    from ankle_kin.cli import app
+
+    assert sorted(c.name or c.callback.__name__ for c in app.registered_commands) == sorted(COMMANDS)
+
+
+@pytest.mark.parametrize("command", COMMANDS)
 def test_every_command_is_documented(command, cli):
+    from conftest import ROOT
+
     rc, out, _ = cli("--help")
     assert rc == 0 and command in out
+    assert f"| `{command} " in (ROOT / "README.md").read_text(), "the README's commands table misses it"
     rc, out, _ = cli(command, "--help")
     assert rc == 0 and "Usage:" in out and len(out.split()) > 25
 

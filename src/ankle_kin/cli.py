@@ -282,6 +282,39 @@ def pivot(
 
 
 @app.command()
+def inspect(
+    file: Path = typer.Argument(..., help="A trial file (.c3d, NDI text or binary, .trc, Vicon Nexus .csv)."),
+    as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
+    units: Optional[str] = typer.Option(None, "--units", help="Unit of a text export without a Units: line."),
+    rate_hz: Optional[float] = typer.Option(None, "--rate-hz", help="Rate of a file that does not state one."),
+    marker_names: Optional[str] = typer.Option(None, "--marker-names", help="Names of an NDI binary file's items, "
+                                               "comma-separated, in order."),
+) -> None:
+    """What is in a trial: format, frames (stored and claimed), rate, units, first frame, labels, and per marker
+    the valid fraction, the longest gap and the mean position; every reader warning. The quickest way to see a
+    label's exact spelling before writing a session."""
+    from .io.inspect import describe
+
+    names = [n.strip() for n in marker_names.split(",")] if marker_names else None
+    info = _guarded(lambda: describe(file, units=units, rate_hz=rate_hz, marker_names=names))
+    if as_json:
+        import json
+
+        typer.echo(json.dumps(info))
+        return
+    claimed = f" (the file claims {info['frames_claimed']})" if info["frames_claimed"] not in (None, info["frames"]) else ""
+    typer.echo(f"{info['file']}: {info['format']}, {info['frames']} frames{claimed} at {info['rate_hz']:g} Hz, "
+               f"units {info['units']}, first frame {info['first_frame']}, {len(info['labels'])} markers")
+    width = max([len(label) for label in info["labels"]] + [6])
+    typer.echo(f"{'marker':<{width}}  {'valid':>6}  {'longest gap':>11}  mean position (mm)")
+    for label, m in info["markers"].items():
+        mean = ", ".join("-" if v is None else f"{v:.1f}" for v in m["mean_mm"])
+        typer.echo(f"{label:<{width}}  {m['valid_frac']:6.1%}  {m['longest_gap']:11d}  [{mean}]")
+    for w in info["warnings"]:
+        typer.echo(f"Warning: {w}", err=True)
+
+
+@app.command()
 def batch(
     paths: list[Path] = typer.Argument(..., help="Session files, or folders to search for them."),
     jobs: Optional[int] = typer.Option(None, "--jobs", "-j", min=1, help="Worker processes [one per core]."),

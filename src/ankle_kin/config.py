@@ -306,16 +306,21 @@ def _finite(value) -> bool:
         return False
 
 
-def _check_numbers(c: "_Checker", data: Any, where: str = "") -> None:
-    """Non-finite or overflowing numbers have no meaning anywhere in a session."""
+def _check_numbers(c: "_Checker", data: Any, where: str = "", inside: frozenset = frozenset()) -> None:
+    """Non-finite or overflowing numbers have no meaning anywhere in a session; nor has a value that contains
+    itself (a recursive YAML anchor)."""
     if isinstance(data, (int, float)) and not isinstance(data, bool) and not _finite(data):
         raise c.fail(where or "(top)", f"{_show(data)[:40]} is not a finite number; give a finite value")
+    if isinstance(data, (dict, list)):
+        if id(data) in inside:
+            raise c.fail(where or "(top)", "the value contains itself (a recursive YAML anchor); write it out")
+        inside = inside | {id(data)}
     if isinstance(data, dict):
         for k, v in data.items():
-            _check_numbers(c, v, f"{where}.{k}" if where else str(k))
+            _check_numbers(c, v, f"{where}.{k}" if where else str(k), inside)
     elif isinstance(data, list):
         for i, v in enumerate(data):
-            _check_numbers(c, v, f"{where}[{i}]")
+            _check_numbers(c, v, f"{where}[{i}]", inside)
 
 
 def _show(value: Any) -> str:

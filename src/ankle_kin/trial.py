@@ -42,6 +42,8 @@ class Trial:
     units: str = "mm"
     notes: list[str] = field(default_factory=list)
     filled: np.ndarray | None = None  # (F, M) bool: samples filled by gap filling, None when none were
+    format: str = ""  # the reader's name for the file's format (c3d, ndi-text, trc, ...)
+    claimed_frames: int | None = None  # the frame count the file's header claims, where it has one
 
     @property
     def n_frames(self) -> int:

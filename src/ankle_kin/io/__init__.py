@@ -4,11 +4,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
 from ..errors import TrialReadError
 from ..trial import Trial
 
 C3D_SUFFIXES = {".c3d"}
-TEXT_SUFFIXES = {".csv", ".tsv", ".txt", ".xls"}
+TEXT_SUFFIXES = {".csv", ".tsv", ".txt", ".xls", ".trc"}
 
 
 def read_trial(path: str | Path, **options) -> Trial:
@@ -25,6 +27,11 @@ def read_trial(path: str | Path, **options) -> Trial:
         raise TrialReadError(f"{path}: corrupt or unreadable trial file ({detail}); re-export the trial") from err
     import math
 
+    frames = trial.frames
+    if len(frames) > 1 and not (np.diff(frames) > 0).all():
+        row = int(np.flatnonzero(np.diff(frames) <= 0)[0]) + 1
+        raise TrialReadError(f"{path}: frame numbers do not increase (frame {frames[row]} follows {frames[row - 1]} at "
+                             f"data row {row + 1}): shuffled or repeated rows; export the trial again in frame order")
     if not (math.isfinite(trial.rate_hz) and trial.rate_hz > 0):
         raise TrialReadError(f"{path}: the file's rate is {trial.rate_hz!r} Hz, not a positive finite number; fix the "
                              "export or give the session's rate_hz")
@@ -73,26 +80,43 @@ def _read_trial(path: str | Path, *, units: str | None = None, rate_hz: float | 
     if suffix in C3D_SUFFIXES or (len(head) >= 2 and head[1] == 0x50 and suffix not in TEXT_SUFFIXES):
         from .c3d import read_c3d
 
-        return read_c3d(path, units=units, rate_hz=rate_hz, zeros_are_missing=zeros_are_missing)
+        return _tagged(read_c3d(path, units=units, rate_hz=rate_hz, zeros_are_missing=zeros_are_missing), "c3d")
     from .ndi_binary import is_old_ndi_ascii, looks_like_ndi_binary
+    from .nexus import is_nexus_csv
+    from .trc import is_trc
+
+    if suffix == ".trc" or is_trc(head):
+        from .trc import read_trc
+
+        return _tagged(read_trc(path, units=units, rate_hz=rate_hz), "trc")
+    if is_nexus_csv(head):
+        from .nexus import read_nexus_csv
+
+        return _tagged(read_nexus_csv(path, units=units, rate_hz=rate_hz), "vicon-nexus-csv")
 
     if looks_like_ndi_binary(path, head):
         from .ndi_binary import read_ndi_binary
 
-        return read_ndi_binary(path, marker_names=marker_names, rate_hz=rate_hz)
+        return _tagged(read_ndi_binary(path, marker_names=marker_names, rate_hz=rate_hz), "ndi-binary")
     if suffix in TEXT_SUFFIXES or head[:1].isalpha():
         text_head = head.decode("latin-1")
         if is_old_ndi_ascii(text_head) or (b"::START" in _more(path)):
             from .ndi_binary import read_old_ndi_ascii
 
-            return read_old_ndi_ascii(path, marker_names=marker_names, units=units, rate_hz=rate_hz)
+            return _tagged(read_old_ndi_ascii(path, marker_names=marker_names, units=units, rate_hz=rate_hz),
+                           "ndi-ascii")
         from .ndi_text import read_ndi_text
 
-        return read_ndi_text(path, units=units, rate_hz=rate_hz, keep=keep)
+        return _tagged(read_ndi_text(path, units=units, rate_hz=rate_hz, keep=keep), "ndi-text")
     raise TrialReadError(
         f"{path}: not a C3D file or an NDI export (unknown type {suffix or 'without suffix'}); "
         "export the trial as .c3d, First Principles .csv/.tsv or NDI .n3d"
     )
+
+
+def _tagged(trial: Trial, fmt: str) -> Trial:
+    trial.format = fmt
+    return trial
 
 
 def _more(path: Path, n: int = 8192) -> bytes:

@@ -77,7 +77,8 @@ def read_c3d(path: str | Path, *, units: str | None = None, rate_hz: float | Non
     for note in notes + info.notes:
         warnings.warn(AnkleKinWarning(f"{path}: {note}"), stacklevel=2)
     frames = first + np.arange(xyz.shape[0])
-    return Trial(labels=labels, xyz=xyz, frames=frames, rate_hz=rate, source=path, units=unit, notes=notes)
+    return Trial(labels=labels, xyz=xyz, frames=frames, rate_hz=rate, source=path, units=unit, notes=notes,
+                 claimed_frames=info.claimed_frames)
 
 
 def write_c3d(path: str | Path, labels: list[str], xyz_mm: np.ndarray, rate_hz: float, *, units: str = "mm", first_frame: int = 1) -> None:

@@ -73,6 +73,7 @@ class C3DFile:
     header_data_start: int
     analog_per_frame: int
     notes: list[str] = field(default_factory=list)
+    claimed_frames: int | None = None  # set by read_points: the largest count the header or parameters give
 
     def get(self, group: str, name: str) -> Parameter | None:
         return self.params.get((group.upper(), name.upper()))
@@ -263,6 +264,7 @@ def read_points(path: Path, info: C3DFile):
         promised = frames_param
     available = data_bytes // frame_bytes if frame_bytes else 0
     frames = promised
+    info.claimed_frames = promised
 
     def unpadded(n: int) -> int:  # the zeros that pad the last block are not frames
         return n - _padding_frames(path, (data_start - 1) * BLOCK, data_bytes, frame_bytes, n) if n else 0

@@ -205,6 +205,10 @@ def read_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float 
     if np.isnan(frame_col).any():
         row = int(np.flatnonzero(np.isnan(frame_col))[0]) + first_data + 1
         raise TrialReadError(f"{path}: line {row} has no frame number; every data row needs one")
+    if (frame_col != np.round(frame_col)).any():
+        row = int(np.flatnonzero(frame_col != np.round(frame_col))[0]) + first_data + 1
+        raise TrialReadError(f"{path}: line {row} has a frame number that is not a whole number "
+                             f"({frame_col[row - first_data - 1]:g}); export the trial again")
     mask_missing(xyz)
     unit = meta.get("units")
     scale, unit = resolve_units(path, unit, units, unknown=f"unknown 'Units: {unit}' header",
@@ -218,7 +222,10 @@ def read_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float 
         except (ValueError, IndexError):
             rate = None
     rate = resolve_rate(path, rate, rate_hz, missing="the file gives no 'Frequency:' line")
-    return Trial(labels=labels, xyz=xyz, frames=frame_col.astype(np.int64), rate_hz=rate, source=path, units=unit)
+    claimed = int(meta["number of frames"].split()[0]) if meta.get("number of frames", "").split()[:1] and \
+        meta["number of frames"].split()[0].isdigit() else None
+    return Trial(labels=labels, xyz=xyz, frames=frame_col.astype(np.int64), rate_hz=rate, source=path, units=unit,
+                 claimed_frames=claimed)
 
 
 def format_ndi_text(labels: list[str], xyz_mm: np.ndarray, rate_hz: float, *, delimiter: str = ",",

@@ -1,0 +1,44 @@
+"""What is in a trial file, before anyone writes a session (``ankle-kin inspect``)."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import AnkleKinWarning
+
+
+def describe(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
+             marker_names: list[str] | None = None) -> dict[str, Any]:
+    """Format, frames (stored and claimed), rate, units, first frame, labels, every reader warning, and per
+    marker the valid fraction, the longest gap (frames) and the mean position (mm).
+
+    Raises
+    ------
+    TrialReadError
+    """
+    from . import read_trial
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", AnkleKinWarning)
+        trial = read_trial(path, units=units, rate_hz=rate_hz, marker_names=marker_names)
+    seen = np.isfinite(trial.xyz).all(axis=-1)  # (F, M)
+    markers = {}
+    for m, label in enumerate(trial.labels):  # a loop over markers; per frame everything is vectorized
+        valid = seen[:, m]
+        edges = np.diff(np.concatenate([[0], (~valid).view(np.int8), [0]]))
+        gaps = np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)
+        mean = trial.xyz[valid, m].mean(axis=0) if valid.any() else np.full(3, np.nan)
+        markers[label] = {"valid_frac": float(valid.mean()) if len(valid) else 0.0,
+                          "longest_gap": int(gaps.max()) if len(gaps) else 0,
+                          "mean_mm": [None if not np.isfinite(v) else round(float(v), 3) for v in mean]}
+    return {
+        "file": str(path), "format": trial.format, "frames": trial.n_frames,
+        "frames_claimed": trial.claimed_frames, "rate_hz": trial.rate_hz, "units": trial.units,
+        "first_frame": int(trial.frames[0]) if trial.n_frames else None, "labels": list(trial.labels),
+        "warnings": [str(w.message) for w in caught if issubclass(w.category, AnkleKinWarning)],
+        "markers": markers,
+    }

@@ -1,0 +1,76 @@
+"""Vicon Nexus CSV exports: the ``Trajectories`` block (a ``Devices`` block before it, or model blocks after
+it, are skipped).
+
+Layout::
+
+    Trajectories
+    100                                  <- rate, Hz
+    ,,Subj:LASI,,,Subj:RASI,,,           <- one label per marker, then two empty cells
+    Frame,Sub Frame,X,Y,Z,X,Y,Z
+    ,,mm,mm,mm,mm,mm,mm                  <- units
+    1,0,123.4,-56.7,890.1,...            <- empty cells for gaps
+                                         <- a blank line ends the block
+
+Labels keep their ``Subject:`` prefix; the session's marker names match with or without it, as for C3D.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import TrialReadError
+from ..trial import Trial
+from .units import resolve_rate, resolve_units
+
+SECTIONS = ("trajectories", "devices", "model outputs", "segments", "joints")
+
+
+def is_nexus_csv(head: bytes) -> bool:
+    first = head.lstrip(b"\xef\xbb\xbf").split(b"\n", 1)[0].split(b",")[0].strip().lower()
+    return first.decode("latin-1") in SECTIONS
+
+
+def read_nexus_csv(path: str | Path, *, units: str | None = None, rate_hz: float | None = None) -> Trial:
+    """Read the Trajectories block: labels, xyz (F, M, 3) in mm (NaN for gaps), Frame, the block's rate."""
+    path = Path(path)
+    lines = path.read_text(encoding="utf-8-sig", errors="replace").splitlines()
+    starts = [i for i, line in enumerate(lines) if line.split(",")[0].strip().lower() == "trajectories"]
+    if not starts:
+        raise TrialReadError(f"{path}: a Vicon CSV without a Trajectories block; export the trajectories")
+    i = starts[0]
+    if len(lines) < i + 5:
+        raise TrialReadError(f"{path}: the Trajectories block ends before its header; export it again")
+    try:
+        rate = float(lines[i + 1].split(",")[0])
+    except ValueError:
+        rate = None
+    names = lines[i + 2].split(",")
+    labels = [n.strip() for n in names[2::3] if n.strip()]
+    unit_cells = [u.strip() for u in lines[i + 4].split(",")[2:] if u.strip()]
+    rows = []
+    for line in lines[i + 5 :]:
+        if not line.strip(",\r\n\t "):  # a blank line ends the block
+            break
+        rows.append(line.split(","))
+    width = 2 + 3 * len(labels)
+    cells = np.full((len(rows), width), "nan", dtype=object)
+    for r, row in enumerate(rows):  # a loop over rows of text
+        row = [c.strip() or "nan" for c in row[:width]]
+        cells[r, : len(row)] = row
+    try:
+        numbers = cells.astype(float)
+    except ValueError as err:
+        raise TrialReadError(f"{path}: malformed Trajectories rows ({err}); numbers or empty cells expected") from err
+    frame_col = numbers[:, 0]
+    if not np.isfinite(frame_col).all() or (frame_col != np.round(frame_col)).any():
+        raise TrialReadError(f"{path}: the Frame column holds a missing or non-integer frame number; export it again")
+    xyz = numbers[:, 2:].reshape(len(rows), len(labels), 3)
+    xyz[~np.isfinite(xyz).all(axis=-1)] = np.nan
+    unit = unit_cells[0] if unit_cells else None
+    scale, unit = resolve_units(path, unit, units, unknown=f"unknown Trajectories unit {unit!r}",
+                                missing="the Trajectories block gives no units row")
+    xyz *= scale
+    rate = resolve_rate(path, rate, rate_hz, missing="the Trajectories block gives no rate")
+    return Trial(labels=labels, xyz=xyz, frames=frame_col.astype(np.int64), rate_hz=rate, source=path, units=unit)

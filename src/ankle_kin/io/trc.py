@@ -1,0 +1,67 @@
+"""OpenSim ``.trc`` marker files (tab-separated, ``PathFileType 4``).
+
+Layout::
+
+    PathFileType  4  (X/Y/Z)  walk.trc
+    DataRate  CameraRate  NumFrames  NumMarkers  Units  OrigDataRate  OrigDataStartFrame  OrigNumFrames
+    100       100         400        10          mm     100           1                   400
+    Frame#  Time  SH1           SH2           ...          <- one name per marker, then two empty cells
+                  X1  Y1  Z1    X2  Y2  Z2    ...
+                                                           <- (often) a blank line
+    1       0.00  12.3 45.6 78.9 ...                       <- empty cells (or short rows) for gaps
+
+Units ``mm``, ``cm`` or ``m``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import TrialReadError
+from ..trial import Trial
+from .units import resolve_rate, resolve_units
+
+
+def is_trc(head: bytes) -> bool:
+    return head.lstrip(b"\xef\xbb\xbf").startswith(b"PathFileType")
+
+
+def read_trc(path: str | Path, *, units: str | None = None, rate_hz: float | None = None) -> Trial:
+    """Read a TRC file: labels, xyz (F, M, 3) in mm (NaN for gaps), the Frame# column, DataRate."""
+    path = Path(path)
+    lines = path.read_text(encoding="utf-8-sig", errors="replace").splitlines()
+    if len(lines) < 5:
+        raise TrialReadError(f"{path}: a TRC file needs 5 header lines, the file has {len(lines)}; export it again")
+    keys, values = lines[1].split("\t"), lines[2].split("\t")
+    meta = {k.strip().lower(): v.strip() for k, v in zip(keys, values)}
+    names = lines[3].split("\t")
+    labels = [n.strip() for n in names[2::3] if n.strip()]
+    if not labels:
+        raise TrialReadError(f"{path}: the TRC header names no markers (line 4); export it again")
+    rows = [line.split("\t") for line in lines[5:] if line.strip()]
+    width = 2 + 3 * len(labels)
+    cells = np.full((len(rows), width), "", dtype=object)
+    for i, row in enumerate(rows):  # a loop over rows of text: TRC rows may be short (trailing gaps)
+        row = [c.strip() for c in row[:width]]
+        cells[i, : len(row)] = row
+    cells[cells == ""] = "nan"
+    try:
+        numbers = cells.astype(float)
+    except ValueError as err:
+        raise TrialReadError(f"{path}: malformed TRC data rows ({err}); numbers or empty cells expected") from err
+    frame_col = numbers[:, 0]
+    if not np.isfinite(frame_col).all() or (frame_col != np.round(frame_col)).any():
+        raise TrialReadError(f"{path}: the Frame# column holds a missing or non-integer frame number; export it again")
+    xyz = numbers[:, 2:].reshape(len(rows), len(labels), 3)
+    xyz[~np.isfinite(xyz).all(axis=-1)] = np.nan
+    scale, unit = resolve_units(path, meta.get("units"), units, unknown=f"unknown TRC Units {meta.get('units')!r}",
+                                missing="the TRC header gives no Units")
+    xyz *= scale
+    try:
+        rate = float(meta.get("datarate", "nan"))
+    except ValueError:
+        rate = None
+    rate = resolve_rate(path, rate, rate_hz, missing="the TRC header gives no DataRate")
+    return Trial(labels=labels, xyz=xyz, frames=frame_col.astype(np.int64), rate_hz=rate, source=path, units=unit)

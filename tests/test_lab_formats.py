@@ -1,0 +1,109 @@
+"""Formats labs export (issue 10): OpenSim TRC and Vicon Nexus CSV, each written here by an independent
+minimal writer from the sample specimen's C3D data, must give that C3D's angles; frame columns are checked."""
+
+import numpy as np
+import pytest
+
+import ankle_kin as ak
+from ankle_kin.io import read_trial
+
+from conftest import edit_session
+
+
+def _cell(v: float) -> str:
+    return "" if np.isnan(v) else repr(float(v))
+
+
+def write_trc(path, labels, xyz, rate, units="mm", blank_line=True, short_rows=False):
+    """A minimal OpenSim TRC writer (PathFileType 4)."""
+    scale = {"mm": 1.0, "m": 1e-3}[units]
+    F, M = xyz.shape[:2]
+    lines = [f"PathFileType\t4\t(X/Y/Z)\t{path.name}",
+             "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames",
+             f"{rate:g}\t{rate:g}\t{F}\t{M}\t{units}\t{rate:g}\t1\t{F}",
+             "Frame#\tTime\t" + "\t".join(f"{lab}\t\t" for lab in labels),
+             "\t\t" + "\t".join(f"X{i + 1}\tY{i + 1}\tZ{i + 1}" for i in range(M))]
+    if blank_line:
+        lines.append("")
+    for f in range(F):
+        cells = [str(f + 1), f"{f / rate:.5f}"] + [_cell(v * scale) for v in xyz[f].reshape(-1)]
+        while short_rows and cells and cells[-1] == "":
+            cells.pop()
+        lines.append("\t".join(cells))
+    path.write_text("\n".join(lines) + "\n")
+
+
+def write_nexus(path, labels, xyz, rate, subject="Subj", devices=True):
+    """A minimal Vicon Nexus trajectory CSV writer, with a Devices block before it."""
+    F, M = xyz.shape[:2]
+    lines = []
+    if devices:
+        lines += ["Devices", "1000", ",,Imported AMTI,,", "Frame,Sub Frame,Fx,Fy,Fz", ",,N,N,N"]
+        lines += [f"{f + 1},{s},1.0,2.0,3.0" for f in range(3) for s in range(10)] + [""]
+    lines += ["Trajectories", f"{rate:g}", ",," + ",".join(f"{subject}:{lab},," for lab in labels),
+              "Frame,Sub Frame," + ",".join("X,Y,Z" for _ in labels), ",," + ",".join("mm,mm,mm" for _ in labels)]
+    lines += [f"{f + 1},0," + ",".join(_cell(v) for v in xyz[f].reshape(-1)) for f in range(F)]
+    path.write_text("\n".join(lines) + "\n\n")
+
+
+@pytest.mark.parametrize("fmt", ["trc", "trc_m", "trc_short", "nexus"])
+def test_lab_exports_give_the_c3ds_angles(specimen, fmt):
+    c3d = read_trial(specimen / "walk_01.c3d")
+    if fmt.startswith("trc"):
+        name = "walk_01x.trc"
+        write_trc(specimen / name, c3d.labels, c3d.xyz, c3d.rate_hz, units="m" if fmt == "trc_m" else "mm",
+                  blank_line=fmt != "trc_short", short_rows=fmt == "trc_short")
+    else:
+        name = "walk_01x.csv"
+        write_nexus(specimen / name, c3d.labels, c3d.xyz, c3d.rate_hz)
+    other = read_trial(specimen / name)
+    assert other.format == ("trc" if fmt.startswith("trc") else "vicon-nexus-csv")
+    assert other.n_frames == c3d.n_frames and other.rate_hz == c3d.rate_hz
+    np.testing.assert_array_equal(np.isnan(other.xyz), np.isnan(c3d.xyz))
+    np.testing.assert_allclose(other.xyz, c3d.xyz, atol=1e-9 if fmt != "trc_m" else 1e-6, equal_nan=True)
+    result = ak.process(edit_session(specimen, trials=["walk_01.c3d", name]))
+    a, b = result.tables["walk_01"], result.tables[name[:-4]]
+    for c in ("alpha_deg", "beta_deg", "gamma_deg", "theta_deg"):
+        np.testing.assert_allclose(a[c], b[c], atol=0.002, equal_nan=True)
+
+
+@pytest.mark.parametrize("frames,expected", [
+    ([1, 2, 4, 3, 5], "frame numbers do not increase (frame 3 follows 4 at data row 4)"),
+    ([1, 2, 2, 3, 4], "frame numbers do not increase (frame 2 follows 2 at data row 3)"),
+])
+def test_shuffled_or_repeated_frames_are_refused(tmp_path, frames, expected):
+    from ankle_kin.io.ndi_text import format_ndi_text
+
+    xyz = np.arange(5 * 3 * 3, dtype=float).reshape(5, 3, 3)
+    text = format_ndi_text(["A", "B", "C"], xyz, 100.0).splitlines()
+    header = next(i for i, line in enumerate(text) if line.startswith("Frame"))
+    for k, f in enumerate(frames):
+        cells = text[header + 1 + k].split(",")
+        cells[0] = str(f)
+        text[header + 1 + k] = ",".join(cells)
+    (tmp_path / "t.csv").write_text("\n".join(text) + "\n")
+    with pytest.raises(ak.AnkleKinError, match="^" + __import__("re").escape(f"{tmp_path / 't.csv'}: {expected}")):
+        read_trial(tmp_path / "t.csv", units="mm")
+    text[header + 3] = "2.5" + text[header + 3][text[header + 3].index(","):]
+    (tmp_path / "t.csv").write_text("\n".join(text) + "\n")
+    with pytest.raises(ak.AnkleKinError, match="has a frame number that is not a whole number"):
+        read_trial(tmp_path / "t.csv", units="mm")
+
+
+def test_inspect_shows_what_is_in_a_trial(specimen, cli, tmp_path):
+    import json
+
+    rc, out, _ = cli("inspect", specimen / "walk_01.c3d", "--json")
+    assert rc == 0
+    info = json.loads(out)
+    assert set(info) >= {"format", "frames", "rate_hz", "units", "first_frame", "labels", "warnings", "markers"}
+    assert info["format"] == "c3d" and info["frames"] == 400 and info["first_frame"] == 1 and info["units"] == "mm"
+    sh3 = info["markers"]["SH3"]
+    trial = read_trial(specimen / "walk_01.c3d")
+    seen = np.isfinite(trial.xyz[:, trial.labels.index("SH3"), 0])
+    assert sh3["valid_frac"] == pytest.approx(seen.mean()) and sh3["longest_gap"] == 20
+    np.testing.assert_allclose(sh3["mean_mm"], np.nanmean(trial.xyz[:, trial.labels.index("SH3")], axis=0), atol=1e-3)
+    rc, out, _ = cli("inspect", specimen / "walk_02.csv")
+    assert rc == 0 and out.startswith(f"{specimen / 'walk_02.csv'}: ndi-text, 400 frames at 100 Hz") and "FT3" in out
+    rc, _, err = cli("inspect", tmp_path / "nope.c3d")
+    assert rc == 1 and "trial file not found" in err
