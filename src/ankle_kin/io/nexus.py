@@ -18,11 +18,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 from ..errors import TrialReadError
 from ..trial import Trial
-from .units import resolve_rate, resolve_units
+from .units import marker_rows, resolve_rate, resolve_units
 
 SECTIONS = ("trajectories", "devices", "model outputs", "segments", "joints")
 
@@ -54,23 +52,10 @@ def read_nexus_csv(path: str | Path, *, units: str | None = None, rate_hz: float
         if not line.strip(",\r\n\t "):  # a blank line ends the block
             break
         rows.append(line.split(","))
-    width = 2 + 3 * len(labels)
-    cells = np.full((len(rows), width), "nan", dtype=object)
-    for r, row in enumerate(rows):  # a loop over rows of text
-        row = [c.strip() or "nan" for c in row[:width]]
-        cells[r, : len(row)] = row
-    try:
-        numbers = cells.astype(float)
-    except ValueError as err:
-        raise TrialReadError(f"{path}: malformed Trajectories rows ({err}); numbers or empty cells expected") from err
-    frame_col = numbers[:, 0]
-    if not np.isfinite(frame_col).all() or (frame_col != np.round(frame_col)).any():
-        raise TrialReadError(f"{path}: the Frame column holds a missing or non-integer frame number; export it again")
-    xyz = numbers[:, 2:].reshape(len(rows), len(labels), 3)
-    xyz[~np.isfinite(xyz).all(axis=-1)] = np.nan
+    frames, xyz = marker_rows(path, rows, len(labels), "Trajectories")
     unit = unit_cells[0] if unit_cells else None
     scale, unit = resolve_units(path, unit, units, unknown=f"unknown Trajectories unit {unit!r}",
                                 missing="the Trajectories block gives no units row")
     xyz *= scale
     rate = resolve_rate(path, rate, rate_hz, missing="the Trajectories block gives no rate")
-    return Trial(labels=labels, xyz=xyz, frames=frame_col.astype(np.int64), rate_hz=rate, source=path, units=unit)
+    return Trial(labels=labels, xyz=xyz, frames=frames, rate_hz=rate, source=path, units=unit)

@@ -17,11 +17,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 from ..errors import TrialReadError
 from ..trial import Trial
-from .units import resolve_rate, resolve_units
+from .units import marker_rows, resolve_rate, resolve_units
 
 
 def is_trc(head: bytes) -> bool:
@@ -40,22 +38,7 @@ def read_trc(path: str | Path, *, units: str | None = None, rate_hz: float | Non
     labels = [n.strip() for n in names[2::3] if n.strip()]
     if not labels:
         raise TrialReadError(f"{path}: the TRC header names no markers (line 4); export it again")
-    rows = [line.split("\t") for line in lines[5:] if line.strip()]
-    width = 2 + 3 * len(labels)
-    cells = np.full((len(rows), width), "", dtype=object)
-    for i, row in enumerate(rows):  # a loop over rows of text: TRC rows may be short (trailing gaps)
-        row = [c.strip() for c in row[:width]]
-        cells[i, : len(row)] = row
-    cells[cells == ""] = "nan"
-    try:
-        numbers = cells.astype(float)
-    except ValueError as err:
-        raise TrialReadError(f"{path}: malformed TRC data rows ({err}); numbers or empty cells expected") from err
-    frame_col = numbers[:, 0]
-    if not np.isfinite(frame_col).all() or (frame_col != np.round(frame_col)).any():
-        raise TrialReadError(f"{path}: the Frame# column holds a missing or non-integer frame number; export it again")
-    xyz = numbers[:, 2:].reshape(len(rows), len(labels), 3)
-    xyz[~np.isfinite(xyz).all(axis=-1)] = np.nan
+    frames, xyz = marker_rows(path, [line.split("\t") for line in lines[5:] if line.strip()], len(labels), "TRC")
     scale, unit = resolve_units(path, meta.get("units"), units, unknown=f"unknown TRC Units {meta.get('units')!r}",
                                 missing="the TRC header gives no Units")
     xyz *= scale
@@ -64,4 +47,4 @@ def read_trc(path: str | Path, *, units: str | None = None, rate_hz: float | Non
     except ValueError:
         rate = None
     rate = resolve_rate(path, rate, rate_hz, missing="the TRC header gives no DataRate")
-    return Trial(labels=labels, xyz=xyz, frames=frame_col.astype(np.int64), rate_hz=rate, source=path, units=unit)
+    return Trial(labels=labels, xyz=xyz, frames=frames, rate_hz=rate, source=path, units=unit)

@@ -37,6 +37,32 @@ def resolve_units(path, file_unit: str | None, session_unit: str | None, *, unkn
     return scale or 1.0, str(session_unit)
 
 
+def marker_rows(path, rows: list[list[str]], n_markers: int, what: str):
+    """Rows of text cells (frame, time or sub frame, then x y z per marker; short rows and empty cells are gaps)
+    -> (frame numbers (F,) int64, xyz (F, M, 3), NaN where any coordinate is missing). ``what`` names the block
+    in errors. One home for the TRC and Vicon CSV readers."""
+    import numpy as np
+
+    from ..errors import TrialReadError
+
+    width = 2 + 3 * n_markers
+    cells = np.full((len(rows), width), "nan", dtype=object)
+    for r, row in enumerate(rows):  # a loop over rows of text: rows may be short (trailing gaps)
+        row = [c.strip() or "nan" for c in row[:width]]
+        cells[r, : len(row)] = row
+    try:
+        numbers = cells.astype(float)
+    except ValueError as err:
+        raise TrialReadError(f"{path}: malformed {what} rows ({err}); numbers or empty cells expected") from err
+    frame_col = numbers[:, 0]
+    if not np.isfinite(frame_col).all() or (frame_col != np.round(frame_col)).any():
+        raise TrialReadError(f"{path}: the {what} frame column holds a missing or non-integer frame number; "
+                             "export it again")
+    xyz = numbers[:, 2:].reshape(len(rows), n_markers, 3)
+    xyz[~np.isfinite(xyz).all(axis=-1)] = np.nan
+    return frame_col.astype(np.int64), xyz
+
+
 def resolve_rate(path, rate: float | None, session_rate: float | None, *, missing: str) -> float:
     """The file's rate if positive, else the session's ``rate_hz``; ``missing`` phrases the failure."""
     from ..errors import TrialReadError
