@@ -107,3 +107,25 @@ def test_inspect_shows_what_is_in_a_trial(specimen, cli, tmp_path):
     assert rc == 0 and out.startswith(f"{specimen / 'walk_02.csv'}: ndi-text, 400 frames at 100 Hz") and "FT3" in out
     rc, _, err = cli("inspect", tmp_path / "nope.c3d")
     assert rc == 1 and "trial file not found" in err
+
+
+@pytest.mark.parametrize("variant", ["utf16", "decimal_comma"])
+def test_excel_resaved_ndi_exports_give_the_same_angles(specimen, variant):
+    """Excel's "Unicode Text" (UTF-16 with a BOM, tab) and European CSV (semicolons, decimal commas)."""
+    text = (specimen / "walk_02.csv").read_text()
+    if variant == "utf16":
+        (specimen / "walk_02x.txt").write_bytes(text.replace(",", "\t").encode("utf-16"))
+        name = "walk_02x.txt"
+    else:
+        lines = text.splitlines()
+        header = next(i for i, line in enumerate(lines) if line.startswith("Frame"))
+        body = [line.replace(",", ";").replace(".", ",") for line in lines[header:]]
+        (specimen / "walk_02x.csv").write_text("\n".join(lines[:header] + body) + "\n")
+        name = "walk_02x.csv"
+    a, b = read_trial(specimen / "walk_02.csv"), read_trial(specimen / name)
+    assert b.source == specimen / name and b.n_frames == a.n_frames
+    np.testing.assert_allclose(b.xyz, a.xyz, atol=1e-9, equal_nan=True)
+    result = ak.process(edit_session(specimen, trials=["walk_02.csv", name]))
+    for c in ("alpha_deg", "beta_deg", "gamma_deg", "theta_deg"):
+        np.testing.assert_allclose(result.tables["walk_02"][c], result.tables[name[:-4]][c], atol=0.002,
+                                   equal_nan=True)

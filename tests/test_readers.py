@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from ankle_kin.errors import MarkerNotFoundError, TrialReadError
+from ankle_kin.errors import AnkleKinWarning, MarkerNotFoundError, TrialReadError
 from ankle_kin.io import read_trial
 from ankle_kin.io.c3d import write_c3d
 from ankle_kin.io.ndi_text import read_ndi_text
@@ -133,9 +133,15 @@ def test_real_c3d_sgi_mips_reads_like_the_intel_encoding():
     np.testing.assert_allclose(sgi.xyz, pc.xyz, atol=1e-3)
 
 
-def test_real_c3d_with_a_broken_parameter_chain_is_refused_clearly():
-    with pytest.raises(TrialReadError, match=r"corrupt C3D file \(the chain of parameter records is broken"):
-        read_trial(shared("c3dorg/sample_02/sgi_real.c3d"))
+def test_sgi_file_with_a_little_endian_record_offset_reads_as_the_intel_one():
+    """sgi_real.c3d's last parameter record stores its next-record offset little-endian; tolerated, it reads
+    identically to pc_real.c3d (the only big-endian float file here: the MIPS float path on real data)."""
+    with pytest.warns(AnkleKinWarning, match="parameter LABELS stores its next-record offset in the other byte order"):
+        sgi = read_trial(shared("c3dorg/sample_02/sgi_real.c3d"))
+    pc = read_trial(shared("c3dorg/sample_02/pc_real.c3d"))
+    assert sgi.labels == pc.labels and sgi.rate_hz == pc.rate_hz and sgi.n_frames == pc.n_frames
+    np.testing.assert_array_equal(np.isnan(sgi.xyz), np.isnan(pc.xyz))
+    np.testing.assert_allclose(sgi.xyz, pc.xyz, atol=1e-3)
 
 
 @pytest.mark.parametrize("text,expected", [

@@ -31,7 +31,8 @@ OPENS = {
     "c3dorg/sample_15/FP1.C3D": (480, 8, "mete"),
     "c3dorg/sample_16/basketball.c3d": (34, 22, "mm"),  # empty units: the session's
     "c3dorg/sample_18/bad_parameter_section.c3d": (332, 45, "mm"),  # ezc3d: OSError; our parse reads POINT
-    "c3dorg/sample_20/phasespace_sample.c3d": (701, 0, "mm"),  # no parameters: no points
+    "c3dorg/sample_20/phasespace_sample.c3d": (701, 40, "mm"),  # no parameters: the header's 40 points (ezc3d: 0)
+    "c3dorg/sample_02/sgi_real.c3d": (89, 36, "mm"),  # its LABELS record's next offset is little-endian
     "c3dorg/sample_21/sample21.c3d": (574, 14, "mm"),
     "c3dorg/sample_22/BKINtechnologies.c3d": (5065, 2, "m"),  # ezc3d: OSError
     "c3dorg/sample_24/MotionMonitorC3D.c3d": (840, 8, "m"),
@@ -43,9 +44,7 @@ OPENS = {
     "ktk/kinematics_tennis_serve_nan.c3d": (1092, 39, "m"),
     "optotrak-fp/test_optotrak.tsv": (10, 2, "mm"),
 }
-REFUSED = {
-    "c3dorg/sample_02/sgi_real.c3d": r"corrupt C3D file \(the chain of parameter records is broken \(at LABELS\)\)",
-}
+REFUSED: dict[str, str] = {}
 N3D = "ktk/kinematics_sample_optotrak.n3d"
 
 
@@ -171,3 +170,46 @@ def test_more_than_65535_frames_and_labels2(tmp_path):
     c3d_writer.write(tmp_path / "wide.c3d", labels, rng.normal(0, 100, (5, 300, 3)), 100.0, units="m")
     wide = read_trial(tmp_path / "wide.c3d")
     assert wide.labels == labels and wide.units == "m"
+
+
+# The reader against ezc3d on every shared C3D file, except where ezc3d itself is wrong or refuses (with why).
+EZC3D_WRONG = {
+    "c3dorg/sample_01/Eb015si.c3d": "ezc3d refuses SGI/MIPS files (RuntimeError); checked against Eb015pi instead",
+    "c3dorg/sample_02/sgi_real.c3d": "ezc3d refuses SGI/MIPS files; checked against pc_real in test_readers.py",
+    "c3dorg/sample_06/MACsample.c3d": "ezc3d refuses SGI/MIPS files",
+    "c3dorg/sample_13/Dance.c3d": "ezc3d raises ValueError (OFFSET parameter is not an INT)",
+    "c3dorg/sample_18/bad_parameter_section.c3d": "ezc3d allocates for ~19 s, then raises OSError",
+    "c3dorg/sample_20/phasespace_sample.c3d": "ezc3d reads 0 points; the header describes 40 that fill the data",
+    "c3dorg/sample_22/BKINtechnologies.c3d": "ezc3d raises OSError (non-standard format)",
+    "c3dorg/sample_28/dynamic.C3D": "ezc3d ignores 6 analog words per frame: its trajectories jump ~1.2 m/frame",
+}
+
+
+def _shared_c3d():
+    if not SHARED_DATA.exists():
+        return []
+    return sorted(p.relative_to(SHARED_DATA).as_posix() for p in SHARED_DATA.rglob("*") if p.suffix.lower() == ".c3d")
+
+
+@pytest.mark.parametrize("rel", _shared_c3d() or ["(no shared data)"], ids=lambda r: r.split("/")[-1])
+def test_reader_equals_ezc3d(rel):
+    if rel == "(no shared data)":
+        pytest.skip("shared data not available")
+    if rel in EZC3D_WRONG:
+        pytest.skip(EZC3D_WRONG[rel])
+    import ezc3d
+
+    from ankle_kin.io.units import mm_per_unit
+
+    c = ezc3d.c3d(str(shared(rel)))
+    trial, _, _ = read(rel)
+    points = np.transpose(c["data"]["points"][:3], (2, 1, 0))  # (4, M, F) -> (F, M, 3)
+    units = c["parameters"]["POINT"]["UNITS"]["value"]
+    per_mm = mm_per_unit(units[0]) if units and mm_per_unit(units[0]) else 1.0  # empty units: the session's mm
+    assert points.shape == trial.xyz.shape
+    np.testing.assert_array_equal(np.isnan(points).any(-1), np.isnan(trial.xyz).any(-1))
+    np.testing.assert_allclose(points * per_mm, trial.xyz, atol=1e-6, rtol=1e-6, equal_nan=True)
+    labels = c["parameters"]["POINT"]["LABELS"]["value"] if "LABELS" in c["parameters"]["POINT"] else []
+    assert [s.strip() for s in labels][: trial.xyz.shape[1]] == trial.labels[: len(labels)]
+    assert trial.rate_hz == pytest.approx(c["header"]["points"]["frame_rate"])
+    assert trial.frames[0] == c["header"]["points"]["first_frame"] + 1

@@ -73,6 +73,9 @@ def read_c3d(path: str | Path, *, units: str | None = None, rate_hz: float | Non
 
     rate = info.number("POINT", "RATE", None)
     rate = float(rate) if rate is not None else info.header_rate
+    if not (np.isfinite(rate) and rate > 0) and np.isfinite(info.header_rate) and info.header_rate > 0:
+        notes.append(f"POINT:RATE is {rate:g}; using the header's rate {info.header_rate:g} Hz")
+        rate = info.header_rate
     rate = resolve_rate(path, rate, rate_hz, missing="the file gives no point rate")
     for note in notes + info.notes:
         warnings.warn(AnkleKinWarning(f"{path}: {note}"), stacklevel=2)

@@ -125,10 +125,14 @@ def parse(path: Path) -> C3DFile:
             raise C3DFormatError(f"unknown processor type {processor} in the parameter section")
         n_blocks = start[2]
         data_start = _u16(header, 16, processor)
-        if n_blocks == 0:  # no parameters at all: no points can be described (ezc3d: 0 points)
-            return C3DFile(processor, {}, _u16(header, 6, processor), _u16(header, 8, processor), 0,
+        if n_blocks == 0:  # no parameters: the header still describes the points (ezc3d reads none)
+            points = _u16(header, 2, processor)
+            return C3DFile(processor, {}, _u16(header, 6, processor), _u16(header, 8, processor), points,
                            float(_floats(header[20:24], processor)[0]), float(_floats(header[12:16], processor)[0]),
-                           data_start, 0, ["the parameter section is empty: the file describes no points"])
+                           data_start, _u16(header, 4, processor),
+                           [f"the parameter section is empty: reading the {points} points the header describes, "
+                            "labelled POINT1, POINT2, ...; their units come from the session's `units`"]
+                           if points else ["the parameter section is empty: the file describes no points"])
         # some writers understate the section's block count: read on to the data section if it is later
         stop = (data_start - 1) * BLOCK if pblock < data_start and (data_start - 1) * BLOCK <= size else 0
         stop = max(stop, (pblock - 1 + n_blocks) * BLOCK)
@@ -138,6 +142,7 @@ def parse(path: Path) -> C3DFile:
         section = fh.read(stop - (pblock - 1) * BLOCK)
     words = lambda i: _u16(header, 2 * i, processor)  # noqa: E731  (1-based C3D word i+1)
     groups: dict[int, str] = {}
+    notes: list[str] = []
     raw_params: list[tuple[int, str, Parameter]] = []
     pos = 4
     end = len(section)
@@ -173,6 +178,14 @@ def parse(path: Path) -> C3DFile:
             break
         nxt = name_end + offset
         if nxt <= pos or nxt > end:
+            swapped = int.from_bytes(section[name_end : name_end + 2], "little" if processor == MIPS else "big",
+                                     signed=True)
+            if swapped == 0 or pos < name_end + swapped <= end:  # a writer that mixed byte orders (sgi_real.c3d)
+                notes.append(f"parameter {name} stores its next-record offset in the other byte order; read as such")
+                if swapped == 0:
+                    break
+                pos = name_end + swapped
+                continue
             if offset < 0 or nxt > end + BLOCK:
                 raise C3DFormatError(f"the chain of parameter records is broken (at {name})")
             break
@@ -186,7 +199,7 @@ def parse(path: Path) -> C3DFile:
         header_first=words(3), header_last=words(4), header_points=words(1),
         header_rate=float(_floats(rate_raw, processor)[0]),
         header_scale=float(_floats(header[12:16], processor)[0]),
-        header_data_start=words(8), analog_per_frame=words(2),
+        header_data_start=words(8), analog_per_frame=words(2), notes=notes,
     )
 
 
@@ -219,10 +232,15 @@ def read_points(path: Path, info: C3DFile):
     used = int(used) & 0xFFFF if used is not None else info.header_points
     scale = info.number("POINT", "SCALE", info.header_scale)
     scale = info.header_scale if scale is None else float(scale)
+    if not (np.isfinite(scale) and scale != 0):  # 0 would zero every integer sample, NaN erase them
+        if np.isfinite(info.header_scale) and info.header_scale != 0:
+            notes.append(f"POINT:SCALE is {scale:g}; using the header's scale {info.header_scale:g}")
+            scale = info.header_scale
+        else:
+            raise C3DFormatError(f"POINT:SCALE is {scale:g} and the header's scale {info.header_scale:g}: neither "
+                                 "can scale the data")
     data_start = info.number("POINT", "DATA_START", info.header_data_start)
     data_start = int(data_start) & 0xFFFF if data_start else info.header_data_start
-    if data_start < 2 or (data_start - 1) * BLOCK > size:
-        raise C3DFormatError(f"the data section starts at block {data_start}, past the end of the file")
     is_float = scale < 0
     word = 4 if is_float else 2
     # analog samples per frame: ANALOG:USED x (ANALOG:RATE / POINT:RATE), or header word 3; where they
@@ -233,8 +251,23 @@ def read_points(path: Path, info: C3DFile):
     if a_used is not None and a_rate and p_rate and float(p_rate) > 0:
         candidates.append((int(a_used) & 0xFFFF) * int(round(float(a_rate) / float(p_rate))))
     candidates.append(max(info.analog_per_frame, 0))
-    first = info.header_first
+    first = max(info.header_first, 1)  # C3D frames count from 1; a raw 0 (some writers) is read as 1, as ezc3d does
     header_frames = info.header_last - info.header_first + 1 if info.header_last >= info.header_first else 0
+    if data_start != info.header_data_start and info.header_data_start >= 2:
+        # POINT:DATA_START and the header disagree: the start whose frames fill the file (to its last block) wins
+        def fits(start: int) -> bool:
+            frame_bytes_a = (4 * used + max(info.analog_per_frame, 0)) * (4 if scale < 0 else 2)
+            slack = size - (start - 1) * BLOCK - header_frames * frame_bytes_a
+            return 0 <= slack < BLOCK
+        if fits(info.header_data_start) and not fits(data_start):
+            notes.append(f"POINT:DATA_START says block {data_start}, the header block {info.header_data_start}; "
+                         "only the header's fits the file's size: reading from there")
+            data_start = info.header_data_start
+        elif not fits(data_start):
+            notes.append(f"POINT:DATA_START says block {data_start}, the header block {info.header_data_start}; "
+                         "neither fits the file's size exactly: reading from POINT:DATA_START")
+    if data_start < 2 or (data_start - 1) * BLOCK > size:
+        raise C3DFormatError(f"the data section starts at block {data_start}, past the end of the file")
     data_bytes = size - (data_start - 1) * BLOCK
     analog, best_slack = candidates[0], None
     for a in candidates:  # the layout whose frames fill the data section up to its last block's padding

@@ -108,11 +108,20 @@ def read_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float 
     import pyarrow.csv as pv
 
     path = Path(path)
+    with open(path, "rb") as fh:
+        bom = fh.read(2)
+    if bom in (b"\xff\xfe", b"\xfe\xff"):  # Excel's "Unicode Text": UTF-16 with a BOM, tab-separated
+        return _read_converted(path, path.read_bytes().decode("utf-16"), units=units, rate_hz=rate_hz, keep=keep)
     meta, header_line, first_data, offset, encoding = _read_header(path)
     counts = {d: header_line.count(d) for d in _DELIMS}
     delim = max(counts, key=counts.get)
     if counts[delim] == 0:
         raise TrialReadError(f"{path}: cannot tell the column delimiter of the header line; use tab, comma or semicolon")
+    if delim == ";" and _decimal_commas(path, offset):  # European CSV: decided for the file, not per cell
+        text = path.read_bytes().decode(encoding)
+        lines = text.splitlines(keepends=True)
+        text = "".join(lines[:first_data]) + "".join(lines[first_data:]).replace(",", ".")
+        return _read_converted(path, text, units=units, rate_hz=rate_hz, keep=keep)
     names = [n.strip().strip('"') for n in header_line.rstrip("\r\n").split(delim)]
     while names and names[-1] == "":
         names.pop()
@@ -254,6 +263,34 @@ def format_ndi_text(labels: list[str], xyz_mm: np.ndarray, rate_hz: float, *, de
     return out.getvalue()
 
 
+
+
+def _decimal_commas(path: Path, offset: int) -> bool:
+    """A semicolon-separated export whose first data rows write numbers with decimal commas (``12,5``)."""
+    with open(path, "rb") as fh:
+        fh.seek(offset)
+        sample = fh.read(1 << 14).decode("latin-1")
+    rows = [line for line in sample.splitlines() if line.strip()][:20]
+    return bool(rows) and all(re.search(r"(^|;)\s*-?\d+,\d+\s*(;|$)", row) for row in rows if ";" in row)
+
+
+def _read_converted(path: Path, text: str, **options) -> Trial:
+    """Read ``text`` (an export converted to UTF-8 with decimal points) as if it were ``path``."""
+    import os
+    import tempfile
+
+    fd, tmp = tempfile.mkstemp(suffix=path.suffix or ".txt", prefix="ankle-kin-")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        try:
+            trial = read_ndi_text(tmp, **options)
+        except TrialReadError as err:
+            raise TrialReadError(str(err).replace(tmp, str(path))) from err
+    finally:
+        os.unlink(tmp)
+    trial.source = path
+    return trial
 
 
 _MISSING_WORDS = {"", "nan", "-nan", "missing", "n/a", "na", "null", "none"}
