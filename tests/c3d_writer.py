@@ -25,13 +25,18 @@ def _chars(strings: list[str]) -> tuple[tuple, bytes]:
 
 
 def write(path, labels: list[str], xyz: np.ndarray, rate: float, units: str = "mm", first_frame: int = 1,
-          labels_per_param: int = 255) -> None:
+          labels_per_param: int = 255, *, data_start_shift: int = 0, param_scale: float = -1.0,
+          param_rate: float | None = None, long_frames: int | None = None, pad: bool = False) -> None:
+    """... and, for the quirks readers meet: a POINT:DATA_START off by ``data_start_shift`` blocks, another
+    POINT:SCALE or POINT:RATE than the header's, a POINT:LONG_FRAMES, the data padded to a whole block."""
     xyz = np.asarray(xyz, dtype=np.float64)
     F, M, _ = xyz.shape
     params = [_group(1, "POINT"), _group(2, "TRIAL")]
     params.append(_param(1, "USED", 2, (), struct.pack("<h", M)))
-    params.append(_param(1, "SCALE", 4, (), struct.pack("<f", -1.0)))
-    params.append(_param(1, "RATE", 4, (), struct.pack("<f", rate)))
+    params.append(_param(1, "SCALE", 4, (), struct.pack("<f", param_scale)))
+    params.append(_param(1, "RATE", 4, (), struct.pack("<f", rate if param_rate is None else param_rate)))
+    if long_frames is not None:
+        params.append(_param(1, "LONG_FRAMES", 4, (), struct.pack("<f", float(long_frames))))
     params.append(_param(1, "FRAMES", 2, (), struct.pack("<H", min(F, 65535))))
     for k in range(0, max(M, 1), labels_per_param):
         dims, data = _chars(labels[k : k + labels_per_param])
@@ -44,7 +49,7 @@ def write(path, labels: list[str], xyz: np.ndarray, rate: float, units: str = "m
     section = b"".join(params) + b"\x00\x00"
     n_blocks = (4 + len(section) + 511) // 512
     data_start = 2 + n_blocks + 1  # 1-based block number
-    params_dsb = _param(1, "DATA_START", 2, (), struct.pack("<h", data_start))
+    params_dsb = _param(1, "DATA_START", 2, (), struct.pack("<h", data_start + data_start_shift))
     section = b"".join(params[:3]) + params_dsb + b"".join(params[3:]) + b"\x00\x00"
     n_blocks = (4 + len(section) + 511) // 512
     assert 2 + n_blocks <= data_start
@@ -57,9 +62,12 @@ def write(path, labels: list[str], xyz: np.ndarray, rate: float, units: str = "m
     psec = bytearray(n_blocks * 512)
     psec[0:4] = bytes([1, 80, n_blocks, 84])
     psec[4 : 4 + len(section)] = section
-    pad = bytes((data_start - 1) * 512 - 512 - len(psec))
+    pad_bytes = bytes((data_start - 1) * 512 - 512 - len(psec))
     frames = np.zeros((F, M, 4), dtype="<f4")
     frames[..., :3] = np.nan_to_num(xyz, nan=0.0)
     frames[..., 3] = np.where(np.isnan(xyz).any(-1), -1.0, 0.0)
+    data = frames.tobytes()
+    if pad:
+        data += bytes(-len(data) % 512)
     with open(path, "wb") as fh:
-        fh.write(bytes(header) + bytes(psec) + pad + frames.tobytes())
+        fh.write(bytes(header) + bytes(psec) + pad_bytes + data)

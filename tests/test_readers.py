@@ -163,3 +163,42 @@ def test_text_header_oddities(tmp_path):
     dup = read_trial(write(tmp_path, "d.csv", HEADER + "Frame,A x,A y,A z,A x,A y,A z\n1,1,2,3,4,5,6\n"))
     with pytest.raises(MarkerNotFoundError, match="ambiguous: 2 points"):
         dup.marker_index("A")
+
+
+def _quirky(tmp_path, **quirks):
+    from c3d_writer import write
+
+    rng = np.random.default_rng(0)
+    xyz = 1000.0 + np.cumsum(rng.normal(0, 1, (400, 3, 3)), axis=0)  # smooth trajectories
+    write(tmp_path / "q.c3d", ["A", "B", "C"], xyz, 100.0, **quirks)
+    return xyz
+
+
+def test_a_data_start_off_by_a_block_is_corrected_from_the_layout(tmp_path):
+    xyz = _quirky(tmp_path, data_start_shift=1, pad=True)
+    with pytest.warns(AnkleKinWarning, match="POINT:DATA_START says block .* only the header's fits"):
+        trial = read_trial(tmp_path / "q.c3d")
+    np.testing.assert_allclose(trial.xyz, xyz, atol=1e-3)
+
+
+def test_an_impossible_long_frames_count_and_the_padding(tmp_path):
+    xyz = _quirky(tmp_path, long_frames=2**31, pad=True)
+    with pytest.warns(AnkleKinWarning, match="truncated: .* 2147483648 frames but the file holds 400"):
+        trial = read_trial(tmp_path / "q.c3d")
+    assert trial.n_frames == 400  # the zeros padding the last block are not frames
+    np.testing.assert_allclose(trial.xyz, xyz, atol=1e-3)
+
+
+@pytest.mark.parametrize("scale", [0.0, float("nan")])
+def test_a_zero_or_nan_point_scale_uses_the_headers(tmp_path, scale):
+    xyz = _quirky(tmp_path, param_scale=scale)
+    with pytest.warns(AnkleKinWarning, match="POINT:SCALE is .*; using the header's scale -1"):
+        trial = read_trial(tmp_path / "q.c3d")
+    np.testing.assert_allclose(trial.xyz, xyz, atol=1e-3)
+
+
+def test_a_non_finite_point_rate_uses_the_headers(tmp_path):
+    _quirky(tmp_path, param_rate=float("inf"))
+    with pytest.warns(AnkleKinWarning, match="POINT:RATE is inf; using the header's rate 100 Hz"):
+        trial = read_trial(tmp_path / "q.c3d")
+    assert trial.rate_hz == 100.0 and trial.time_s[1] == pytest.approx(0.01)

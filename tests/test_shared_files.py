@@ -213,3 +213,8 @@ def test_reader_equals_ezc3d(rel):
     assert [s.strip() for s in labels][: trial.xyz.shape[1]] == trial.labels[: len(labels)]
     assert trial.rate_hz == pytest.approx(c["header"]["points"]["frame_rate"])
     assert trial.frames[0] == c["header"]["points"]["first_frame"] + 1
+
+
+def test_disagreeing_point_scales_are_said():
+    _, notes, _ = read("c3dorg/sample_06/MACsample.c3d")
+    assert any("point scale (0.0551136) and POINT:SCALE (0.0215412) disagree" in n for n in notes)

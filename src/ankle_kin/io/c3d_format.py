@@ -239,6 +239,11 @@ def read_points(path: Path, info: C3DFile):
         else:
             raise C3DFormatError(f"POINT:SCALE is {scale:g} and the header's scale {info.header_scale:g}: neither "
                                  "can scale the data")
+    if (scale > 0 and np.isfinite(info.header_scale) and info.header_scale > 0
+            and not np.isclose(scale, info.header_scale, rtol=1e-4)):  # integer data scaled two ways
+        notes.append(f"the header's point scale ({info.header_scale:.6g}) and POINT:SCALE ({scale:.6g}) disagree; "
+                     "using POINT:SCALE, as the C3D standard says; check a known distance (e.g. the subject's "
+                     "height) against the coordinates")
     data_start = info.number("POINT", "DATA_START", info.header_data_start)
     data_start = int(data_start) & 0xFFFF if data_start else info.header_data_start
     is_float = scale < 0
