@@ -29,7 +29,7 @@ QUALITY_COLUMNS = ["reference_rms_mm", "moving_rms_mm", "reference_markers", "mo
 NeutralRule = Union[Neutral, str, int]  # a fixed Neutral, "first", or a source frame number
 
 
-def _named(angles: list[str], names: dict[str, str]) -> dict[str, str]:
+def named_columns(angles: list[str], names: dict[str, str]) -> dict[str, str]:
     """Angle column -> its anatomical name (keys x/y/z or 1/2/3, as in the session's ``names``)."""
     keys = ("x", "y", "z") if angles[0] == "alpha_deg" else ("1", "2", "3")
     return {col: names[k] for k, col in zip(keys, angles) if k in names}
@@ -38,7 +38,7 @@ def _named(angles: list[str], names: dict[str, str]) -> dict[str, str]:
 def table_columns(decomposition: str = "xyz", names: dict[str, str] | None = None) -> list[str]:
     """The columns of a joint's per-frame table, in order."""
     angles = angle_columns(decomposition)
-    named = [f"{n}_deg" for n in _named(angles, names or {}).values()]
+    named = [f"{n}_deg" for n in named_columns(angles, names or {}).values()]
     return (["frame", "time_s", *angles, *named, "theta_deg", "axis_x", "axis_y", "axis_z", *SCREW_COLUMNS]
             + QUALITY_COLUMNS)
 
@@ -221,7 +221,7 @@ class Joint:
         if paper:
             code_A[:] = OK  # the paper's form does not need the reference body in each frame
         status = self._status(code_A, code_B, len(cols_A), len(cols_B), neutral is not None)
-        named = {f"{n}_deg": out[col] for col, n in _named(angle_cols, self.names).items()}
+        named = {f"{n}_deg": out[col] for col, n in named_columns(angle_cols, self.names).items()}
         table = Table({
             "frame": trial.frames.astype(np.int64), "time_s": trial.time_s,
             **{c: out[c] for c in angle_cols}, **named, **{c: out[c] for c in motion_cols[3:]},
