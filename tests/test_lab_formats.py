@@ -129,3 +129,58 @@ def test_excel_resaved_ndi_exports_give_the_same_angles(specimen, variant):
     for c in ("alpha_deg", "beta_deg", "gamma_deg", "theta_deg"):
         np.testing.assert_allclose(result.tables["walk_02"][c], result.tables[name[:-4]][c], atol=0.002,
                                    equal_nan=True)
+
+
+def test_decimal_commas_in_tab_files_and_rows_without_decimals(specimen):
+    text = (specimen / "walk_02.csv").read_text()
+    lines = text.splitlines()
+    header = next(i for i, line in enumerate(lines) if line.startswith("Frame"))
+    body = [line.replace(",", "\t").replace(".", ",") for line in lines[header:]]
+    body[1] = "\t".join(["1"] + ["MISSING"] * (len(body[1].split("\t")) - 1))  # a first row with no decimals
+    (specimen / "eu.txt").write_bytes("\n".join(lines[:header] + body).encode("utf-16"))
+    a, b = read_trial(specimen / "walk_02.csv"), read_trial(specimen / "eu.txt")
+    assert np.isnan(b.xyz[0]).all()
+    np.testing.assert_allclose(b.xyz[1:], a.xyz[1:], atol=1e-9, equal_nan=True)
+
+
+@pytest.mark.parametrize("case,expected", [
+    ("trc_names_misplaced", "names row puts 'D' in column 4, not at the start of an X/Y/Z triple"),
+    ("trc_names_short", "the TRC header names 2 markers, NumMarkers says 3"),
+    ("nexus_blank_label", "names row has no name over the triple in column 6"),
+    ("nexus_sub_frames", "has sub frames"),
+    ("nexus_empty", "the Trajectories block has no data rows"),
+])
+def test_malformed_lab_exports_are_one_line_errors(tmp_path, case, expected):
+    xyz = np.arange(4 * 3 * 3, dtype=float).reshape(4, 3, 3) + 100
+    if case.startswith("trc"):
+        path = tmp_path / "t.trc"
+        write_trc(path, ["A", "B", "C"], xyz, 100.0)
+        lines = path.read_text().splitlines()
+        lines[3] = "Frame#\tTime\tA\tD\t\tB\t\tC" if case == "trc_names_misplaced" else "Frame#\tTime\tA\t\t\tB\t\t"
+        path.write_text("\n".join(lines) + "\n")
+    else:
+        path = tmp_path / "t.csv"
+        write_nexus(path, ["A", "B", "C"], xyz, 100.0, devices=False)
+        lines = path.read_text().splitlines()
+        if case == "nexus_blank_label":
+            lines[2] = ",,Subj:A,,,,,,Subj:C,,"
+        elif case == "nexus_sub_frames":
+            lines[6] = lines[6].split(",", 2)[0] + ",1," + lines[6].split(",", 2)[2]
+        else:
+            lines = lines[:5]
+        path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ak.AnkleKinError, match=expected):
+        read_trial(path, units="mm")
+
+
+def test_nexus_without_a_sub_frame_column(tmp_path):
+    xyz = np.arange(4 * 3 * 3, dtype=float).reshape(4, 3, 3) + 100
+    path = tmp_path / "t.csv"
+    write_nexus(path, ["A", "B", "C"], xyz, 100.0, devices=False)
+    lines = [line.replace(",,", ",", 1) if k == 2 else line for k, line in enumerate(path.read_text().splitlines())]
+    lines[3], lines[4] = lines[3].replace("Frame,Sub Frame,", "Frame,"), lines[4][1:]
+    lines[5:9] = [line.replace(",0,", ",", 1) for line in lines[5:9]]
+    path.write_text("\n".join(lines) + "\n")
+    trial = read_trial(path)
+    assert trial.labels == ["Subj:A", "Subj:B", "Subj:C"]
+    np.testing.assert_allclose(trial.xyz, xyz)

@@ -640,7 +640,7 @@ SCHEMA: tuple[Key, ...] = (
         "several joints of one specimen; tables go to `OUT/<joint>/<trial>.csv`", default_doc="one joint from "
         "the top-level keys", setting="joints",
         record=lambda j: None if j is None else {n: [x.reference, x.moving, x.decomposition, x.side] for n, x in j.items()}),
-    Key("trials", _trials, "list of trial files (`.c3d`, `.csv`, `.tsv`, `.txt`, `.n3d`); an entry may be "
+    Key("trials", _trials, "list of trial files (`.c3d`, `.csv`, `.tsv`, `.txt`, `.n3d`, `.trc`); an entry may be "
         "`{file: F, nominal_deg: N}` (a static position of a series: report, summary) or "
         "`{file: x.n3d, marker_names: [...]}`", default=REQUIRED),
     Key("specimen", lambda c, v, k: _plain_name(c, c.string(str(v), k), k), "name, for the record and the default output",

@@ -85,6 +85,8 @@ def _read_trial(path: str | Path, *, units: str | None = None, rate_hz: float | 
     from .nexus import is_nexus_csv
     from .trc import is_trc
 
+    if head[:2] in (b"\xff\xfe", b"\xfe\xff"):  # UTF-16 text: look at its first characters as text
+        head = head.decode("utf-16", errors="replace").encode("utf-8")
     if suffix == ".trc" or is_trc(head):
         from .trc import read_trc
 

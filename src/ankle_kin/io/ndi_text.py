@@ -117,7 +117,7 @@ def read_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float 
     delim = max(counts, key=counts.get)
     if counts[delim] == 0:
         raise TrialReadError(f"{path}: cannot tell the column delimiter of the header line; use tab, comma or semicolon")
-    if delim == ";" and _decimal_commas(path, offset):  # European CSV: decided for the file, not per cell
+    if delim in (";", "\t") and _decimal_commas(path, offset, delim):  # European: decided for the file, not per cell
         text = path.read_bytes().decode(encoding)
         lines = text.splitlines(keepends=True)
         text = "".join(lines[:first_data]) + "".join(lines[first_data:]).replace(",", ".")
@@ -265,13 +265,16 @@ def format_ndi_text(labels: list[str], xyz_mm: np.ndarray, rate_hz: float, *, de
 
 
 
-def _decimal_commas(path: Path, offset: int) -> bool:
-    """A semicolon-separated export whose first data rows write numbers with decimal commas (``12,5``)."""
+def _decimal_commas(path: Path, offset: int, delim: str) -> bool:
+    """A semicolon- or tab-separated export that writes numbers with decimal commas (``12,5``): some cell of the
+    first 64 KiB of data has one, and none has a decimal point."""
     with open(path, "rb") as fh:
         fh.seek(offset)
-        sample = fh.read(1 << 14).decode("latin-1")
-    rows = [line for line in sample.splitlines() if line.strip()][:20]
-    return bool(rows) and all(re.search(r"(^|;)\s*-?\d+,\d+\s*(;|$)", row) for row in rows if ";" in row)
+        sample = fh.read(1 << 16).decode("latin-1")
+    cells = [c.strip() for line in sample.splitlines()[:-1] for c in line.split(delim)]  # (the last may be cut)
+    comma = any(re.fullmatch(r"[-+]?\d*,\d+(e[-+]?\d+)?", c, re.IGNORECASE) for c in cells)
+    point = any(re.fullmatch(r"[-+]?\d*\.\d+(e[-+]?\d+)?", c, re.IGNORECASE) for c in cells)
+    return comma and not point
 
 
 def _read_converted(path: Path, text: str, **options) -> Trial:

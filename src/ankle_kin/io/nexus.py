@@ -20,7 +20,7 @@ from pathlib import Path
 
 from ..errors import TrialReadError
 from ..trial import Trial
-from .units import marker_rows, resolve_rate, resolve_units
+from .units import marker_rows, read_text, resolve_rate, resolve_units, triple_labels
 
 SECTIONS = ("trajectories", "devices", "model outputs", "segments", "joints")
 
@@ -33,7 +33,7 @@ def is_nexus_csv(head: bytes) -> bool:
 def read_nexus_csv(path: str | Path, *, units: str | None = None, rate_hz: float | None = None) -> Trial:
     """Read the Trajectories block: labels, xyz (F, M, 3) in mm (NaN for gaps), Frame, the block's rate."""
     path = Path(path)
-    lines = path.read_text(encoding="utf-8-sig", errors="replace").splitlines()
+    lines = read_text(path).splitlines()
     starts = [i for i, line in enumerate(lines) if line.split(",")[0].strip().lower() == "trajectories"]
     if not starts:
         raise TrialReadError(f"{path}: a Vicon CSV without a Trajectories block; export the trajectories")
@@ -44,15 +44,22 @@ def read_nexus_csv(path: str | Path, *, units: str | None = None, rate_hz: float
         rate = float(lines[i + 1].split(",")[0])
     except ValueError:
         rate = None
-    names = lines[i + 2].split(",")
-    labels = [n.strip() for n in names[2::3] if n.strip()]
-    unit_cells = [u.strip() for u in lines[i + 4].split(",")[2:] if u.strip()]
+    header = [c.strip().lower() for c in lines[i + 3].split(",")]
+    lead = 2 if len(header) > 1 and header[1].startswith("sub") else 1  # older exports have no Sub Frame column
+    labels = triple_labels(path, lines[i + 2].split(","), lead, "Trajectories")
+    if len([c for c in header[lead:] if c]) != 3 * len(labels):
+        raise TrialReadError(f"{path}: the Trajectories block names {len(labels)} markers but its header row has "
+                             f"{len([c for c in header[lead:] if c])} coordinate columns; export it again")
+    unit_cells = [u.strip() for u in lines[i + 4].split(",")[lead:] if u.strip()]
     rows = []
     for line in lines[i + 5 :]:
         if not line.strip(",\r\n\t "):  # a blank line ends the block
             break
         rows.append(line.split(","))
-    frames, xyz = marker_rows(path, rows, len(labels), "Trajectories")
+    if lead == 2 and any(len(r) > 1 and r[1].strip() not in ("", "0") for r in rows):
+        raise TrialReadError(f"{path}: the Trajectories block has sub frames (Sub Frame > 0); export the "
+                             "trajectories at the capture rate, without sub frames")
+    frames, xyz = marker_rows(path, rows, len(labels), "Trajectories", lead)
     unit = unit_cells[0] if unit_cells else None
     scale, unit = resolve_units(path, unit, units, unknown=f"unknown Trajectories unit {unit!r}",
                                 missing="the Trajectories block gives no units row")

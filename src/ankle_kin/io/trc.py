@@ -19,7 +19,7 @@ from pathlib import Path
 
 from ..errors import TrialReadError
 from ..trial import Trial
-from .units import marker_rows, resolve_rate, resolve_units
+from .units import marker_rows, read_text, resolve_rate, resolve_units, triple_labels
 
 
 def is_trc(head: bytes) -> bool:
@@ -29,15 +29,17 @@ def is_trc(head: bytes) -> bool:
 def read_trc(path: str | Path, *, units: str | None = None, rate_hz: float | None = None) -> Trial:
     """Read a TRC file: labels, xyz (F, M, 3) in mm (NaN for gaps), the Frame# column, DataRate."""
     path = Path(path)
-    lines = path.read_text(encoding="utf-8-sig", errors="replace").splitlines()
+    lines = read_text(path).splitlines()
     if len(lines) < 5:
         raise TrialReadError(f"{path}: a TRC file needs 5 header lines, the file has {len(lines)}; export it again")
     keys, values = lines[1].split("\t"), lines[2].split("\t")
     meta = {k.strip().lower(): v.strip() for k, v in zip(keys, values)}
-    names = lines[3].split("\t")
-    labels = [n.strip() for n in names[2::3] if n.strip()]
-    if not labels:
-        raise TrialReadError(f"{path}: the TRC header names no markers (line 4); export it again")
+    labels = triple_labels(path, lines[3].split("\t"), 2, "TRC")
+    axes = [c.strip() for c in lines[4].split("\t")[2:] if c.strip()]
+    claimed = meta.get("nummarkers", "")
+    if (claimed.isdigit() and int(claimed) != len(labels)) or (axes and len(axes) != 3 * len(labels)):
+        raise TrialReadError(f"{path}: the TRC header names {len(labels)} markers, NumMarkers says {claimed or '?'} "
+                             f"and the X/Y/Z row has {len(axes)} columns; export it again")
     frames, xyz = marker_rows(path, [line.split("\t") for line in lines[5:] if line.strip()], len(labels), "TRC")
     scale, unit = resolve_units(path, meta.get("units"), units, unknown=f"unknown TRC Units {meta.get('units')!r}",
                                 missing="the TRC header gives no Units")
