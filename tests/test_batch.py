@@ -120,3 +120,26 @@ def test_ctrl_c_keeps_finished_specimens_whole(tmp_path):
     assert sorted(r["session"].split(os.sep)[-2] for r in rows if r["trial"] == "walk_01") == done
     if proc.returncode == 130:
         assert "interrupted" in stderr and len(done) < 16
+
+
+def test_shards_run_every_specimen_once_with_the_whole_batchs_folders(specimens, tmp_path, cli):
+    out = tmp_path / "out"
+    for k in (1, 2, 3):
+        rc, stdout, err = cli("batch", specimens, "--out-root", out, "--shard", f"{k}/3", "--jobs", "1")
+        assert rc == 0, err
+    done = sorted(p.parent.name for p in out.glob("*/run.json"))
+    assert done == ["S00", "S01", "S02", "S03"]  # the same folders as one unsharded batch
+    rows = [r for k in (1, 2, 3) for r in read_summary(out / f"batch_summary_{k}of3.csv")]
+    assert sorted({r["session"] for r in rows}) == sorted(str(p) for p in specimens.glob("S*/session.yaml"))
+    rc, _, err = cli("batch", specimens, "--shard", "4/3")
+    assert rc == 1 and "--shard '4/3': expected K/N with 1 <= K <= N" in err
+
+
+def test_batch_summary_has_the_warnings_and_batch_prints_them(specimens, tmp_path, cli):
+    session = specimens / "S01" / "session.yaml"
+    session.write_text(session.read_text().replace("neutral:\n  trial: static.c3d\n", ""))
+    rc, _, err = cli("batch", specimens, "--out-root", tmp_path / "out", "--jobs", "1")
+    assert rc == 0, err
+    assert "Warning: " in err and "no `neutral` key" in err
+    rows = {r["session"].split(os.sep)[-2]: r for r in read_summary(tmp_path / "out" / "batch_summary.csv")}
+    assert "no `neutral` key" in rows["S01"]["warnings"] and rows["S00"]["warnings"] == ""

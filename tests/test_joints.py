@@ -252,7 +252,7 @@ def test_commands_handle_joints(tmp_path, cli):
     assert rc == 0 and "ankle/walk: ok" in out and "mtp/walk: ok" in out and "all 3 tables match" in out
     (tmp_path / "b" / "mtp" / "walk.csv").unlink()
     rc, out, _ = cli("compare", tmp_path / "a", tmp_path / "b")
-    assert rc == 1 and "mtp/walk: DIFFERS" in out
+    assert rc == 1 and "mtp/walk: MISSING" in out
     rc, _, err = cli("report", session, "--out", tmp_path / "r", "-q")
     assert rc == 0, err
     assert (tmp_path / "r" / "report" / "ankle" / "walk.png").is_file() and "### mtp/walk" in (

@@ -184,3 +184,43 @@ def test_nexus_without_a_sub_frame_column(tmp_path):
     trial = read_trial(path)
     assert trial.labels == ["Subj:A", "Subj:B", "Subj:C"]
     np.testing.assert_allclose(trial.xyz, xyz)
+
+
+def read_opensim(path):
+    """An OpenSim-style Storage parser: header lines through `endheader`, then a tab-separated table."""
+    lines = path.read_text().splitlines()
+    end = lines.index("endheader")
+    header = dict(line.split("=", 1) for line in lines[1:end] if "=" in line)
+    labels = lines[end + 1].split("\t")
+    rows = np.array([[float(v) for v in line.split("\t")] for line in lines[end + 2 :]])
+    assert rows.shape == (int(header["nRows"]), int(header["nColumns"])) and header["inDegrees"] == "yes"
+    return labels, rows
+
+
+@pytest.mark.parametrize("fmt", ["mot", "sto"])
+def test_opensim_motion_export_reads_back(specimen, cli, fmt):
+    path = edit_session(specimen, decomposition="jcs", names={"x": "dorsiflexion", "y": "internal_rotation",
+                                                                "z": "eversion"})
+    rc, out, err = cli("process", path, "--out", specimen / "o", "--format", fmt)
+    assert rc == 0, err
+    labels, rows = read_opensim(specimen / "o" / f"walk_01.{fmt}")
+    assert labels == ["time", "dorsiflexion", "internal_rotation", "eversion", "theta"]
+    table = ak.process(path).tables["walk_01"]
+    np.testing.assert_allclose(rows[:, 0], table["time_s"], atol=1e-9)
+    for k, col in enumerate(["dorsiflexion_deg", "internal_rotation_deg", "eversion_deg", "theta_deg"], start=1):
+        np.testing.assert_allclose(rows[:, k], table[col], atol=1e-7, equal_nan=True)
+    assert (specimen / "o" / "summary.csv").is_file()
+
+
+def test_compare_matches_csv_with_parquet_and_has_a_mm_tolerance(specimen, cli):
+    assert cli("process", specimen / "session.yaml", "--out", specimen / "c", "-q")[0] == 0
+    assert cli("process", specimen / "session.yaml", "--out", specimen / "p", "--format", "parquet", "-q")[0] == 0
+    rc, out, _ = cli("compare", specimen / "c", specimen / "p", "--atol-deg", "1e-9")
+    assert rc == 0 and "all 3 tables match" in out
+    import pandas as pd
+
+    table = pd.read_csv(specimen / "c" / "walk_01.csv")
+    table["tx_mm"] += 2e-6
+    table.to_csv(specimen / "c" / "walk_01.csv", index=False)
+    assert cli("compare", specimen / "c", specimen / "p")[0] == 1
+    assert cli("compare", specimen / "c", specimen / "p", "--atol-mm", "1e-5")[0] == 0

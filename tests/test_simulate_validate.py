@@ -229,11 +229,12 @@ def test_compare_exit_codes_and_messages(tmp_path, cli):
     assert rc == 1
     assert "walk_01: DIFFERS" in out and "  99 rows, expected 100" in out
     assert "  beta_deg: 1 rows beyond 1e-06 (max error 0.01)" in out
-    assert err.strip() == f"Error: {tmp_path / 'b'}: 1 of 3 tables differ from {tmp_path / 'a'} beyond tolerance"
+    assert err.strip() == f"Error: {tmp_path / 'b'}: of 3 tables compared with {tmp_path / 'a'}, 1 differ beyond tolerance"
     rc, out, _ = cli("compare", tmp_path / "a", tmp_path / "b", "--atol-deg", "0.1")
     assert rc == 1  # the missing row still differs
     (tmp_path / "b" / "walk_02.csv").unlink()
-    rc, out, _ = cli("compare", tmp_path / "a", tmp_path / "b")
-    assert "walk_02: DIFFERS" in out and "missing table" in out
+    rc, out, err = cli("compare", tmp_path / "a", tmp_path / "b")
+    assert "walk_02: MISSING" in out and f"missing: no table walk_02 in {tmp_path / 'b'}" in out
+    assert err.strip().endswith("1 differ beyond tolerance, 1 missing")
     rc, _, err = cli("compare", tmp_path / "nope", tmp_path / "b")
     assert rc == 1 and "not a folder of output tables" in err

@@ -16,7 +16,7 @@ from typing import Any, Callable
 
 from .errors import AnkleKinError
 
-SUMMARY_COLUMNS = ["specimen", "session", "trial", "frames", "valid_frac", "status", "error", "seconds"]
+SUMMARY_COLUMNS = ["specimen", "session", "trial", "frames", "valid_frac", "status", "error", "warnings", "seconds"]
 STATUSES = ("ok", "skipped", "failed")
 
 
@@ -53,6 +53,26 @@ def sessions_to_run(paths: list[Path]) -> list[Path]:
     if not sessions:
         raise AnkleKinError(f"{paths[0]}: no session files (YAML with a `rigid_bodies:` key) found; check the folder")
     return sessions
+
+
+def shard(sessions: list[Path], spec: str | None) -> list[Path]:
+    """``K/N``: every N-th session from the K-th (1-based), for array jobs (SLURM ``--array=1-N``): the N
+    shards together run every session once.
+
+    Raises
+    ------
+    AnkleKinError
+        ``spec`` is not K/N with 1 <= K <= N.
+    """
+    if spec is None:
+        return sessions
+    try:
+        k, n = (int(v) for v in spec.split("/"))
+    except ValueError:
+        k = n = 0
+    if not 1 <= k <= n:
+        raise AnkleKinError(f"--shard {spec!r}: expected K/N with 1 <= K <= N (e.g. 2/8 for the second of eight)")
+    return sessions[k - 1 :: n]
 
 
 def output_folder(session: Path, sessions: list[Path], out_root: Path | None) -> Path | None:
@@ -143,10 +163,13 @@ class BatchOutcome:
 
 def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | None = None, fmt: str = "csv",
               skip_existing: bool = False, fail_fast: bool = False,
-              on_result: Callable[[dict, BatchOutcome], None] | None = None) -> BatchOutcome:
+              on_result: Callable[[dict, BatchOutcome], None] | None = None,
+              folders: dict[str, Path] | None = None, summary_name: str = "batch_summary.csv") -> BatchOutcome:
     """Every session in a process pool, then ``batch_summary.csv`` (in ``out_root``, else the current folder).
 
-    ``on_result(result, outcome)`` is called in the parent for each finished specimen. Ctrl-C stops handing
+    ``on_result(result, outcome)`` is called in the parent for each finished specimen. ``folders``: session ->
+    output folder, when the sessions are one shard of a larger batch (so that the folders are the whole
+    batch's); ``summary_name``: the summary file's name (each shard writes its own). Ctrl-C stops handing
     out work: specimens already running finish whole (workers ignore the signal), the summary lists what
     finished, and ``outcome.interrupted`` is set. With ``fail_fast`` the first failure stops the same way.
     """
@@ -154,7 +177,12 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
 
     workers = max(1, min(jobs or os.cpu_count() or 1, len(sessions)))  # never more workers than specimens
     outcome = BatchOutcome(list(sessions), workers=workers)
-    refused = refuse_collisions(sessions, out_root, fmt)
+    def target(s: Path) -> Path | None:
+        if out_root is None:
+            return None
+        return folders[str(s)] if folders is not None else output_folder(s, sessions, out_root)
+
+    refused = refuse_collisions(sessions, out_root, fmt, target)
     for r in refused.values():
         outcome.results.append(r)
         if on_result is not None:
@@ -165,8 +193,7 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
     pool = cf.ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint, mp_context=_fork_context())
     futures: list = []
     try:
-        jobs_list = [(str(s), None if out_root is None else str(output_folder(s, sessions, out_root)), fmt,
-                      skip_existing) for s in runnable]
+        jobs_list = [(str(s), None if out_root is None else str(target(s)), fmt, skip_existing) for s in runnable]
         per_task = 1 if fail_fast else max(1, min(2, len(jobs_list) // (8 * workers)))  # small: even ends
         futures = [pool.submit(run_many, jobs_list[i : i + per_task]) for i in range(0, len(jobs_list), per_task)]
         stop = False
@@ -192,7 +219,7 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
             outcome.results.extend(r for r in f.result() if r["session"] not in seen)
     order = {str(s): i for i, s in enumerate(sessions)}
     outcome.results.sort(key=lambda r: order.get(r["session"], 0))
-    outcome.summary_path = (out_root or Path(".")) / "batch_summary.csv"
+    outcome.summary_path = (out_root or Path(".")) / summary_name
     try:
         write_summary(outcome.summary_path, outcome.results)
     except OSError as err:
@@ -202,7 +229,7 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
     return outcome
 
 
-def refuse_collisions(sessions: list[Path], out_root: Path | None, fmt: str = "csv") -> dict[str, dict]:
+def refuse_collisions(sessions: list[Path], out_root: Path | None, fmt: str = "csv", target=None) -> dict[str, dict]:
     """Specimens that must not run, as failed results: one whose outputs would replace a file that any
     session of the batch reads, or one that would write into the same folder as an earlier specimen.
     Sessions that do not load are left to :func:`run_one` (it reports them)."""
@@ -219,8 +246,10 @@ def refuse_collisions(sessions: list[Path], out_root: Path | None, fmt: str = "c
                 s = load_session(path)
         except AnkleKinError:
             continue
-        target = output_folder(path, sessions, out_root) if out_root is not None else s.output
-        loaded[path] = (s, target)
+        folder = target(path) if target is not None and out_root is not None else None
+        if folder is None:
+            folder = output_folder(path, sessions, out_root) if out_root is not None else s.output
+        loaded[path] = (s, folder)
     reads: dict[Path, Path] = {}  # every input of every session -> the session that reads it
     for path, (s, _) in loaded.items():
         for p in [s.path, *s.input_files(), *s.rig_files().values()]:
@@ -252,7 +281,7 @@ def summary_rows(results: list[dict]) -> list[dict]:
     rows = []
     for r in results:
         base = {"specimen": r["specimen"], "session": r["session"], "status": r["status"], "error": r["error"],
-                "seconds": r["seconds"]}
+                "warnings": " | ".join(r.get("warnings", [])), "seconds": r["seconds"]}
         if r["trials"]:
             for t in r["trials"]:
                 rows.append({**base, "trial": t["trial"], "frames": t["frames"], "valid_frac": t["valid_frac"]})

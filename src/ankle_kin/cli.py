@@ -22,6 +22,8 @@ app = typer.Typer(
 class TableFormat(str, Enum):
     csv = "csv"
     parquet = "parquet"
+    mot = "mot"
+    sto = "sto"
 
 
 def _fail(message: str) -> None:
@@ -96,7 +98,7 @@ def _process(session: Path, out: Optional[Path], fmt: str = "csv", report: bool 
 def process(
     session: Path = SESSION_ARG,
     out: Optional[Path] = OUT_OPT,
-    fmt: TableFormat = typer.Option(TableFormat.csv, "--format", "-f", help="Table format."),
+    fmt: TableFormat = typer.Option(TableFormat.csv, "--format", "-f", help="Table format: csv, parquet, or OpenSim mot/sto (time and angles; the summary stays CSV)."),
     report: bool = typer.Option(False, "--report", help="Also write figures and report.md (as `ankle-kin report`)."),
     quiet: bool = QUIET_OPT,
 ) -> None:
@@ -221,7 +223,8 @@ def simulate(
 def compare(
     expected_dir: Path = typer.Argument(..., help="Folder of expected tables (e.g. the golden ones)."),
     actual_dir: Path = typer.Argument(..., help="Folder of tables to check."),
-    atol_deg: float = typer.Option(1e-6, "--atol-deg", help="Tolerance for *_deg columns (others: 1e-6)."),
+    atol_deg: float = typer.Option(1e-6, "--atol-deg", help="Tolerance for *_deg columns."),
+    atol_mm: float = typer.Option(1e-6, "--atol-mm", help="Tolerance for the other numeric columns (mm, axis, ...)."),
 ) -> None:
     """Compare two folders of output tables column by column; exit 1 on any difference beyond tolerance."""
     for folder in (expected_dir, actual_dir):
@@ -229,17 +232,20 @@ def compare(
             _fail(f"{folder}: not a folder of output tables; give the folders `ankle-kin process` wrote")
     from .compare import compare_dirs
 
-    diffs = compare_dirs(expected_dir, actual_dir, atol_deg)
+    diffs = compare_dirs(expected_dir, actual_dir, atol_deg, atol_mm)
     if not diffs:
         _fail(f"{expected_dir}: holds no .csv or .parquet tables to compare against")
     bad = [d for d in diffs if not d.ok]
     for d in diffs:
-        verdict = "ok" if d.ok else "DIFFERS"
+        verdict = "ok" if d.ok else (d.presence.upper() or "DIFFERS")
         typer.echo(f"{d.trial}: {verdict} (max angle error {d.max_abs_deg:.3g} deg)")
         for problem in d.problems:
             typer.echo(f"  {problem}")
     if bad:
-        _fail(f"{actual_dir}: {len(bad)} of {len(diffs)} tables differ from {expected_dir} beyond tolerance")
+        counts = {k: sum(d.presence == k for d in bad) for k in ("", "missing", "extra")}
+        parts = [f"{counts['']} differ beyond tolerance"] if counts[""] else []
+        parts += [f"{counts[k]} {k}" for k in ("missing", "extra") if counts[k]]
+        _fail(f"{actual_dir}: of {len(diffs)} tables compared with {expected_dir}, {', '.join(parts)}")
     typer.echo(f"all {len(diffs)} tables match within {atol_deg:g} deg")
 
 
@@ -324,7 +330,9 @@ def batch(
     skip_existing: bool = typer.Option(False, "--skip-existing", help="Skip specimens whose outputs are newer than "
                                        "every input and whose run record matches the inputs' hashes and settings."),
     fail_fast: bool = typer.Option(False, "--fail-fast", help="Stop at the first failed specimen."),
-    fmt: TableFormat = typer.Option(TableFormat.csv, "--format", "-f", help="Table format."),
+    fmt: TableFormat = typer.Option(TableFormat.csv, "--format", "-f", help="Table format: csv, parquet, or OpenSim mot/sto (time and angles; the summary stays CSV)."),
+    shard_spec: Optional[str] = typer.Option(None, "--shard", help="K/N: run every N-th specimen from the K-th "
+                                             "(for array jobs; output folders as without it)."),
 ) -> None:
     """Process many specimens in a process pool; one bad specimen never stops the others (unless --fail-fast).
 
@@ -334,9 +342,17 @@ def batch(
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
-    from .batch import run_batch, sessions_to_run
+    from .batch import output_folder, run_batch, sessions_to_run, shard
 
-    sessions = _guarded(lambda: sessions_to_run(paths))
+    every = _guarded(lambda: sessions_to_run(paths))
+    sessions = _guarded(lambda: shard(every, shard_spec))
+    if not sessions:
+        typer.echo(f"shard {shard_spec}: no specimens (of {len(every)}); nothing to do")
+        return
+    if shard_spec is not None and out_root is not None:  # the folders the whole batch would use
+        folders = {str(s): output_folder(s, every, out_root) for s in every}
+    else:
+        folders = None
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                TextColumn("failed {task.fields[failed]}"), TimeRemainingColumn())
     with Progress(*columns, console=Console(stderr=True), transient=False, refresh_per_second=4) as progress:
@@ -346,10 +362,14 @@ def batch(
             if r["status"] == "failed":
                 progress.console.print(f"failed: {r['session']}: {r['error']}", markup=False, highlight=False,
                                        soft_wrap=True)
+            for w in r.get("warnings", []):
+                progress.console.print(f"Warning: {w}", markup=False, highlight=False, soft_wrap=True)
             progress.update(task, completed=len(outcome.results), failed=outcome.counts["failed"])
 
         outcome = _guarded(lambda: run_batch(sessions, out_root, jobs, fmt.value, skip_existing, fail_fast,
-                                             on_result=show))
+                                             on_result=show, folders=folders,
+                                             summary_name=f"batch_summary_{shard_spec.replace('/', 'of')}.csv"
+                                             if shard_spec else "batch_summary.csv"))
     counts = outcome.counts
     typer.echo(f"{counts['ok']} processed, {counts['skipped']} skipped, {counts['failed']} failed, "
                f"{outcome.not_run} not run, of {len(sessions)} specimens in {outcome.seconds:.1f} s with "

@@ -13,6 +13,7 @@ class TableDiff:
     trial: str
     problems: list[str] = field(default_factory=list)
     max_abs_deg: float = 0.0
+    presence: str = ""  # "missing" or "extra" when the table is in only one folder
 
     @property
     def ok(self) -> bool:
@@ -58,30 +59,30 @@ def compare_tables(expected, actual, trial: str, atol_deg: float = 1e-6, atol_ot
     return diff
 
 
-def compare_dirs(expected_dir: str | Path, actual_dir: str | Path, atol_deg: float = 1e-6) -> list[TableDiff]:
+def compare_dirs(expected_dir: str | Path, actual_dir: str | Path, atol_deg: float = 1e-6,
+                 atol_other: float = 1e-6) -> list[TableDiff]:
     """Compare every table of ``expected_dir`` (and its subfolders: one per joint) with the table of the same
-    relative path in ``actual_dir``."""
+    relative path in ``actual_dir``, whichever of CSV and Parquet each folder holds it as."""
     expected_dir, actual_dir = Path(expected_dir), Path(actual_dir)
 
-    def tables(folder: Path) -> dict[str, Path]:
-        return {p.relative_to(folder).as_posix(): p for p in sorted(folder.rglob("*"))
+    def tables(folder: Path) -> dict[str, Path]:  # name (relative path without suffix) -> file
+        return {p.relative_to(folder).with_suffix("").as_posix(): p for p in sorted(folder.rglob("*"))
                 if p.suffix in (".csv", ".parquet") and p.is_file() and not p.name.startswith(".")}
 
     expected, actual = tables(expected_dir), tables(actual_dir)
     diffs = []
-    for rel, path in expected.items():
-        name = rel.rsplit(".", 1)[0]
-        if rel not in actual:
-            diffs.append(TableDiff(name, [f"missing table {actual_dir / rel}"]))
+    for name, path in expected.items():
+        if name not in actual:
+            diffs.append(TableDiff(name, [f"missing: no table {name} in {actual_dir}"], presence="missing"))
             continue
         try:
-            pair = _read(path), _read(actual[rel])
+            pair = _read(path), _read(actual[name])
         except Exception as err:  # unreadable: report it as this table's problem (pandas raises many kinds)
             detail = " ".join(str(err).split())[:120] or type(err).__name__
             diffs.append(TableDiff(name, [f"cannot read a table ({type(err).__name__}: {detail})"]))
             continue
-        diffs.append(compare_tables(*pair, name, atol_deg))
-    for rel in actual:
-        if rel not in expected:
-            diffs.append(TableDiff(rel.rsplit(".", 1)[0], [f"extra table {rel}"]))
+        diffs.append(compare_tables(*pair, name, atol_deg, atol_other))
+    for name in actual:
+        if name not in expected:
+            diffs.append(TableDiff(name, [f"extra: no table {name} in {expected_dir}"], presence="extra"))
     return diffs

@@ -211,7 +211,7 @@ class Result:
         AnkleKinError
             The folder cannot be written (nothing is left half-written).
         """
-        from .io.writers import TABLE_FORMATS, FolderInUseError, StagedOutputs
+        from .io.writers import MOTION_FORMATS, TABLE_FORMATS, FolderInUseError, StagedOutputs, summary_name, write_motion
 
         if format not in TABLE_FORMATS:
             raise AnkleKinError(f"format {format!r}: not a table format; use one of {', '.join(TABLE_FORMATS)}")
@@ -220,8 +220,14 @@ class Result:
         try:
             with StagedOutputs(target) as staged:
                 for name, table in self.columns.items():
-                    staged.write_table(f"{name}.{format}", table, format)
-                staged.write_table(f"summary.{format}", self.summary_table, format)
+                    if format in MOTION_FORMATS:
+                        cols = self.specimen.joints[self.joint_of[name]].motion_columns
+                        motion = Table({label: table[col] for col, label in cols})
+                        write_motion(staged.path_for(f"{name}.{format}"), motion, f"{self.session.specimen} {name}")
+                    else:
+                        staged.write_table(f"{name}.{format}", table, format)
+                summary_fmt = "csv" if format in MOTION_FORMATS else format
+                staged.write_table(summary_name(format), self.summary_table, summary_fmt)
                 for name, table in (extra or {}).items():
                     staged.write_table(name, table, "parquet" if name.endswith(".parquet") else "csv")
                 if report:
@@ -241,7 +247,9 @@ class Result:
 
 def planned_outputs(session: Session, fmt: str = "csv", report: bool = False, extra: list[str] | None = None) -> list[str]:
     """The files a run writes into its output folder, relative to it (the report's figures: under ``report/``)."""
-    names = [f"{name}.{fmt}" for name in session.table_names()] + [f"summary.{fmt}", *(extra or []), "run.json"]
+    from .io.writers import summary_name
+
+    names = [f"{name}.{fmt}" for name in session.table_names()] + [summary_name(fmt), *(extra or []), "run.json"]
     return names + (["report.md"] if report else [])
 
 

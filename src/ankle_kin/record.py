@@ -138,7 +138,9 @@ def is_up_to_date(session: Session, out_dir: Path, fmt: str) -> bool:
     """True if ``out_dir`` holds every table of ``session``, newer than every input, with a run record whose
     session and input hashes and :func:`~ankle_kin.config.settings` match the current ones."""
     record_path = out_dir / "run.json"
-    tables = [out_dir / f"{name}.{fmt}" for name in session.table_names()] + [out_dir / f"summary.{fmt}"]
+    from .io.writers import summary_name
+
+    tables = [out_dir / f"{name}.{fmt}" for name in session.table_names()] + [out_dir / summary_name(fmt)]
     if session.path is None or not record_path.is_file() or not all(t.is_file() for t in tables):
         return False
     try:

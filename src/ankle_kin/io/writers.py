@@ -21,7 +21,13 @@ import signal
 from pathlib import Path
 from typing import Any
 
-TABLE_FORMATS = ("csv", "parquet")
+TABLE_FORMATS = ("csv", "parquet", "mot", "sto")
+MOTION_FORMATS = ("mot", "sto")  # OpenSim motion/storage files: time and angles only
+
+
+def summary_name(fmt: str) -> str:
+    """The summary table's file name for a table format (OpenSim formats hold time series: the summary is CSV)."""
+    return f"summary.{'csv' if fmt in MOTION_FORMATS else fmt}"
 JOURNAL_NAME = ".ankle-kin-commit.json"
 RECORD_NAME = "run.json"
 
@@ -296,6 +302,21 @@ def _release_signals(held) -> None:
         signal.signal(sig, handler)
     if received:  # now act on it, as if it had come just after the commit
         os.kill(os.getpid(), received[0])
+
+
+def write_motion(path: Path, table, name: str) -> None:
+    """An OpenSim motion file (``.mot``/``.sto``): a header through ``endheader`` (``inDegrees=yes``), then
+    tab-separated columns, ``time`` first. ``table`` holds exactly the columns to write, ``time`` first; missing
+    values are written ``NaN``."""
+    import numpy as np
+
+    names = table.names
+    data = np.column_stack([np.asarray(table[n], dtype=float) for n in names]) if len(table) else np.zeros((0, len(names)))
+    head = [name, "version=1", f"nRows={len(table)}", f"nColumns={len(names)}", "inDegrees=yes", "endheader",
+            "\t".join(names)]
+    with open(path, "w") as fh:
+        fh.write("\n".join(head) + "\n")
+        np.savetxt(fh, data, fmt="%.10g", delimiter="\t")
 
 
 def write_table(path: Path, table, fmt: str = "csv") -> None:

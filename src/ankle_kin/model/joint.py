@@ -159,6 +159,14 @@ class Joint:
         """The per-frame table's columns."""
         return table_columns(self.decomposition, self.names)
 
+    @property
+    def motion_columns(self) -> list[tuple[str, str]]:
+        """(table column, exported label) of an OpenSim motion file: time, the angles (under their anatomical
+        names where the joint has them), theta."""
+        angles = angle_columns(self.decomposition)
+        named = named_columns(angles, self.names)
+        return [("time_s", "time")] + [(c, named[c] if c in named else c[:-4]) for c in angles] + [("theta_deg", "theta")]
+
     def poses(self, trial: Trial):
         """The reference's and the moving body's :class:`~ankle_kin.model.pose.Pose` in every frame."""
         return self.reference.pose(trial, self.fit), self.moving.pose(trial, self.fit)
