@@ -517,7 +517,7 @@ def test_printed_paths_are_the_output_folder_with_joints(tmp_path, cli):
     R = Rotation.from_euler("xyz", np.zeros((20, 3)))
     session = build(tmp_path, {"ankle": (R, np.zeros((20, 3))), "mtp": (R, np.zeros((20, 3)))}, frames=20)
     rc, out, _ = cli("report", session, "--out", tmp_path / "o")
-    assert rc == 0 and f"wrote 7 files to {tmp_path / 'o'}" in out and f"report: {tmp_path / 'o' / 'report.md'}" in out
+    assert rc == 0 and f"wrote 8 files to {tmp_path / 'o'}" in out and f"report: {tmp_path / 'o' / 'report.md'}" in out
 
 
 def test_a_recursive_anchor_is_refused(tmp_path, cli):

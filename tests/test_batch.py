@@ -143,3 +143,67 @@ def test_batch_summary_has_the_warnings_and_batch_prints_them(specimens, tmp_pat
     assert "Warning: " in err and "no `neutral` key" in err
     rows = {r["session"].split(os.sep)[-2]: r for r in read_summary(tmp_path / "out" / "batch_summary.csv")}
     assert "no `neutral` key" in rows["S01"]["warnings"] and rows["S00"]["warnings"] == ""
+
+
+def _free_port():
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+def dask_cluster():
+    """A real Dask scheduler and two workers on this machine (`dask scheduler`, `dask worker`)."""
+    pytest.importorskip("distributed")
+    dask = Path(sys.executable).parent / "dask"
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    procs = [subprocess.Popen([str(dask), "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    for _ in range(2):
+        procs.append(subprocess.Popen([str(dask), "worker", address, "--nworkers", "1", "--nthreads", "1",
+                                       "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+    from distributed import Client
+
+    try:
+        with Client(address, timeout=30) as client:
+            client.wait_for_workers(2, timeout=60)
+        yield address
+    finally:
+        for p in procs[::-1]:
+            p.terminate()
+        for p in procs:
+            p.wait(timeout=30)
+
+
+def test_batch_on_a_dask_cluster_equals_the_local_pool(specimens, tmp_path, cli, dask_cluster):
+    from ankle_kin.compare import compare_dirs
+
+    bad = specimens / "S02" / "session.yaml"
+    bad.write_text(bad.read_text().replace("walk_02.csv", "walk_99.csv"))
+    rc_pool, out_pool, _ = cli("batch", specimens, "--out-root", tmp_path / "pool", "--jobs", "2")
+    rc, out, err = cli("batch", specimens, "--out-root", tmp_path / "dask", "--scheduler", dask_cluster)
+    assert rc == rc_pool == 1
+    assert "3 processed, 0 skipped, 1 failed" in out and "with 2 workers" in out
+    pool, dask = read_summary(tmp_path / "pool" / "batch_summary.csv"), read_summary(tmp_path / "dask" / "batch_summary.csv")
+    strip = lambda rows: [{k: v for k, v in r.items() if k != "seconds"} for r in rows]  # noqa: E731
+    assert strip(pool) == strip(dask)
+    for name in ("S00", "S01", "S03"):
+        diffs = compare_dirs(tmp_path / "pool" / name, tmp_path / "dask" / name, atol_deg=0)
+        assert diffs and all(d.ok for d in diffs)
+
+
+def test_batch_on_a_local_dask_cluster(specimens, tmp_path, cli):
+    pytest.importorskip("distributed")
+    rc, out, err = cli("batch", specimens, "--out-root", tmp_path / "o", "--scheduler", "local", "--jobs", "2")
+    assert rc == 0, err
+    assert "4 processed" in out and len(list((tmp_path / "o").glob("*/run.json"))) == 4
+
+
+def test_an_unreachable_scheduler_is_one_line(specimens, cli):
+    pytest.importorskip("distributed")
+    port = _free_port()
+    rc, _, err = cli("batch", specimens, "--scheduler", f"tcp://127.0.0.1:{port}")
+    assert rc == 1 and f"tcp://127.0.0.1:{port}: cannot reach a Dask scheduler there" in err

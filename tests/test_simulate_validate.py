@@ -203,6 +203,20 @@ def test_report_writes_figures_and_a_page(tmp_path, cli):
         path = tmp_path / "out" / "report" / name
         assert png_size(path) == (800, 600) and path.stat().st_size > 10_000
         assert f"report/{name}" in page
+    assert "| 20 | 1.000 |" in page  # frame counts as whole numbers
+
+
+def test_report_html_is_self_contained(tmp_path, cli):
+    import base64
+    import re
+
+    info = write_goniometer(tmp_path, seed=0, frames=20, misalign_deg=5.0)
+    assert cli("report", info["session"], "-q")[0] == 0
+    page = (tmp_path / "out" / "report.html").read_text()
+    images = re.findall(r'src="data:image/png;base64,([^"]+)"', page)
+    assert len(images) == 2 + 13  # the two static-series figures and one per trial
+    assert all(base64.b64decode(i)[:8] == b"\x89PNG\r\n\x1a\n" for i in images)
+    assert "src=\"report/" not in page and "<table>" in page and "Mean |theta error|" in page
 
 
 def test_process_report_flag_on_a_trial_with_gaps(tmp_path, cli):

@@ -164,12 +164,16 @@ class BatchOutcome:
 def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | None = None, fmt: str = "csv",
               skip_existing: bool = False, fail_fast: bool = False,
               on_result: Callable[[dict, BatchOutcome], None] | None = None,
-              folders: dict[str, Path] | None = None, summary_name: str = "batch_summary.csv") -> BatchOutcome:
+              folders: dict[str, Path] | None = None, summary_name: str = "batch_summary.csv",
+              scheduler: str | None = None) -> BatchOutcome:
     """Every session in a process pool, then ``batch_summary.csv`` (in ``out_root``, else the current folder).
 
     ``on_result(result, outcome)`` is called in the parent for each finished specimen. ``folders``: session ->
     output folder, when the sessions are one shard of a larger batch (so that the folders are the whole
-    batch's); ``summary_name``: the summary file's name (each shard writes its own). Ctrl-C stops handing
+    batch's); ``summary_name``: the summary file's name (each shard writes its own). ``scheduler``: run each
+    specimen as a task on a Dask distributed cluster at that address (``tcp://HOST:PORT``), or on a
+    ``LocalCluster`` started here (``local``), instead of the process pool; the input and output folders must
+    be on storage every worker reaches under the same paths. Ctrl-C stops handing
     out work: specimens already running finish whole (workers ignore the signal), the summary lists what
     finished, and ``outcome.interrupted`` is set. With ``fail_fast`` the first failure stops the same way.
     """
@@ -188,17 +192,27 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
         if on_result is not None:
             on_result(r, outcome)
     runnable = [] if (fail_fast and refused) else [s for s in sessions if str(s) not in refused]
-    preload()  # import the pipeline once here: forked workers inherit it instead of importing it each
     started = time.perf_counter()
-    pool = cf.ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint, mp_context=_fork_context())
+    if scheduler is not None:
+        submit, as_done, close, workers = _dask_executor(scheduler, workers)
+        outcome.workers = workers
+    else:
+        preload()  # import the pipeline once here: forked workers inherit it instead of importing it each
+        pool = cf.ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint, mp_context=_fork_context())
+        submit, as_done = pool.submit, cf.as_completed
+        close = lambda: pool.shutdown(wait=True, cancel_futures=True)  # noqa: E731
     futures: list = []
+    chunk_of: dict = {}
     try:
         jobs_list = [(str(s), None if out_root is None else str(target(s)), fmt, skip_existing) for s in runnable]
         per_task = 1 if fail_fast else max(1, min(2, len(jobs_list) // (8 * workers)))  # small: even ends
-        futures = [pool.submit(run_many, jobs_list[i : i + per_task]) for i in range(0, len(jobs_list), per_task)]
+        for i in range(0, len(jobs_list), per_task):
+            fut = submit(run_many, jobs_list[i : i + per_task])
+            futures.append(fut)
+            chunk_of[fut] = jobs_list[i : i + per_task]
         stop = False
-        for fut in cf.as_completed(futures):
-            for r in fut.result():
+        for fut in as_done(futures):
+            for r in _task_results(fut, chunk_of[fut]):
                 outcome.results.append(r)
                 stop = stop or (fail_fast and r["status"] == "failed")
                 if on_result is not None:
@@ -212,11 +226,11 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
         for f in futures:
             f.cancel()
     finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+        close()
     seen = {r["session"] for r in outcome.results}
     for f in futures:  # specimens that were running at Ctrl-C or --fail-fast finished whole: keep them
-        if f.done() and not f.cancelled() and f.exception() is None:
-            outcome.results.extend(r for r in f.result() if r["session"] not in seen)
+        if f.done() and not f.cancelled():
+            outcome.results.extend(r for r in _task_results(f, chunk_of[f]) if r["session"] not in seen)
     order = {str(s): i for i, s in enumerate(sessions)}
     outcome.results.sort(key=lambda r: order.get(r["session"], 0))
     outcome.summary_path = (out_root or Path(".")) / summary_name
@@ -274,6 +288,52 @@ def refuse_collisions(sessions: list[Path], out_root: Path | None, fmt: str = "c
             refused[str(path)] = {"session": str(path), "specimen": s.specimen, "status": "failed", "error": error,
                                   "trials": [], "out": str(target), "warnings": [], "seconds": 0.0}
     return refused
+
+
+def _task_results(future, jobs: list[tuple]) -> list[dict]:
+    """A finished task's results; a task that died (a killed worker, a lost connection) fails its specimens,
+    not the batch."""
+    try:
+        return future.result()
+    except Exception as err:  # the worker, not the specimen, failed: say so for each of its specimens
+        detail = " ".join(str(err).split())[:200] or type(err).__name__
+        return [{"session": job[0], "specimen": Path(job[0]).stem, "status": "failed", "trials": [], "out": job[1],
+                 "error": f"the worker running it failed ({type(err).__name__}: {detail})", "warnings": [],
+                 "seconds": 0.0} for job in jobs]
+
+
+def _dask_executor(scheduler: str, workers: int):
+    """(submit, as_completed, close, workers) on a Dask distributed cluster.
+
+    Raises
+    ------
+    AnkleKinError
+        dask.distributed is not installed, or the scheduler cannot be reached.
+    """
+    try:
+        from distributed import Client, LocalCluster, as_completed
+    except ImportError as err:
+        raise AnkleKinError("--scheduler needs dask.distributed; install it with pip install 'ankle-kin[dask]'") from err
+    cluster = None
+    try:
+        if scheduler == "local":
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
+            client = Client(cluster)
+        else:
+            client = Client(scheduler, timeout=10)
+    except (OSError, TimeoutError, ValueError) as err:
+        if cluster is not None:
+            cluster.close()
+        raise AnkleKinError(f"{scheduler}: cannot reach a Dask scheduler there ({err}); start one (dask scheduler) "
+                            "or check the address") from err
+    n = max(len(client.scheduler_info().get("workers", {})), 1)
+
+    def close():
+        client.close()
+        if cluster is not None:
+            cluster.close()
+
+    return (lambda fn, arg: client.submit(fn, arg, pure=False)), as_completed, close, n
 
 
 def summary_rows(results: list[dict]) -> list[dict]:

@@ -333,6 +333,9 @@ def batch(
     fmt: TableFormat = typer.Option(TableFormat.csv, "--format", "-f", help="Table format: csv, parquet, or OpenSim mot/sto (time and angles; the summary stays CSV)."),
     shard_spec: Optional[str] = typer.Option(None, "--shard", help="K/N: run every N-th specimen from the K-th "
                                              "(for array jobs; output folders as without it)."),
+    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="tcp://HOST:PORT: run each specimen as a task "
+                                            "on that Dask distributed cluster (shared storage needed); `local`: "
+                                            "start a LocalCluster. Default: the process pool."),
 ) -> None:
     """Process many specimens in a process pool; one bad specimen never stops the others (unless --fail-fast).
 
@@ -367,7 +370,7 @@ def batch(
             progress.update(task, completed=len(outcome.results), failed=outcome.counts["failed"])
 
         outcome = _guarded(lambda: run_batch(sessions, out_root, jobs, fmt.value, skip_existing, fail_fast,
-                                             on_result=show, folders=folders,
+                                             on_result=show, folders=folders, scheduler=scheduler,
                                              summary_name=f"batch_summary_{shard_spec.replace('/', 'of')}.csv"
                                              if shard_spec else "batch_summary.csv"))
     counts = outcome.counts

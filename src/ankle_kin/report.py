@@ -87,10 +87,21 @@ def _finish(plt, fig, ax, ylabel: str, title: str, path: Path) -> None:
     plt.close(fig)
 
 
+def _cell(value, col: str, fmt: str) -> str:
+    if isinstance(value, str):
+        return value
+    if col in COUNT_COLUMNS and value == value:  # counts are whole numbers (pandas may hold them as floats)
+        return str(int(value))
+    return fmt.format(value)
+
+
+COUNT_COLUMNS = ("frames",)
+
+
 def _md_table(df, cols, fmt="{:.3f}") -> str:
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for _, row in df.iterrows():
-        cells = [str(row[c]) if isinstance(row[c], str) else fmt.format(row[c]) for c in cols]
+        cells = [_cell(row[c], c, fmt) for c in cols]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 
@@ -138,4 +149,48 @@ def write_report(result, staged, folder: str = "report") -> str:
         trial_figure(df, f"{session.specimen}: {name} ({joint.decomposition}, {joint.side})", png, angle_labels(joint))
         parts += [f"### {name}", "", f"![{name}]({folder}/{name}.png)", ""]
     staged.write_text("report.md", "\n".join(parts))
+    staged.write_text("report.html", _html(parts, staged, session.specimen))
     return "report.md"
+
+
+def _html(parts: list[str], staged, title: str) -> str:
+    """The report as one self-contained HTML page (the figures embedded), from the Markdown lines above."""
+    import base64
+    import html
+    import re
+
+    out, table, items = [], [], []
+
+    def flush():
+        if table:
+            rows = [r for r in table if not re.fullmatch(r"\|(-+\|)+", r)]
+            cells = [[html.escape(c.strip()) for c in r.strip("|").split("|")] for r in rows]
+            out.append("<table><tr>" + "".join(f"<th>{c}</th>" for c in cells[0]) + "</tr>"
+                       + "".join("<tr>" + "".join(f"<td>{c}</td>" for c in r) + "</tr>" for r in cells[1:])
+                       + "</table>")
+            table.clear()
+        if items:
+            out.append("<ul>" + "".join(f"<li>{html.escape(i)}</li>" for i in items) + "</ul>")
+            items.clear()
+
+    for line in parts:  # the page's lines: a loop over a few dozen, not over frames
+        image = re.fullmatch(r"!\[(.*)\]\((.*)\)", line)
+        if (table and not line.startswith("|")) or (items and not line.startswith("- ")):
+            flush()
+        if line.startswith("|"):
+            table.append(line)
+        elif line.startswith("- "):
+            items.append(line[2:])
+        elif line.startswith("#"):
+            level = len(line) - len(line.lstrip("#"))
+            out.append(f"<h{level}>{html.escape(line[level:].strip())}</h{level}>")
+        elif image:
+            data = base64.b64encode(staged.staged_path(image.group(2)).read_bytes()).decode()
+            out.append(f'<img alt="{html.escape(image.group(1))}" src="data:image/png;base64,{data}">')
+        elif line.strip():
+            out.append(f"<p>{html.escape(line).replace('`', '')}</p>")
+    flush()
+    style = ("body{font-family:sans-serif;max-width:860px;margin:2em auto}table{border-collapse:collapse}"
+             "td,th{border:1px solid #ccc;padding:2px 6px;text-align:right}img{max-width:100%}")
+    return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
+            f"<style>{style}</style></head><body>" + "\n".join(out) + "</body></html>\n")

@@ -109,6 +109,11 @@ class StagedOutputs:
         self._staged.append((tmp, final))
         return tmp
 
+    def staged_path(self, name: str) -> Path:
+        """Where ``name`` (relative to the folder) has been written so far, before the commit."""
+        final = self.folder / name
+        return next(tmp for tmp, f in self._staged if f == final)
+
     @property
     def names(self) -> list[str]:
         """The staged files, relative to the folder (POSIX form)."""
