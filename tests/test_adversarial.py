@@ -372,11 +372,14 @@ def _set(data, path, value):
     *parents, last = path.split(".")
     node = data
     for p in parents:
-        node = node[int(p)] if isinstance(node, list) else node.setdefault(p, {}) if isinstance(node, dict) else None
+        if isinstance(node, list):
+            node = node[int(p)] if p.isdigit() and int(p) < len(node) else None
+        else:
+            node = node.setdefault(p, {}) if isinstance(node, dict) else None
         if not isinstance(node, (dict, list)):
             return
-    if isinstance(node, list):
-        if int(last) < len(node):
+    if isinstance(node, list):  # an earlier edit may have put a list where a mapping was
+        if last.isdigit() and int(last) < len(node):
             node[int(last)] = value
     else:
         node[last] = value
@@ -386,7 +389,8 @@ from hypothesis import HealthCheck, given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=150, deadline=None, derandomize=True,  # the same 150 edits on every run: CI stays reproducible
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(edits=st.lists(st.tuples(st.sampled_from(PATHS), st.sampled_from(GARBAGE)), min_size=1, max_size=3))
 def test_adversarial_sessions_give_one_line_and_never_touch_inputs(specimen, cli, edits):
     import json

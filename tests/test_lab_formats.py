@@ -224,3 +224,30 @@ def test_compare_matches_csv_with_parquet_and_has_a_mm_tolerance(specimen, cli):
     table.to_csv(specimen / "c" / "walk_01.csv", index=False)
     assert cli("compare", specimen / "c", specimen / "p")[0] == 1
     assert cli("compare", specimen / "c", specimen / "p", "--atol-mm", "1e-5")[0] == 0
+
+
+def test_c3d_export_carries_the_markers_and_the_angles(tmp_path, cli):
+    import ezc3d
+    from scipy.spatial.transform import Rotation
+
+    from chain import build
+
+    R1 = Rotation.from_euler("XZY", np.linspace(0, 1, 30)[:, None] * [-30, 10, 5], degrees=True)
+    R2 = Rotation.from_euler("xyz", np.linspace(0, 1, 30)[:, None] * [15, 0, 0], degrees=True)
+    session = build(tmp_path, {"ankle": (R1, np.zeros((30, 3))), "mtp": (R2, np.zeros((30, 3)))}, frames=30)
+    rc, _, err = cli("process", session, "--out", tmp_path / "o", "--format", "c3d", "-q")
+    assert rc == 0, err
+    c = ezc3d.c3d(str(tmp_path / "o" / "walk.c3d"))
+    labels = c["parameters"]["POINT"]["LABELS"]["value"]
+    assert labels[-2:] == ["ankle_angles", "mtp_angles"]
+    assert c["parameters"]["POINT"]["ANGLES"]["value"] == ["ankle_angles", "mtp_angles"]
+    points = np.transpose(c["data"]["points"][:3], (2, 1, 0))
+    walk = read_trial(tmp_path / "walk.c3d")
+    np.testing.assert_allclose(points[:, : len(walk.labels)], walk.xyz, atol=1e-3, equal_nan=True)  # markers
+    tables = ak.process(session).tables
+    for k, joint in enumerate(("ankle", "mtp")):
+        t = tables[f"{joint}/walk"]
+        got = points[:, len(walk.labels) + k]
+        np.testing.assert_allclose(got, t[["alpha_deg", "beta_deg", "gamma_deg"]].to_numpy(), atol=1e-4,
+                                   equal_nan=True)
+    assert (tmp_path / "o" / "summary.csv").is_file()

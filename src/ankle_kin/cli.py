@@ -24,6 +24,7 @@ class TableFormat(str, Enum):
     parquet = "parquet"
     mot = "mot"
     sto = "sto"
+    c3d = "c3d"
 
 
 def _fail(message: str) -> None:
@@ -98,7 +99,7 @@ def _process(session: Path, out: Optional[Path], fmt: str = "csv", report: bool 
 def process(
     session: Path = SESSION_ARG,
     out: Optional[Path] = OUT_OPT,
-    fmt: TableFormat = typer.Option(TableFormat.csv, "--format", "-f", help="Table format: csv, parquet, or OpenSim mot/sto (time and angles; the summary stays CSV)."),
+    fmt: TableFormat = typer.Option(TableFormat.csv, "--format", "-f", help="Table format: csv, parquet, OpenSim mot/sto, or c3d (markers and angles, as Vicon model outputs; the summary stays CSV)."),
     report: bool = typer.Option(False, "--report", help="Also write figures and report.md (as `ankle-kin report`)."),
     quiet: bool = QUIET_OPT,
 ) -> None:
@@ -330,7 +331,7 @@ def batch(
     skip_existing: bool = typer.Option(False, "--skip-existing", help="Skip specimens whose outputs are newer than "
                                        "every input and whose run record matches the inputs' hashes and settings."),
     fail_fast: bool = typer.Option(False, "--fail-fast", help="Stop at the first failed specimen."),
-    fmt: TableFormat = typer.Option(TableFormat.csv, "--format", "-f", help="Table format: csv, parquet, or OpenSim mot/sto (time and angles; the summary stays CSV)."),
+    fmt: TableFormat = typer.Option(TableFormat.csv, "--format", "-f", help="Table format: csv, parquet, OpenSim mot/sto, or c3d (markers and angles, as Vicon model outputs; the summary stays CSV)."),
     shard_spec: Optional[str] = typer.Option(None, "--shard", help="K/N: run every N-th specimen from the K-th "
                                              "(for array jobs; output folders as without it)."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="tcp://HOST:PORT: run each specimen as a task "

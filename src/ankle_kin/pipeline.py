@@ -195,6 +195,23 @@ class Result:
             self._pandas["summary"] = self.summary_table.to_pandas()
         return self._pandas["summary"]
 
+    def _write_c3d(self, staged) -> None:
+        """One C3D per trial: the trial's markers when it was a C3D, and one POINT ``<joint>_angles`` per joint
+        (X, Y, Z = the joint's three angles, degrees), listed in POINT:ANGLES."""
+        from .io.c3d import write_c3d
+        from .model.angles import angle_columns
+
+        for spec in self.session.trials:
+            angles, frames, time = {}, None, None
+            for joint_name, joint in self.specimen.joints.items():
+                table = self.columns[self.session.table_name(joint_name, spec)]
+                angles[f"{joint_name}_angles"] = np.stack([table[c] for c in angle_columns(joint.decomposition)], -1)
+                frames = table["frame"]
+            trial = self.inputs.get(spec.path)
+            labels, xyz = (trial.labels, trial.xyz) if trial.format == "c3d" else ([], np.zeros((len(frames), 0, 3)))
+            write_c3d(staged.path_for(f"{spec.name}.c3d"), labels, xyz, trial.rate_hz, first_frame=int(frames[0]) if
+                      len(frames) else 1, angles=angles)
+
     def __repr__(self) -> str:
         return (f"Result(specimen={self.session.specimen!r}, tables={list(self.columns)}, "
                 f"warnings={len(self.warnings)}, written={len(self.written)})")
@@ -219,7 +236,11 @@ class Result:
         check_target(self.session, target, format, report, list(extra or ()))
         try:
             with StagedOutputs(target) as staged:
+                if format == "c3d":
+                    self._write_c3d(staged)
                 for name, table in self.columns.items():
+                    if format == "c3d":
+                        break
                     if format in MOTION_FORMATS:
                         cols = self.specimen.joints[self.joint_of[name]].motion_columns
                         motion = Table({label: table[col] for col, label in cols})
@@ -249,7 +270,8 @@ def planned_outputs(session: Session, fmt: str = "csv", report: bool = False, ex
     """The files a run writes into its output folder, relative to it (the report's figures: under ``report/``)."""
     from .io.writers import summary_name
 
-    names = [f"{name}.{fmt}" for name in session.table_names()] + [summary_name(fmt), *(extra or []), "run.json"]
+    tables = [t.name for t in session.trials] if fmt == "c3d" else session.table_names()  # C3D: one file per trial
+    names = [f"{name}.{fmt}" for name in tables] + [summary_name(fmt), *(extra or []), "run.json"]
     return names + (["report.md"] if report else [])
 
 

@@ -140,7 +140,8 @@ def is_up_to_date(session: Session, out_dir: Path, fmt: str) -> bool:
     record_path = out_dir / "run.json"
     from .io.writers import summary_name
 
-    tables = [out_dir / f"{name}.{fmt}" for name in session.table_names()] + [out_dir / summary_name(fmt)]
+    names = [t.name for t in session.trials] if fmt == "c3d" else session.table_names()
+    tables = [out_dir / f"{name}.{fmt}" for name in names] + [out_dir / summary_name(fmt)]
     if session.path is None or not record_path.is_file() or not all(t.is_file() for t in tables):
         return False
     try:

@@ -84,8 +84,9 @@ def read_c3d(path: str | Path, *, units: str | None = None, rate_hz: float | Non
                  claimed_frames=info.claimed_frames)
 
 
-def write_c3d(path: str | Path, labels: list[str], xyz_mm: np.ndarray, rate_hz: float, *, units: str = "mm", first_frame: int = 1) -> None:
-    """Write marker trajectories as a C3D file (float32, as C3D stores them).
+def write_c3d(path: str | Path, labels: list[str], xyz_mm: np.ndarray, rate_hz: float, *, units: str = "mm",
+              first_frame: int = 1, angles: dict[str, np.ndarray] | None = None) -> None:
+    """Write marker trajectories (and, as Vicon model outputs are stored, angles) as a C3D file (float32).
 
     Parameters
     ----------
@@ -95,19 +96,36 @@ def write_c3d(path: str | Path, labels: list[str], xyz_mm: np.ndarray, rate_hz: 
         Unit stored in the file; coordinates are converted from mm.
     first_frame : int
         1-based number of the first frame.
+    angles : dict of str to array_like (F, 3), optional
+        Label -> X, Y, Z angles in degrees (NaN for missing): written as POINTs after the markers, listed in
+        POINT:ANGLES, with POINT:ANGLE_UNITS ``deg``.
     """
     import ezc3d
 
     xyz = np.asarray(xyz_mm, dtype=float) / mm_per_unit(units)
+    angles = angles or {}
+    if angles:
+        xyz = np.concatenate([xyz, np.stack([np.asarray(a, dtype=float) for a in angles.values()], axis=1)], axis=1)
     F, M, _ = xyz.shape
     c = ezc3d.c3d()
     c["parameters"]["POINT"]["RATE"]["value"] = [float(rate_hz)]
-    c["parameters"]["POINT"]["LABELS"]["value"] = list(labels)
+    c["parameters"]["POINT"]["LABELS"]["value"] = list(labels) + list(angles)
     c["parameters"]["POINT"]["UNITS"]["value"] = [units]
+    if angles:
+        c.add_parameter("POINT", "ANGLES", list(angles))
+        c.add_parameter("POINT", "ANGLE_UNITS", ["deg"])
     pts = np.ones((4, M, F))
     pts[:3] = xyz.transpose(2, 1, 0)
+    pts[3] = np.where(np.isnan(pts[:3]).any(axis=0), -1.0, 1.0)  # a negative residual: missing
     c["data"]["points"] = pts
     if first_frame != 1:
         c["header"]["points"]["first_frame"] = int(first_frame) - 1
         c["header"]["points"]["last_frame"] = int(first_frame) - 1 + F - 1
-    c.write(str(path))
+    path = Path(path)
+    if path.suffix.lower() == ".c3d":
+        c.write(str(path))
+    else:  # ezc3d appends .c3d to any other name (a staged temporary): write there, then rename
+        import os
+
+        c.write(str(path) + ".c3d")
+        os.replace(str(path) + ".c3d", path)

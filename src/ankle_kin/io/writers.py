@@ -21,8 +21,8 @@ import signal
 from pathlib import Path
 from typing import Any
 
-TABLE_FORMATS = ("csv", "parquet", "mot", "sto")
-MOTION_FORMATS = ("mot", "sto")  # OpenSim motion/storage files: time and angles only
+TABLE_FORMATS = ("csv", "parquet", "mot", "sto", "c3d")
+MOTION_FORMATS = ("mot", "sto", "c3d")  # time series of the angles only (C3D: one file per trial, all joints)
 
 
 def summary_name(fmt: str) -> str:
