@@ -8,6 +8,13 @@ import numpy as np
 import pandas as pd
 import pytest
 import yaml
+from hypothesis import settings
+
+# Property tests draw the same examples on every run (a red CI must mean a regression, not bad luck);
+# HYPOTHESIS_PROFILE=explore draws new ones.
+settings.register_profile("ci", derandomize=True)
+settings.register_profile("explore", derandomize=False)
+settings.load_profile(__import__("os").environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 from ankle_kin.simulate import write_ankle_specimen
 
