@@ -17,7 +17,7 @@ setup: $(STAMP)
 
 demo: setup
 	$(BIN)/ankle-kin process sample_data/session.yaml --out sample_data/out
-	@echo "tables: sample_data/out/walk_01.csv, sample_data/out/walk_02.csv; run record: sample_data/out/run.json"
+	@echo "tables: sample_data/out/walk_01.csv, sample_data/out/walk_02.csv, sample_data/out/summary.csv; run record: sample_data/out/run.json"
 
 test: setup
 	$(BIN)/python -m pytest -q

@@ -247,3 +247,9 @@ def test_installed_entry_point(tmp_path):
     proc = subprocess.run([str(exe), "process", str(missing)], capture_output=True, text=True)
     assert proc.returncode == 1
     assert proc.stderr == f"Error: {missing}: session file not found; give the path to a session .yaml file\n"
+
+
+def test_close_matches_name_each_candidate_once():
+    from ankle_kin.errors import close_matches
+
+    assert close_matches("ForearmR3x", ["ForearmR3", "ForearmR3", "S:ForearmR3"]).count("'ForearmR3'") == 1

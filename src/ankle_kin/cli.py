@@ -160,11 +160,14 @@ def uncertainty(
 
     result, table = _guarded(guarded_job)
     typer.echo(f"Monte Carlo: {draws} draws, marker noise {noise_mm:g} mm, landmark error {tip_error_mm:g} mm")
-    typer.echo(f"{'trial':<16}{'angle':<11}{'SD':>8}{'95% range':>20}{'mean SD':>9}{'dP/mm':>8}{'dQ/mm':>8}{'dR/mm':>8}")
-    for r in table.rows():
+    rows = table.rows()
+    names = [f"{r['joint']}/{r['trial']}" if "joint" in r else r["trial"] for r in rows]
+    width = max([len(n) for n in names] + [5]) + 2  # long trial names never run into the next column
+    typer.echo(f"{'trial':<{width}}{'angle':<12}{'SD':>8}{'95% range':>20}{'mean SD':>9}{'dP/mm':>8}{'dQ/mm':>8}"
+               f"{'dR/mm':>8}")
+    for name, r in zip(names, rows):
         rng = f"[{r['lo95_deg']:+.3f}, {r['hi95_deg']:+.3f}]"
-        name = f"{r['joint']}/{r['trial']}" if "joint" in r else r["trial"]
-        typer.echo(f"{name:<16}{r['angle']:<11}{r['sd_deg']:8.3f}{rng:>20}{r['mean_pose_sd_deg']:9.3f}"
+        typer.echo(f"{name:<{width}}{r['angle']:<12}{r['sd_deg']:8.3f}{rng:>20}{r['mean_pose_sd_deg']:9.3f}"
                    f"{r['sens_P_deg_per_mm']:8.3f}{r['sens_Q_deg_per_mm']:8.3f}{r['sens_R_deg_per_mm']:8.3f}")
     typer.echo(f"(degrees) wrote {result.out_dir / 'uncertainty.csv'}")
 

@@ -37,7 +37,7 @@ class AnkleKinWarning(UserWarning):
 
 def close_matches(name: str, candidates: Iterable[str], n: int = 3) -> str:
     """A ``did you mean ...?`` phrase for an error message, or ``""`` when nothing is close."""
-    cands = [c for c in candidates if isinstance(c, str)]
+    cands = list(dict.fromkeys(c for c in candidates if isinstance(c, str)))  # each candidate once
     matches = difflib.get_close_matches(name, cands, n=n, cutoff=0.6)
     if not matches:
         lowered = {c.lower(): c for c in cands}
