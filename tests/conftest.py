@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -19,8 +21,20 @@ settings.load_profile(__import__("os").environ.get("HYPOTHESIS_PROFILE", "ci"))
 from ankle_kin.simulate import write_ankle_specimen
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED_DATA = ROOT.parent / "shared" / "data"
+SHARED_DATA = Path(os.environ.get("ANKLE_KIN_SHARED_DATA", ROOT.parent / "shared" / "data"))
 ANGLES = ["alpha_deg", "beta_deg", "gamma_deg", "theta_deg"]
+
+
+def pytest_terminal_summary(terminalreporter):
+    """One line per kind of skip, instead of one per test."""
+    reasons = Counter()
+    for report in terminalreporter.stats.get("skipped", []):
+        reason = report.longrepr[2] if isinstance(report.longrepr, tuple) else str(report.longrepr)
+        reasons["shared data not available" if "shared data not available" in reason else
+                reason.replace("Skipped: ", "")] += 1
+    for reason, n in reasons.items():
+        where = f" at {SHARED_DATA} (set ANKLE_KIN_SHARED_DATA)" if reason == "shared data not available" else ""
+        terminalreporter.write_line(f"skipped {n}: {reason}{where}")
 
 
 def shared(rel: str) -> Path:

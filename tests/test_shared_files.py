@@ -44,7 +44,7 @@ OPENS = {
     "ktk/kinematics_tennis_serve_nan.c3d": (1092, 39, "m"),
     "optotrak-fp/test_optotrak.tsv": (10, 2, "mm"),
 }
-REFUSED: dict[str, str] = {}
+REFUSED: dict[str, str] = {}  # no shared file is refused any more (sgi_real.c3d reads since issue 10)
 N3D = "ktk/kinematics_sample_optotrak.n3d"
 
 
@@ -79,14 +79,6 @@ def test_file_opens(rel):
         assert (np.abs(finite) < 1e5).all()  # millimetres within 100 m: no garbage, no sentinel
     if rel.endswith("Dance.c3d"):
         assert any("say 500 frames but the file holds 499" in n for n in notes)
-
-
-@pytest.mark.parametrize("rel", sorted(REFUSED), ids=lambda r: r.split("/")[-1])
-def test_file_is_refused_clearly_and_fast(rel):
-    start = time.perf_counter()
-    with pytest.raises(TrialReadError, match=REFUSED[rel]):
-        read_trial(shared(rel))
-    assert time.perf_counter() - start < 1.0
 
 
 def test_bad_parameter_section_is_refused_or_read_in_well_under_a_second():
