@@ -10,6 +10,8 @@ from typing import Optional
 
 import typer
 
+FLAG = " "  # on/off options show no "<bool>" value placeholder in --help
+
 app = typer.Typer(
     name="ankle-kin",
     help="Alignment-free joint angles about anatomical axes from optical motion capture (Pontius & Kim 2021).",
@@ -42,14 +44,14 @@ def _version(value: bool) -> None:
 
 @app.callback()
 def _root(
-    version: bool = typer.Option(False, "--version", callback=_version, is_eager=True, help="Print the version and exit."),
+    version: bool = typer.Option(False, "--version", metavar=FLAG, callback=_version, is_eager=True, help="Print the version and exit."),
 ) -> None:
     """Alignment-free joint angles about anatomical axes from optical motion capture."""
 
 
 SESSION_ARG = typer.Argument(..., help="Session YAML file (see configs/example_session.yaml).")
 OUT_OPT = typer.Option(None, "--out", "-o", help="Output folder; default: the session's `output` key.")
-QUIET_OPT = typer.Option(False, "--quiet", "-q", help="Print nothing but errors and warnings.")
+QUIET_OPT = typer.Option(False, "--quiet", "-q", metavar=FLAG, help="Print nothing but errors and warnings.")
 
 
 def _guarded(job):
@@ -100,7 +102,7 @@ def process(
     session: Path = SESSION_ARG,
     out: Optional[Path] = OUT_OPT,
     fmt: TableFormat = typer.Option(TableFormat.csv, "--format", "-f", help="Table format: csv, parquet, OpenSim mot/sto, or c3d (markers and angles, as Vicon model outputs; the summary stays CSV)."),
-    report: bool = typer.Option(False, "--report", help="Also write figures and report.md (as `ankle-kin report`)."),
+    report: bool = typer.Option(False, "--report", metavar=FLAG, help="Also write figures and report.md (as `ankle-kin report`)."),
     quiet: bool = QUIET_OPT,
 ) -> None:
     """Compute per-frame net joint angles in the virtual frame V for every trial of a session.
@@ -258,7 +260,7 @@ def pivot(
     trial: Path = typer.Argument(..., help="Pivot trial: the probe's tip rests in a divot while the probe sweeps a cone."),
     markers: str = typer.Option(..., "--markers", "-m", help="The probe's markers, comma-separated (e.g. PR1,PR2,PR3); "
                                 "the first three define the eq. 1 frame the tip is given in."),
-    as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
+    as_json: bool = typer.Option(False, "--json", metavar=FLAG, help="Print the result as JSON."),
     units: Optional[str] = typer.Option(None, "--units", help="Unit of a text export without a Units: line."),
     rate_hz: Optional[float] = typer.Option(None, "--rate-hz", help="Rate of a file that does not state one."),
 ) -> None:
@@ -294,7 +296,7 @@ def pivot(
 @app.command()
 def inspect(
     file: Path = typer.Argument(..., help="A trial file (.c3d, NDI text or binary, .trc, Vicon Nexus .csv)."),
-    as_json: bool = typer.Option(False, "--json", help="Print one JSON object."),
+    as_json: bool = typer.Option(False, "--json", metavar=FLAG, help="Print one JSON object."),
     units: Optional[str] = typer.Option(None, "--units", help="Unit of a text export without a Units: line."),
     rate_hz: Optional[float] = typer.Option(None, "--rate-hz", help="Rate of a file that does not state one."),
     marker_names: Optional[str] = typer.Option(None, "--marker-names", help="Names of an NDI binary file's items, "
@@ -331,9 +333,9 @@ def batch(
     out_root: Optional[Path] = typer.Option(
         None, "--out-root", help="Write each specimen under DIR (by its session's folder) and DIR/batch_summary.csv; "
         "default: each session's `output`, and ./batch_summary.csv."),
-    skip_existing: bool = typer.Option(False, "--skip-existing", help="Skip specimens whose outputs are newer than "
+    skip_existing: bool = typer.Option(False, "--skip-existing", metavar=FLAG, help="Skip specimens whose outputs are newer than "
                                        "every input and whose run record matches the inputs' hashes and settings."),
-    fail_fast: bool = typer.Option(False, "--fail-fast", help="Stop at the first failed specimen."),
+    fail_fast: bool = typer.Option(False, "--fail-fast", metavar=FLAG, help="Stop at the first failed specimen."),
     fmt: TableFormat = typer.Option(TableFormat.csv, "--format", "-f", help="Table format: csv, parquet, OpenSim mot/sto, or c3d (markers and angles, as Vicon model outputs; the summary stays CSV)."),
     shard_spec: Optional[str] = typer.Option(None, "--shard", help="K/N: run every N-th specimen from the K-th "
                                              "(for array jobs; output folders as without it)."),
