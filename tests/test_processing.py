@@ -97,3 +97,16 @@ def test_processing_keys_are_validated(tmp_path):
     path = edit_session(tmp_path, processing={"lowpass_hz": 60})
     with pytest.raises(ConfigError, match=r"at key processing: lowpass_hz 60 must be below"):
         process(load_session(path))
+
+
+def test_processing_keeps_what_the_reader_said(tmp_path):
+    """A processed trial is still the same file's trial: its format and claimed frames stay."""
+    from ankle_kin import processing
+    from ankle_kin.io import read_trial
+    from ankle_kin.simulate import write_ankle_specimen
+
+    write_ankle_specimen(tmp_path, seed=0, frames=100)
+    trial = read_trial(tmp_path / "walk_01.c3d")
+    done = processing.apply(trial, 5, None)
+    assert done.format == trial.format == "c3d" and done.claimed_frames == trial.claimed_frames == 100
+    assert done.filled is not None and done.source == trial.source

@@ -5,10 +5,11 @@ each trial, record what was done. No printing and no exit codes (the CLI's job);
 
 from __future__ import annotations
 
-import warnings
-from dataclasses import dataclass, field
 import os
+import stat
+import warnings
 from contextlib import contextmanager
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -18,8 +19,8 @@ from .config import Session
 from .errors import AnkleKinError, AnkleKinWarning, ConfigError, TrialReadError
 from .model.body import RigidBody
 from .model.neutral import static_neutral
-from .model.points import digitize, fixed_point, marker_point
 from .model.joint import TABLE_COLUMNS, Joint
+from .model.points import digitize, fixed_point, marker_point
 from .model.specimen import Specimen
 from .table import Table
 from .trial import Trial
@@ -38,15 +39,18 @@ class TrialSource:
         self.keep = {m for body in session.rigid_bodies.values() for m in body.markers}
         self.keep |= {sp.marker for j in session.joints.values() for sp in j.virtual_points.values() if sp.marker}
 
-    def get(self, path: Path) -> Trial:
-        """The trial read from ``path`` (a file the session names)."""
-        if path not in self._cache:
+    def get(self, path: Path, processed: bool = True) -> Trial:
+        """The trial read from ``path`` (a file the session names); ``processed=False``: as the file holds it,
+        before the session's gap filling and filtering (not kept)."""
+        if path not in self._cache or not processed:
             from .io import read_trial
 
             s = self.session
             with self.hashed(path):
                 trial = read_trial(path, units=s.units, rate_hz=s.rate_hz, keep=self.keep,
                                    marker_names=s.marker_names_for(path), zeros_are_missing=s.zeros_are_missing)
+            if not processed:
+                return trial
             proc = s.processing
             if proc.gap_fill_max_frames or proc.lowpass_hz:
                 from . import processing
@@ -67,8 +71,6 @@ class TrialSource:
         """Hash ``path`` around reading it: the record holds the hash of the bytes that were read, and a file
         replaced or changed while it was read is an error."""
         from .record import sha256_file
-
-        import stat
 
         try:
             before = os.stat(path)
@@ -202,12 +204,12 @@ class Result:
         from .model.angles import angle_columns
 
         for spec in self.session.trials:
-            angles, frames, time = {}, None, None
+            angles, frames = {}, None
             for joint_name, joint in self.specimen.joints.items():
                 table = self.columns[self.session.table_name(joint_name, spec)]
                 angles[f"{joint_name}_angles"] = np.stack([table[c] for c in angle_columns(joint.decomposition)], -1)
                 frames = table["frame"]
-            trial = self.inputs.get(spec.path)
+            trial = self.inputs.get(spec.path, processed=False)  # the markers as recorded
             labels, xyz = (trial.labels, trial.xyz) if trial.format == "c3d" else ([], np.zeros((len(frames), 0, 3)))
             write_c3d(staged.path_for(f"{spec.name}.c3d"), labels, xyz, trial.rate_hz, first_frame=int(frames[0]) if
                       len(frames) else 1, angles=angles)

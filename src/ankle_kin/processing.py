@@ -91,5 +91,6 @@ def apply(trial: Trial, gap_fill_max_frames: int | None, lowpass_hz: float | Non
         xyz, filled = fill_gaps(xyz, int(gap_fill_max_frames))
     if lowpass_hz:
         xyz = lowpass(xyz, trial.rate_hz, float(lowpass_hz))
-    return Trial(labels=trial.labels, xyz=xyz, frames=trial.frames, rate_hz=trial.rate_hz, source=trial.source,
-                 units=trial.units, notes=trial.notes, filled=filled)
+    from dataclasses import replace
+
+    return replace(trial, xyz=xyz, filled=filled)  # every other attribute (format, claimed frames, ...) kept
