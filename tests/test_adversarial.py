@@ -529,3 +529,31 @@ def test_a_recursive_anchor_is_refused(tmp_path, cli):
     path.write_text("trials: &t [a.c3d, *t]\n")
     rc, _, err = cli("process", path)
     assert rc == 1 and "contains itself (a recursive YAML anchor)" in one_error(err)
+
+
+def test_a_file_system_without_hard_links_still_commits_and_rolls_back(specimen, tmp_path, monkeypatch):
+    from ankle_kin.io import writers
+
+    out = tmp_path / "out"
+    ak.process(specimen / "session.yaml").write(out)
+    before = snapshot(out)
+
+    def no_links(*args):
+        raise PermissionError(1, "Operation not permitted")
+
+    monkeypatch.setattr(writers.os, "link", no_links)
+    real = os.replace
+
+    def immutable(src, dst):
+        if str(dst).endswith("walk_02.csv"):
+            raise PermissionError(1, "Operation not permitted")
+        return real(src, dst)
+
+    result = ak.process(edit_session(specimen, fit="eq1"))
+    monkeypatch.setattr(writers.os, "replace", immutable)
+    with pytest.raises(ak.AnkleKinError):
+        result.write(out)
+    monkeypatch.setattr(writers.os, "replace", real)
+    assert snapshot(out) == before  # rolled back from copies
+    result.write(out)  # and without the failing rename, the new set lands
+    assert '"fit": "eq1"' in (out / "run.json").read_text()

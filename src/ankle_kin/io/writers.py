@@ -58,6 +58,8 @@ class OutputLock:
         except BlockingIOError:
             os.close(fd)
             raise FolderInUseError("another ankle-kin run is writing into this folder") from None
+        except OSError:  # a file system without flock (some network mounts): the set is still committed whole
+            pass
         self.fd = fd
         OutputLock._held[self.key] = fd
         return self
@@ -194,7 +196,12 @@ def _backup(final: Path, move: bool = False) -> Path:
     if move:
         os.replace(final, bak)
     else:
-        os.link(final, bak)  # a second name for the old bytes: restoring it is a rename
+        try:
+            os.link(final, bak)  # a second name for the old bytes: restoring it is a rename
+        except OSError:  # a file system without hard links (FAT, some network shares): a copy
+            import shutil
+
+            shutil.copy2(final, bak)
     return bak
 
 
