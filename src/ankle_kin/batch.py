@@ -250,7 +250,7 @@ def refuse_collisions(sessions: list[Path], out_root: Path | None, fmt: str = "c
     import warnings
 
     from .config import load_session
-    from .pipeline import planned_outputs
+    from .pipeline import files_read, replaced_input
 
     loaded: dict[Path, tuple] = {}
     for path in sessions:
@@ -266,8 +266,8 @@ def refuse_collisions(sessions: list[Path], out_root: Path | None, fmt: str = "c
         loaded[path] = (s, folder)
     reads: dict[Path, Path] = {}  # every input of every session -> the session that reads it
     for path, (s, _) in loaded.items():
-        for p in [s.path, *s.input_files(), *s.rig_files().values()]:
-            reads.setdefault(Path(os.path.realpath(p)), path)
+        for real in files_read(s):
+            reads.setdefault(real, path)
     refused: dict[str, dict] = {}
     folders: dict[Path, Path] = {}
     for path, (s, target) in loaded.items():
@@ -278,12 +278,9 @@ def refuse_collisions(sessions: list[Path], out_root: Path | None, fmt: str = "c
                      "own (or name the session files apart)")
         else:
             folders[folder] = path
-            for name in planned_outputs(s, fmt):
-                hit = reads.get(Path(os.path.realpath(Path(target) / name)))
-                if hit is not None:
-                    error = (f"{target}: writing {name} there would replace an input of {hit}; choose another "
-                             "--out-root")
-                    break
+            hit = replaced_input(s, Path(target), reads, fmt)
+            if hit is not None:
+                error = f"{target}: writing {hit[0]} there would replace an input of {hit[1]}; choose another --out-root"
         if error:
             refused[str(path)] = {"session": str(path), "specimen": s.specimen, "status": "failed", "error": error,
                                   "trials": [], "out": str(target), "warnings": [], "seconds": 0.0}

@@ -246,8 +246,6 @@ class _Checker:
     def number(self, value: Any, key: str, positive: bool = False) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.fail(key, f"expected a number, got {_show(value)}")
-        if not _finite(value):
-            raise self.fail(key, f"expected a finite number, got {_show(value)[:40]}")
         if positive and not value > 0:
             raise self.fail(key, f"expected a positive number, got {value}")
         return float(value)

@@ -277,6 +277,23 @@ def planned_outputs(session: Session, fmt: str = "csv", report: bool = False, ex
     return names + (["report.md"] if report else [])
 
 
+def files_read(session: Session) -> dict[Path, Path]:
+    """Every file the session reads (the session file, trials, .rig files): real path -> as named."""
+    reads = [p for p in [session.path, *session.input_files(), *session.rig_files().values()] if p is not None]
+    return {Path(os.path.realpath(p)): p for p in reads}
+
+
+def replaced_input(session: Session, target: Path, reads: dict[Path, Any], fmt: str = "csv", report: bool = False,
+                   extra: list[str] | None = None) -> tuple[str, Any] | None:
+    """The first output of ``session`` in ``target`` that would land on one of ``reads`` (real path -> what to
+    name it), as (output name, that entry), or None."""
+    for name in planned_outputs(session, fmt, report, extra):
+        out = Path(os.path.realpath(target / name))
+        if out in reads:
+            return name, reads[out]
+    return None
+
+
 def check_target(session: Session, target: Path, fmt: str = "csv", report: bool = False,
                  extra: list[str] | None = None) -> None:
     """Refuse an output folder where an output would replace a file the session reads.
@@ -285,13 +302,11 @@ def check_target(session: Session, target: Path, fmt: str = "csv", report: bool 
     ------
     ConfigError
     """
-    reads = [p for p in [session.path, *session.input_files(), *session.rig_files().values()] if p is not None]
-    resolved = {Path(os.path.realpath(p)): p for p in reads}
-    for name in planned_outputs(session, fmt, report, extra):
-        out = Path(os.path.realpath(target / name))
-        if out in resolved:
-            raise ConfigError(f"{target}: writing {name} there would replace {resolved[out]}, which the session reads; "
-                              "choose another output folder (--out, or the session's `output`)")
+    resolved = files_read(session)
+    hit = replaced_input(session, target, resolved, fmt, report, extra)
+    if hit is not None:
+        raise ConfigError(f"{target}: writing {hit[0]} there would replace {hit[1]}, which the session reads; "
+                          "choose another output folder (--out, or the session's `output`)")
     if report:
         figures = Path(os.path.realpath(target / "report"))
         for out, p in resolved.items():

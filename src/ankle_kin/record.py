@@ -103,8 +103,9 @@ def run_record(session: Session, specimen, trials: list[dict[str, Any]],
         "created_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "session": {"file": session.path, "sha256": session_sha256(session), "specimen": session.specimen},
         "settings": settings(session),
-        "inputs": [{"file": relative(p, base), "sha256": digest(p)[0], "bytes": digest(p)[1]}
-                   for p in session.input_files() + sorted(set(session.rig_files().values()))],
+        "inputs": [{"file": relative(p, base), "sha256": sha, "bytes": size}
+                   for p in session.input_files() + sorted(set(session.rig_files().values()))
+                   for sha, size in [digest(p)]],
         "bodies": {b.name: {"markers": b.markers, "geometry_mm": b.geometry_mm,
                             "geometry_trials": [relative(p, base) for p in b.sources]}
                    for b in specimen.bodies.values()},

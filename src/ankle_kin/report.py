@@ -19,11 +19,7 @@ ANGLES = (("alpha_deg", "alpha (about V x)"), ("beta_deg", "beta (about V y)"),
 
 def angle_labels(joint) -> list[tuple[str, str]]:
     """(column, axis label) of a joint's angle panels: its anatomical names where it has them."""
-    from .model.joint import named_columns
-
-    cols = joint.columns[2:5]
-    named = named_columns(cols, joint.names)
-    return [(c, named.get(c, c[:-4]).replace("_", " ")) for c in cols] + [("theta_deg", "theta")]
+    return [(col, label.replace("_", " ")) for col, label in joint.motion_columns[1:]]  # without time
 
 
 def _plt():

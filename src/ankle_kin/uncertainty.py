@@ -19,11 +19,9 @@ from pathlib import Path
 
 from .geometry.frames import evenly_spaced, fit_eq1, fit_rigid
 from .geometry.rotations import mat2axangle, polar_rotation
-from .model.angles import angle_columns, decompose_sequence
+from .model.angles import angle_columns, decompose_sequence, mirrored, net_rotation_paper, net_rotation_relative
 from .model.neutral import Neutral
 from .model.virtual import virtual_axes
-
-MIRROR = np.diag([1.0, 1.0, -1.0])
 
 
 def _noisy_poses(p_body, R, t, noise_mm, draws, rng, fit="svd"):
@@ -43,11 +41,11 @@ def _motion(joint, R_A_V, R_G_A, R_G_B, neutral):
     R_V_A = np.swapaxes(R_A_V, -1, -2)
     R_V_B0 = R_V_A @ R_A_B0
     if joint.net_rotation == "paper":
-        R_net = R_V_B0 @ np.swapaxes(R_G_B0, -1, -2) @ R_G_B @ np.swapaxes(R_V_B0, -1, -2)
+        R_net = net_rotation_paper(R_G_B, R_G_B0, R_V_B0)
     else:
-        R_net = (R_V_A @ np.swapaxes(R_G_A, -1, -2) @ R_G_B) @ np.swapaxes(R_V_B0, -1, -2)
+        R_net = net_rotation_relative(R_V_A @ np.swapaxes(R_G_A, -1, -2) @ R_G_B, R_V_B0)
     if joint.side == "left":
-        R_net = MIRROR @ R_net @ MIRROR
+        R_net = mirrored(R_net)
     d = decompose_sequence(R_net, joint.decomposition)
     axis, theta = mat2axangle(R_net)
     return np.degrees(np.stack([*d.values(), theta], -1)), axis, R_net

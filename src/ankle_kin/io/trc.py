@@ -19,7 +19,8 @@ from pathlib import Path
 
 from ..errors import TrialReadError
 from ..trial import Trial
-from .units import marker_rows, read_text, resolve_rate, resolve_units, triple_labels
+from .text_rows import marker_rows, read_text, triple_labels
+from .units import resolve_rate, resolve_units
 
 
 def is_trc(head: bytes) -> bool:

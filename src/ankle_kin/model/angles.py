@@ -50,14 +50,15 @@ def net_rotation_paper(R_G_B: np.ndarray, R_G_B0: np.ndarray, R_V_B0: np.ndarray
     Parameters
     ----------
     R_G_B : array_like, shape (F, 3, 3)
-    R_G_B0, R_V_B0 : array_like, shape (3, 3)
+    R_G_B0, R_V_B0 : array_like, shape (3, 3), or broadcastable to R_G_B (e.g. one per Monte Carlo draw)
 
     Returns
     -------
     R_net_V : ndarray, shape (F, 3, 3)
     """
-    R_B0_B = np.asarray(R_G_B0).T @ np.asarray(R_G_B)
-    return np.asarray(R_V_B0) @ R_B0_B @ np.asarray(R_V_B0).T
+    R_V_B0 = np.asarray(R_V_B0)
+    R_B0_B = np.swapaxes(np.asarray(R_G_B0), -1, -2) @ np.asarray(R_G_B)
+    return R_V_B0 @ R_B0_B @ np.swapaxes(R_V_B0, -1, -2)
 
 
 def decompose(R_net_V: np.ndarray) -> dict[str, np.ndarray]:
@@ -74,6 +75,14 @@ def decompose(R_net_V: np.ndarray) -> dict[str, np.ndarray]:
     alpha, beta, gamma = mat2rpy(R_net_V)
     axis_V, theta = mat2axangle(R_net_V)
     return {"alpha": alpha, "beta": beta, "gamma": gamma, "theta": theta, "axis_V": axis_V}
+
+
+MIRROR = np.diag([1.0, 1.0, -1.0])  # a left limb is reported in V with z reversed: R -> D R D, p -> D p
+
+
+def mirrored(R_net_V: np.ndarray) -> np.ndarray:
+    """``D R D`` with ``D = diag(1, 1, -1)``: the rotation as a left limb reports it (see ``side``)."""
+    return MIRROR @ np.asarray(R_net_V) @ MIRROR
 
 
 ANGLE_COLUMNS = ("alpha_deg", "beta_deg", "gamma_deg", "theta_deg", "axis_x", "axis_y", "axis_z")
