@@ -346,12 +346,12 @@ def test_one_odd_missing_cell_stays_on_the_fast_path(tmp_path, monkeypatch):
 
 
 def test_out_of_memory_while_reading_says_so(specimen, monkeypatch):
-    from ankle_kin.io import c3d
+    from ankle_kin.io.c3d_format import PointLayout
 
     def no_memory(*args, **kw):
         raise MemoryError()
 
-    monkeypatch.setattr(c3d, "read_points", no_memory)
+    monkeypatch.setattr(PointLayout, "read", no_memory)
     with pytest.raises(ak.AnkleKinError, match=r"walk_01.c3d: not enough memory to read the trial \(MemoryError\)"):
         read_trial(specimen / "walk_01.c3d")
 

@@ -47,7 +47,7 @@ class TrialSource:
 
             s = self.session
             with self.hashed(path):
-                trial = read_trial(path, units=s.units, rate_hz=s.rate_hz, keep=self.keep,
+                trial = read_trial(path, units=s.units, rate_hz=s.rate_hz, keep=self.keep if processed else None,
                                    marker_names=s.marker_names_for(path), zeros_are_missing=s.zeros_are_missing)
             if not processed:
                 return trial

@@ -13,6 +13,8 @@ import numpy as np
 
 from .errors import MarkerNotFoundError, close_matches
 
+CHUNK_FRAMES = 16384  # frames per pass over a trial (reading, fitting, writing): bounds the memory of long trials
+
 
 @dataclass
 class Trial:

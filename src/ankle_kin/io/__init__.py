@@ -8,40 +8,40 @@ import numpy as np
 
 from ..errors import TrialReadError
 from ..trial import Trial
+from .stream import CONTENT_ERRORS, TrialStream, content_error
 
 C3D_SUFFIXES = {".c3d"}
 TEXT_SUFFIXES = {".csv", ".tsv", ".txt", ".xls", ".trc"}
 
 
 def read_trial(path: str | Path, **options) -> Trial:
-    """Read a trial file (see :func:`_read_trial` for the options); any failure caused by the file's content
-    becomes a :class:`TrialReadError` naming the file."""
-    import struct
+    """Read a trial file whole (see :func:`open_trial` for the options).
 
+    Raises
+    ------
+    TrialReadError
+        Missing, unreadable, unrecognised or corrupt file (the message names it).
+    """
+    return open_trial(path, **options).read()
+
+
+def open_trial(path: str | Path, **options) -> TrialStream:
+    """Open a trial file: its header now, its frames in chunks (:meth:`TrialStream.chunks`); see
+    :func:`_open_trial` for the options. Any failure caused by the file's content becomes a
+    :class:`TrialReadError` naming the file (also while the chunks are read)."""
     try:
-        trial = _read_trial(path, **options)
+        return _open_trial(path, **options)
     except TrialReadError:
         raise
-    except (ValueError, IndexError, KeyError, OverflowError, UnicodeDecodeError, MemoryError, struct.error) as err:
-        detail = " ".join(str(err).split())[:120] or type(err).__name__
-        raise TrialReadError(f"{path}: corrupt or unreadable trial file ({detail}); re-export the trial") from err
-    import math
-
-    frames = trial.frames
-    if len(frames) > 1 and not (np.diff(frames) > 0).all():
-        row = int(np.flatnonzero(np.diff(frames) <= 0)[0]) + 1
-        raise TrialReadError(f"{path}: frame numbers do not increase (frame {frames[row]} follows {frames[row - 1]} at "
-                             f"data row {row + 1}): shuffled or repeated rows; export the trial again in frame order")
-    if not (math.isfinite(trial.rate_hz) and trial.rate_hz > 0):
-        raise TrialReadError(f"{path}: the file's rate is {trial.rate_hz!r} Hz, not a positive finite number; fix the "
-                             "export or give the session's rate_hz")
-    return trial
+    except CONTENT_ERRORS as err:
+        raise content_error(path, err) from err
 
 
-def _read_trial(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
+def _open_trial(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
                 keep: set[str] | None = None, marker_names: list[str] | None = None,
-                zeros_are_missing: bool = False) -> Trial:
-    """Read a C3D file, an NDI text export (First Principles or the older ASCII) or an NDI binary file.
+                zeros_are_missing: bool = False) -> TrialStream:
+    """Open a C3D file or an NDI text export (First Principles) for reading in chunks; read any other trial
+    file (the older NDI ASCII, NDI binary, TRC, Vicon Nexus CSV) whole.
 
     Parameters
     ----------
@@ -51,7 +51,7 @@ def _read_trial(path: str | Path, *, units: str | None = None, rate_hz: float | 
     rate_hz : float, optional
         Rate for a file that does not state its own.
     keep : set of str, optional
-        The markers that will be used: a text export loads only those (when all are present).
+        The markers that will be used: a text export or C3D file loads only those (when all are present).
     marker_names : list of str, optional
         Names of an NDI binary (or old ASCII) file's items, in order.
     zeros_are_missing : bool
@@ -78,9 +78,9 @@ def _read_trial(path: str | Path, *, units: str | None = None, rate_hz: float | 
         raise TrialReadError(f"{path}: the file is empty; export the trial again")
     suffix = path.suffix.lower()
     if suffix in C3D_SUFFIXES or (len(head) >= 2 and head[1] == 0x50 and suffix not in TEXT_SUFFIXES):
-        from .c3d import read_c3d
+        from .c3d import open_c3d
 
-        return _tagged(read_c3d(path, units=units, rate_hz=rate_hz, zeros_are_missing=zeros_are_missing), "c3d")
+        return open_c3d(path, units=units, rate_hz=rate_hz, zeros_are_missing=zeros_are_missing, keep=keep)
     from .ndi_binary import is_old_ndi_ascii, looks_like_ndi_binary
     from .nexus import is_nexus_csv
     from .trc import is_trc
@@ -107,18 +107,19 @@ def _read_trial(path: str | Path, *, units: str | None = None, rate_hz: float | 
 
             return _tagged(read_old_ndi_ascii(path, marker_names=marker_names, units=units, rate_hz=rate_hz),
                            "ndi-ascii")
-        from .ndi_text import read_ndi_text
+        from .ndi_text import open_ndi_text
 
-        return _tagged(read_ndi_text(path, units=units, rate_hz=rate_hz, keep=keep), "ndi-text")
+        return _tagged(open_ndi_text(path, units=units, rate_hz=rate_hz, keep=keep), "ndi-text")
     raise TrialReadError(
         f"{path}: not a C3D file or an NDI export (unknown type {suffix or 'without suffix'}); "
         "export the trial as .c3d, First Principles .csv/.tsv or NDI .n3d"
     )
 
 
-def _tagged(trial: Trial, fmt: str) -> Trial:
-    trial.format = fmt
-    return trial
+def _tagged(trial: Trial | TrialStream, fmt: str) -> TrialStream:
+    stream = trial if isinstance(trial, TrialStream) else TrialStream.of(trial)
+    stream.format = fmt
+    return stream
 
 
 def _more(path: Path, n: int = 8192) -> bytes:

@@ -14,13 +14,28 @@ import numpy as np
 
 from ..errors import AnkleKinWarning, TrialReadError
 from ..trial import Trial
-from .c3d_format import C3DFormatError, parse, read_points
+from ..trial import CHUNK_FRAMES
+from .c3d_format import C3DFormatError, parse, point_layout
+from .stream import TrialStream
 from .units import mm_per_unit, resolve_rate, resolve_units
 
 
 def read_c3d(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
              zeros_are_missing: bool = False) -> Trial:
-    """Read the POINT data of a C3D file.
+    """Read the POINT data of a C3D file: :func:`open_c3d`, read whole.
+
+    Returns
+    -------
+    Trial
+        xyz (F, M, 3) in mm; frames = the header's 1-based first frame + index.
+    """
+    return open_c3d(path, units=units, rate_hz=rate_hz, zeros_are_missing=zeros_are_missing).read()
+
+
+def open_c3d(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
+             zeros_are_missing: bool = False, keep: set[str] | None = None) -> TrialStream:
+    """Open the POINT data of a C3D file: header and parameters now (their repairs warned once), the frames
+    in blocks.
 
     Parameters
     ----------
@@ -31,26 +46,20 @@ def read_c3d(path: str | Path, *, units: str | None = None, rate_hz: float | Non
         Used only when the file gives no positive rate.
     zeros_are_missing : bool
         Treat exact (0, 0, 0) samples as missing (some exporters write gaps that way).
-
-    Returns
-    -------
-    Trial
-        xyz (F, M, 3) in mm; frames = the header's 1-based first frame + index.
+    keep : set of str, optional
+        Load only the points with these labels (when every one of them is in the file, once).
     """
     path = Path(path)
     try:
         info = parse(path)
-        xyz, first, notes = read_points(path, info)
+        layout, first, notes = point_layout(path, info)
     except C3DFormatError as err:
         if "signature" in str(err):
             raise TrialReadError(f"{path}: not a C3D file ({err}); export the trial as C3D or NDI text") from err
         raise TrialReadError(f"{path}: corrupt C3D file ({err}); re-export the trial") from err
-    except MemoryError as err:
-        raise TrialReadError(f"{path}: not enough memory to read the trial ({str(err) or 'MemoryError'}); read it on a "
-                             "machine with more memory, or export fewer frames") from err
     except OSError as err:
         raise TrialReadError(f"{path}: cannot be read ({err.strerror or str(err) or type(err).__name__}); check the file") from err
-    n_markers = xyz.shape[1]
+    n_markers = layout.used
     labels: list[str] = []
     for key in ["LABELS"] + [f"LABELS{i}" for i in range(2, 100)]:
         p = info.get("POINT", key)
@@ -66,10 +75,6 @@ def read_c3d(path: str | Path, *, units: str | None = None, rate_hz: float | Non
     unit = unit_values[0] if unit_values else ""
     scale, unit = resolve_units(path, unit, units, unknown=f"unknown POINT:UNITS {unit!r}",
                                 missing="POINT:UNITS is empty", required=bool(n_markers))
-    if scale != 1.0:
-        xyz *= scale
-    if zeros_are_missing:
-        xyz[(xyz == 0).all(axis=-1)] = np.nan
 
     rate = info.number("POINT", "RATE", None)
     rate = float(rate) if rate is not None else info.header_rate
@@ -78,10 +83,31 @@ def read_c3d(path: str | Path, *, units: str | None = None, rate_hz: float | Non
         rate = info.header_rate
     rate = resolve_rate(path, rate, rate_hz, missing="the file gives no point rate")
     for note in notes + info.notes:
-        warnings.warn(AnkleKinWarning(f"{path}: {note}"), stacklevel=2)
-    frames = first + np.arange(xyz.shape[0])
-    return Trial(labels=labels, xyz=xyz, frames=frames, rate_hz=rate, source=path, units=unit, notes=notes,
-                 claimed_frames=info.claimed_frames)
+        warnings.warn(AnkleKinWarning(f"{path}: {note}"), stacklevel=3)
+    columns = None
+    if keep is not None and all(labels.count(k) == 1 for k in keep):
+        columns = [i for i, lab in enumerate(labels) if lab in keep]
+        labels = [labels[i] for i in columns]
+
+    def blocks():
+        for start in range(0, layout.frames, CHUNK_FRAMES):
+            try:
+                xyz = layout.read(path, start, start + CHUNK_FRAMES)
+            except MemoryError as err:
+                raise TrialReadError(f"{path}: not enough memory to read the trial ({str(err) or 'MemoryError'}); "
+                                     "read it on a machine with more memory, or export fewer frames") from err
+            except OSError as err:
+                raise TrialReadError(f"{path}: cannot be read ({err.strerror or str(err) or type(err).__name__}); "
+                                     "check the file") from err
+            if columns is not None:
+                xyz = xyz[:, columns]
+            if scale != 1.0:
+                xyz *= scale
+            if zeros_are_missing:
+                xyz[(xyz == 0).all(axis=-1)] = np.nan
+            yield first + np.arange(start, start + len(xyz)), xyz
+
+    return TrialStream(labels, rate, path, unit, blocks, layout.frames, "c3d", info.claimed_frames, notes)
 
 
 def write_c3d(path: str | Path, labels: list[str], xyz_mm: np.ndarray, rate_hz: float, *, units: str = "mm",

@@ -223,9 +223,52 @@ def _padding_frames(path: Path, offset: int, data_bytes: int, frame_bytes: int, 
     return n
 
 
+@dataclass
+class PointLayout:
+    """Where a C3D file's POINT samples are: ``frames`` frames of ``per_frame`` words of ``word`` bytes from
+    byte ``offset`` (the first ``used`` * 4 words of each frame are x, y, z, residual)."""
+
+    offset: int
+    frames: int
+    per_frame: int
+    used: int
+    word: int
+    scale: float  # negative: float samples
+    processor: int
+
+    def read(self, path: Path, start: int = 0, stop: int | None = None) -> np.ndarray:
+        """xyz (n, used, 3) float64 of frames ``start:stop`` in the file's units, NaN where the residual is
+        negative."""
+        stop = self.frames if stop is None else min(stop, self.frames)
+        n = max(stop - start, 0)
+        if not self.used:
+            return np.zeros((n, 0, 3))
+        with open(path, "rb") as fh:
+            fh.seek(self.offset + start * self.per_frame * self.word)
+            raw = fh.read(n * self.per_frame * self.word)
+        if self.scale < 0:
+            data = _floats(raw, self.processor).reshape(n, self.per_frame)
+        else:
+            data = np.frombuffer(raw, dtype=">i2" if self.processor == MIPS else "<i2").reshape(n, self.per_frame)
+        pts = data[:, : 4 * self.used].reshape(n, self.used, 4)
+        xyz = pts[..., :3].astype(np.float64)
+        if self.scale > 0:
+            xyz *= self.scale
+        # the residual word (an int16, cameras << 8 | residual; stored as a float in float files): negative = missing
+        xyz[pts[..., 3] < 0] = np.nan
+        return xyz
+
+
 def read_points(path: Path, info: C3DFile):
     """POINT data: xyz (F, M, 3) float64 in the file's units, NaN where the residual is negative, the
     1-based first frame, and notes (truncation and other repairs)."""
+    layout, first, notes = point_layout(path, info)
+    return layout.read(path), first, notes
+
+
+def point_layout(path: Path, info: C3DFile) -> tuple[PointLayout, int, list[str]]:
+    """The POINT data's :class:`PointLayout`, the 1-based first frame, and notes (truncation and other
+    repairs): every size checked against the file, nothing read yet."""
     notes: list[str] = []
     size = path.stat().st_size
     used = info.number("POINT", "USED", info.header_points)
@@ -319,21 +362,5 @@ def read_points(path: Path, info: C3DFile):
         source = "the header says" if promised == header_frames else "the parameters (POINT:FRAMES, LONG_FRAMES or TRIAL) say"
         notes.append(f"truncated: {source} {promised} frames but the file holds {frames}; reading those")
     if used == 0:  # nothing to read: no frame count from the parameters is trusted
-        return np.zeros((header_frames, 0, 3)), first, notes
-    count = frames * per_frame
-    offset = (data_start - 1) * BLOCK
-    with open(path, "rb") as fh:
-        fh.seek(offset)
-        raw = fh.read(count * word)
-    if is_float:
-        data = _floats(raw, info.processor).reshape(frames, per_frame)
-    else:
-        data = np.frombuffer(raw, dtype=">i2" if info.processor == MIPS else "<i2").reshape(frames, per_frame)
-    pts = data[:, : 4 * used].reshape(frames, used, 4)
-    xyz = pts[..., :3].astype(np.float64)
-    if not is_float:
-        xyz *= abs(scale)
-    # the residual word (an int16, cameras << 8 | residual; stored as a float in float files): negative = missing
-    missing = pts[..., 3] < 0
-    xyz[missing] = np.nan
-    return xyz, first, notes
+        return PointLayout((data_start - 1) * BLOCK, header_frames, per_frame, 0, word, scale, info.processor), first, notes
+    return PointLayout((data_start - 1) * BLOCK, frames, per_frame, used, word, scale, info.processor), first, notes

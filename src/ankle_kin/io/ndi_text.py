@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import io
 import re
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +24,7 @@ import numpy as np
 from ..errors import TrialReadError
 from ..trial import Trial
 from .arrow import to_float64
+from .stream import TrialStream
 from .units import mm_per_unit, resolve_rate, resolve_units
 
 BAD_FLOAT_LIMIT = -3.0e28
@@ -83,10 +85,20 @@ def _read_header(path: Path, max_lines: int = 200) -> tuple[dict[str, str], str,
 
 def read_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
                   keep: set[str] | None = None) -> Trial:
-    """Read an NDI First Principles text export.
+    """Read an NDI First Principles text export: :func:`open_ndi_text`, read whole (the blocks go straight
+    into one preallocated array, so a long trial costs little more memory than its coordinates).
 
-    The rows are streamed in blocks into one preallocated array, so a long trial costs little more
-    memory than its coordinates.
+    Returns
+    -------
+    Trial
+        xyz (F, M, 3) in mm; frames from the Frame column.
+    """
+    return open_ndi_text(path, units=units, rate_hz=rate_hz, keep=keep).read()
+
+
+def open_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
+                  keep: set[str] | None = None) -> TrialStream:
+    """Open an NDI First Principles text export: the header now, the rows in blocks.
 
     Parameters
     ----------
@@ -98,20 +110,13 @@ def read_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float 
     keep : set of str, optional
         Load only these markers (when every one of them is in the file; otherwise all, so that a
         missing marker's error can list the file's markers).
-
-    Returns
-    -------
-    Trial
-        xyz (F, M, 3) in mm; frames from the Frame column.
     """
-    import pyarrow as pa
-    import pyarrow.csv as pv
-
     path = Path(path)
     with open(path, "rb") as fh:
         bom = fh.read(2)
     if bom in (b"\xff\xfe", b"\xfe\xff"):  # Excel's "Unicode Text": UTF-16 with a BOM, tab-separated
-        return _read_converted(path, path.read_bytes().decode("utf-16"), units=units, rate_hz=rate_hz, keep=keep)
+        return TrialStream.of(_read_converted(path, path.read_bytes().decode("utf-16"), units=units, rate_hz=rate_hz,
+                                              keep=keep))
     meta, header_line, first_data, offset, encoding = _read_header(path)
     counts = {d: header_line.count(d) for d in _DELIMS}
     delim = max(counts, key=counts.get)
@@ -121,7 +126,7 @@ def read_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float 
         text = path.read_bytes().decode(encoding)
         lines = text.splitlines(keepends=True)
         text = "".join(lines[:first_data]) + "".join(lines[first_data:]).replace(",", ".")
-        return _read_converted(path, text, units=units, rate_hz=rate_hz, keep=keep)
+        return TrialStream.of(_read_converted(path, text, units=units, rate_hz=rate_hz, keep=keep))
     names = [n.strip().strip('"') for n in header_line.rstrip("\r\n").split(delim)]
     while names and names[-1] == "":
         names.pop()
@@ -164,66 +169,9 @@ def read_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float 
     except ValueError:
         n_hint = 0
     n_hint = min(max(n_hint, 0), path.stat().st_size // (2 * len(wanted)) + 1)  # never more rows than bytes allow
-
-    def stream(null_values: list[str]):
-        """Blocks of rows into one preallocated array: a loop over blocks, not rows."""
-        frames_parts: list[np.ndarray] = []
-        xyz = np.empty((n_hint, len(columns), 3))
-        filled = 0
-        with open(path, "rb") as fh:
-            fh.seek(offset)
-            reader = pv.open_csv(
-                fh,
-                read_options=pv.ReadOptions(column_names=read_names, block_size=1 << 20, use_threads=False,
-                                            encoding="utf8" if encoding != "latin-1" else "latin1"),
-                parse_options=pv.ParseOptions(delimiter=delim, ignore_empty_lines=True),
-                convert_options=pv.ConvertOptions(
-                    column_types={c: pa.float64() for c in wanted}, include_columns=wanted,
-                    null_values=null_values, strings_can_be_null=True, quoted_strings_can_be_null=True),
-                memory_pool=pa.system_memory_pool(),  # malloc hands the parser's blocks back; mimalloc keeps them
-            )
-            for batch in reader:
-                n = batch.num_rows
-                if filled + n > len(xyz):
-                    xyz = np.concatenate([xyz[:filled], np.empty((max(n, filled), len(columns), 3))])
-                frames_parts.append(to_float64(batch.column(0)))
-                for m, triple in enumerate(columns):
-                    for k, c in enumerate(triple):
-                        xyz[filled : filled + n, m, k] = to_float64(batch.column(1 + 3 * m + k))
-                filled += n
-        return frames_parts, xyz[:filled]
-
-    null_values = list(_NA)
-    while True:
-        try:
-            frames_parts, xyz = stream(null_values)
-            break
-        except (pa.ArrowInvalid, pa.ArrowTypeError, ValueError) as err:
-            # an odd spelling of "missing" (e.g. ' null '): add that exact cell to the missing words and stay
-            # on the fast path; anything else goes to the slow path, which says which row is malformed
-            odd = _invalid_cell(err)  # pyarrow names the cell without its surrounding spaces
-            if odd is not None and odd not in null_values and len(null_values) < len(_NA) + 16 * MAX_ODD_SPELLINGS \
-                    and odd.strip().lower() in _MISSING_WORDS:
-                null_values += [" " * i + odd + " " * j for i in range(4) for j in range(4)]
-                continue
-            frames_parts, xyz = _read_as_text(path, offset, read_names, wanted, columns, delim, encoding, err)
-            break
-    filled = len(xyz)
-    xyz = xyz[:filled]
-    frame_col = np.concatenate(frames_parts) if frames_parts else np.zeros(0)
-    if np.isnan(frame_col).any():
-        row = int(np.flatnonzero(np.isnan(frame_col))[0]) + first_data + 1
-        raise TrialReadError(f"{path}: line {row} has no frame number; every data row needs one")
-    if (frame_col != np.round(frame_col)).any():
-        row = int(np.flatnonzero(frame_col != np.round(frame_col))[0]) + first_data + 1
-        raise TrialReadError(f"{path}: line {row} has a frame number that is not a whole number "
-                             f"({frame_col[row - first_data - 1]:g}); export the trial again")
-    mask_missing(xyz)
     unit = meta.get("units")
     scale, unit = resolve_units(path, unit, units, unknown=f"unknown 'Units: {unit}' header",
                                 missing="the file has no 'Units:' line")
-    if scale != 1.0:
-        xyz *= scale
     rate = None
     if "frequency" in meta:
         try:
@@ -233,8 +181,97 @@ def read_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float 
     rate = resolve_rate(path, rate, rate_hz, missing="the file gives no 'Frequency:' line")
     claimed = int(meta["number of frames"].split()[0]) if meta.get("number of frames", "").split()[:1] and \
         meta["number of frames"].split()[0].isdigit() else None
-    return Trial(labels=labels, xyz=xyz, frames=frame_col.astype(np.int64), rate_hz=rate, source=path, units=unit,
-                 claimed_frames=claimed)
+    layout = _Layout(path, offset, first_data, read_names, wanted, columns, delim, encoding, scale)
+    return TrialStream(labels, rate, path, unit, lambda: _blocks(layout), n_hint, claimed_frames=claimed)
+
+
+@dataclass
+class _Layout:
+    """Where an export's rows are and how to parse them (what :func:`open_ndi_text` found in its header)."""
+
+    path: Path
+    offset: int  # byte offset of the first data row
+    first_data: int  # lines before it
+    read_names: list[str]
+    wanted: list[str]  # the frame column, then x, y, z of each marker kept
+    columns: list[tuple[int, int, int]]
+    delim: str
+    encoding: str
+    scale: float  # mm per unit
+
+
+def _blocks(layout: _Layout):
+    """(frames, xyz mm) blocks of about 1 MiB of text each: a loop over blocks, not rows.
+
+    An odd spelling of "missing" (e.g. ``' null '``) makes pyarrow stop at the block that has it: the rows are
+    read again with that cell added to the missing words (the blocks already handed out are skipped, since
+    none of them had it); anything else goes to the slow path, which says which row is malformed."""
+    import pyarrow as pa
+
+    null_values, done = list(_NA), 0
+    while True:
+        try:
+            skip = done
+            for frames, xyz in _arrow_blocks(layout, null_values):
+                if skip >= len(frames):
+                    skip -= len(frames)
+                    continue
+                frames, xyz, skip = frames[skip:], xyz[skip:], 0
+                yield _finish_block(layout, frames, xyz, done)
+                done += len(frames)
+            return
+        except (pa.ArrowInvalid, pa.ArrowTypeError, ValueError) as err:
+            odd = _invalid_cell(err)  # pyarrow names the cell without its surrounding spaces
+            if odd is not None and odd not in null_values and len(null_values) < len(_NA) + 16 * MAX_ODD_SPELLINGS \
+                    and odd.strip().lower() in _MISSING_WORDS:
+                null_values += [" " * i + odd + " " * j for i in range(4) for j in range(4)]
+                continue
+            frames_parts, xyz = _read_as_text(layout.path, layout.offset, layout.read_names, layout.wanted,
+                                              layout.columns, layout.delim, layout.encoding, err)
+            frames = np.concatenate(frames_parts)[done:]
+            if len(frames):
+                yield _finish_block(layout, frames, xyz[done:], done)
+            return
+
+
+def _arrow_blocks(layout: _Layout, null_values: list[str]):
+    import pyarrow as pa
+    import pyarrow.csv as pv
+
+    with open(layout.path, "rb") as fh:
+        fh.seek(layout.offset)
+        reader = pv.open_csv(
+            fh,
+            read_options=pv.ReadOptions(column_names=layout.read_names, block_size=1 << 20, use_threads=False,
+                                        encoding="utf8" if layout.encoding != "latin-1" else "latin1"),
+            parse_options=pv.ParseOptions(delimiter=layout.delim, ignore_empty_lines=True),
+            convert_options=pv.ConvertOptions(
+                column_types={c: pa.float64() for c in layout.wanted}, include_columns=layout.wanted,
+                null_values=null_values, strings_can_be_null=True, quoted_strings_can_be_null=True),
+            memory_pool=pa.system_memory_pool(),  # malloc hands the parser's blocks back; mimalloc keeps them
+        )
+        for batch in reader:
+            xyz = np.empty((batch.num_rows, len(layout.columns), 3))
+            for m in range(len(layout.columns)):
+                for k in range(3):
+                    xyz[:, m, k] = to_float64(batch.column(1 + 3 * m + k))
+            yield to_float64(batch.column(0)), xyz
+
+
+def _finish_block(layout: _Layout, frame_col: np.ndarray, xyz: np.ndarray, before: int):
+    """Check a block's frame numbers (``before``: data rows ahead of it), mark missing samples, scale to mm."""
+    path, first_data = layout.path, layout.first_data
+    if np.isnan(frame_col).any():
+        row = int(np.flatnonzero(np.isnan(frame_col))[0]) + before + first_data + 1
+        raise TrialReadError(f"{path}: line {row} has no frame number; every data row needs one")
+    if (frame_col != np.round(frame_col)).any():
+        i = int(np.flatnonzero(frame_col != np.round(frame_col))[0])
+        raise TrialReadError(f"{path}: line {i + before + first_data + 1} has a frame number that is not a whole number "
+                             f"({frame_col[i]:g}); export the trial again")
+    mask_missing(xyz)
+    if layout.scale != 1.0:
+        xyz *= layout.scale
+    return frame_col.astype(np.int64), xyz
 
 
 def format_ndi_text(labels: list[str], xyz_mm: np.ndarray, rate_hz: float, *, delimiter: str = ",",

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..errors import AnkleKinError
 from ..geometry.rotations import mean_rotation
-from ..trial import Trial
+from ..trial import CHUNK_FRAMES, Trial
 from .body import RigidBody
 
 
@@ -76,7 +76,7 @@ def static_neutral(trial: Trial, reference: RigidBody, moving: RigidBody, fit: s
 
 
 FIRST_WINDOWS = (0, 64, 4096)  # `first`: frames searched in windows of growing length, then chunks
-TRIAL_CHUNK = 16384  # frames per pass over a trial: bounds the memory of long trials
+TRIAL_CHUNK = CHUNK_FRAMES
 
 
 def neutral_in_trial(trial: Trial, reference: RigidBody, moving: RigidBody, rule: str | int = "first",
