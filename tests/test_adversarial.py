@@ -448,7 +448,7 @@ def test_batch_never_writes_over_another_specimens_inputs_or_folder(tmp_path, cl
     assert {k: v for k, v in snapshot(root / "p").items() if not k.startswith("out")} == before
     for name in ("a", "b"):
         _session_reading(root / "d" / "session.yaml", root / "q" / f"{name}.yaml", output=str(root / "shared_out"))
-    rc, out, err = cli("batch", root / "q" / "a.yaml", root / "q" / "b.yaml", "--jobs", "1")
+    rc, out, err = cli("batch", root / "q" / "a.yaml", root / "q" / "b.yaml", "--jobs", "1", cwd=tmp_path)
     assert rc == 1 and "writes into this folder too" in err and "1 processed" in out
 
 

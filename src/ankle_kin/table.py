@@ -68,6 +68,24 @@ class Table:
             data[name] = pd.Categorical.from_codes(v.codes, v.categories) if isinstance(v, Categorical) else v
         return pd.DataFrame(data, columns=self.names)
 
+    @classmethod
+    def concat(cls, pieces: list["Table"]) -> "Table":
+        """The pieces' rows one after the other (same columns; categorical columns get the union of the
+        categories, in order of first appearance)."""
+        if len(pieces) == 1:
+            return pieces[0]
+        cols = {}
+        for name, first in pieces[0].columns.items():
+            parts = [p.columns[name] for p in pieces]
+            if isinstance(first, Categorical):
+                categories = list(dict.fromkeys(c for p in parts for c in p.categories))
+                index = {c: i for i, c in enumerate(categories)}
+                codes = [np.asarray([index[c] for c in p.categories], np.int32)[p.codes] for p in parts]
+                cols[name] = Categorical(np.concatenate(codes) if codes else np.zeros(0, np.int32), categories)
+            else:
+                cols[name] = np.concatenate(parts)
+        return cls(cols)
+
     def rows(self) -> list[dict]:
         """The table as one dict per row (for printing small tables)."""
         cols = {n: self[n] for n in self.names}

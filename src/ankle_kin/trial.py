@@ -58,6 +58,16 @@ class Trial:
             return np.zeros(0)
         return (self.frames - self.frames[0]) / float(self.rate_hz)
 
+    def time_since(self, first_frame: int) -> np.ndarray:
+        """Time of each frame in seconds since source frame ``first_frame`` (a chunk's times within its trial)."""
+        return (self.frames - first_frame) / float(self.rate_hz)
+
+    def slice(self, start: int, stop: int) -> "Trial":
+        """Rows ``start:stop`` as a trial (views, not copies)."""
+        return Trial(self.labels, self.xyz[start:stop], self.frames[start:stop], self.rate_hz, self.source, self.units,
+                     filled=None if self.filled is None else self.filled[start:stop], format=self.format,
+                     claimed_frames=self.claimed_frames)
+
     def marker_index(self, name: str) -> int:
         """Column of marker ``name``; exact match first, then ignoring a ``Subject:`` prefix.
 

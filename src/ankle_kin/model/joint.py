@@ -16,9 +16,9 @@ from ..table import Categorical, Table
 from ..trial import Trial
 from .angles import CARDAN_COLUMNS, SCREW_COLUMNS, net_motion, angle_columns, decompose, decompose_sequence
 from .body import RigidBody
-from .neutral import TRIAL_CHUNK, Neutral, neutral_in_trial
+from .neutral import TRIAL_CHUNK, Neutral, first_trusted, frame_not_in_trial, neutral_at, neutral_in_trial
 from .points import VirtualPoint
-from .pose import OK, status_text
+from .pose import Pose, status_text
 from .virtual import origin_fraction, virtual_frame
 
 GIMBAL_WARN_DEG = 5.0
@@ -53,13 +53,14 @@ def _joint_words(name: str) -> str:
 
 @dataclass
 class TrialAngles:
-    """One trial's result for one joint: the per-frame table, the neutral used, and the sum of ``R_net_V``
-    over its ``n_valid`` reported frames (for the trial's mean pose)."""
+    """One trial's result for one joint: the per-frame table, the neutral used, the sum of ``R_net_V``
+    over its ``n_valid`` reported frames (for the trial's mean pose), and the sums the summary needs."""
 
-    table: Table
+    table: Table | None  # None: streamed to a file, not kept
     neutral: Neutral | None
     R_net_sum: np.ndarray
     n_valid: int
+    sums: "_Accumulator | None" = None  # what the summary row needs
 
 
 @dataclass
@@ -185,60 +186,57 @@ class Joint:
     def angles(self, trial: Trial) -> TrialAngles:
         """Per-frame angles, helical axis, translation and quality of one trial (:attr:`columns`).
 
-        Computed in chunks of frames, vectorized within each; a frame without both poses (or, with
-        ``net_rotation: paper``, without B's) has empty angles and a status saying why.
+        Computed in chunks of frames, vectorized within each (a :class:`JointRun`); a frame without both
+        poses (or, with ``net_rotation: paper``, without B's) has empty angles and a status saying why.
         """
-        A_body, B_body = self.reference, self.moving
-        cols_A, cols_B = A_body.columns(trial), B_body.columns(trial)
-        neutral = self.neutral_for(trial)
-        F = trial.n_frames
+        run, pieces = JointRun(self, trial.source), []
+        for start in range(0, max(trial.n_frames, 1), TRIAL_CHUNK):
+            chunk = trial.slice(start, start + TRIAL_CHUNK)
+            pieces += run.add(chunk, *self.poses(chunk))
+        ready, res = run.finish()
+        res.table = Table.concat(pieces + ready)
+        return res
+
+    def _piece(self, chunk: Trial, A: Pose, B: Pose, neutral: Neutral | None, acc: "_Accumulator") -> Table:
+        """One chunk's rows of the table, and its share of the trial's sums (``acc``)."""
+        F = chunk.n_frames
         angle_cols = angle_columns(self.decomposition)
         motion_cols = angle_cols + ["theta_deg", "axis_x", "axis_y", "axis_z", *SCREW_COLUMNS]
-        out = {c: np.full(F, np.nan) for c in motion_cols + ["reference_rms_mm", "moving_rms_mm"]}
-        n_A, n_B = np.zeros(F, np.int16), np.zeros(F, np.int16)
-        code_A, code_B = np.zeros(F, np.int8), np.zeros(F, np.int8)
-        fill_A, fill_B = np.zeros(F, np.int16), np.zeros(F, np.int16)
-        R_sum, n_valid = np.zeros((3, 3)), 0
-        paper = self.net_rotation == "paper"
-        options = {"seq": self.decomposition, "mirror": self.side == "left", "axis_min": np.radians(self.axis_min_deg)}
+        out = {c: np.full(F, np.nan) for c in motion_cols}
+        limit, paper = self.max_residual_mm, self.net_rotation == "paper"
+        code_A, code_B = A.codes(limit), B.codes(limit)
+        if chunk.filled is not None:
+            cols_A, cols_B = self.reference.columns(chunk), self.moving.columns(chunk)
+            fill_A, fill_B = chunk.filled[:, cols_A].sum(axis=1), chunk.filled[:, cols_B].sum(axis=1)
+        else:
+            fill_A = fill_B = np.zeros(F, np.int16)
         if neutral is not None:
+            options = {"seq": self.decomposition, "mirror": self.side == "left", "axis_min": np.radians(self.axis_min_deg)}
             R_V_B0 = self.R_A_V.T @ neutral.R_A_B
-            t_V_B0 = None if neutral.t_A_B is None else (neutral.t_A_B - self.O_A) @ self.R_A_V
-        for start in range(0, F, TRIAL_CHUNK):
-            sl = slice(start, min(start + TRIAL_CHUNK, F))
-            A = A_body.fit(trial.xyz[sl][:, cols_A], self.fit)
-            B = B_body.fit(trial.xyz[sl][:, cols_B], self.fit)
-            out["reference_rms_mm"][sl], out["moving_rms_mm"][sl] = A.rms_mm, B.rms_mm
-            if trial.filled is not None:
-                fill_A[sl], fill_B[sl] = trial.filled[sl][:, cols_A].sum(axis=1), trial.filled[sl][:, cols_B].sum(axis=1)
-            n_A[sl], n_B[sl] = A.n_visible, B.n_visible
-            limit = self.max_residual_mm
-            code_A[sl], code_B[sl] = A.codes(limit), B.codes(limit)
-            if neutral is None:
-                continue
             if paper:  # R_V_B0 (R_G_B0^T R_G_B) R_V_B0^T: the paper's global form, rotation only
                 columns, R_chunk, n = net_motion(neutral.R_G_B, B.R, R_V_B0.T, R_V_B0, B.trusted(limit), **options)
             else:  # R_A_V^T (R_G_A^T R_G_B) R_V_B0^T, and B's origin in V: R_A_V^T (R_G_A^T (t_G_B - t_G_A) - O_A)
+                t_V_B0 = None if neutral.t_A_B is None else (neutral.t_A_B - self.O_A) @ self.R_A_V
                 t_V_B = (np.einsum("fji,fj->fi", A.R, B.t - A.t) - self.O_A) @ self.R_A_V
-                columns, R_chunk, n = net_motion(A.R, B.R, self.R_A_V, R_V_B0, A.trusted(limit) & B.trusted(limit), t_V_B=t_V_B,
-                                                  t_V_B0=t_V_B0, **options)
-            for name, v in columns.items():
-                out[name][sl] = v
-            R_sum += R_chunk
-            n_valid += n
+                columns, R_chunk, n = net_motion(A.R, B.R, self.R_A_V, R_V_B0, A.trusted(limit) & B.trusted(limit),
+                                                 t_V_B=t_V_B, t_V_B0=t_V_B0, **options)
+            out.update(columns)
+            acc.R_sum += R_chunk
+            acc.n_rotations += n
         if paper:
-            code_A[:] = OK  # the paper's form does not need the reference body in each frame
-        status = self._status(code_A, code_B, len(cols_A), len(cols_B), neutral is not None)
+            code_A = np.zeros_like(code_A)  # the paper's form does not need the reference body in each frame
+        status = self._status(code_A, code_B, len(self.reference.markers), len(self.moving.markers), neutral is not None)
         named = {f"{n}_deg": out[col] for col, n in named_columns(angle_cols, self.names).items()}
-        table = Table({
-            "frame": trial.frames.astype(np.int64), "time_s": trial.time_s,
+        piece = Table({
+            "frame": chunk.frames.astype(np.int64), "time_s": chunk.time_since(acc.first_frame),
             **{c: out[c] for c in angle_cols}, **named, **{c: out[c] for c in motion_cols[3:]},
-            "reference_rms_mm": out["reference_rms_mm"], "moving_rms_mm": out["moving_rms_mm"],
-            "reference_markers": n_A, "moving_markers": n_B, "reference_filled": fill_A, "moving_filled": fill_B,
+            "reference_rms_mm": A.rms_mm, "moving_rms_mm": B.rms_mm,
+            "reference_markers": A.n_visible.astype(np.int16), "moving_markers": B.n_visible.astype(np.int16),
+            "reference_filled": fill_A.astype(np.int16), "moving_filled": fill_B.astype(np.int16),
             "status": status,
         })
-        self._warn(trial, out)
-        return TrialAngles(table, neutral, R_sum, n_valid)
+        acc.add(piece, self)
+        return piece
 
     def _status(self, code_A, code_B, n_A: int, n_B: int, has_neutral: bool) -> Categorical:
         combined = code_A.astype(np.int16) * 8 + code_B
@@ -252,39 +250,34 @@ class Joint:
             texts = [NO_NEUTRAL for _ in texts]
         return Categorical(inverse.reshape(-1).astype(np.int32), texts)
 
-    def _warn(self, trial: Trial, out: dict) -> None:
+    def _warn(self, source, acc: "_Accumulator") -> None:
         from ..geometry.euler import is_euler
 
         seq = self.decomposition
         angles = angle_columns(seq)
         middle = angles[1] if is_euler(seq) else CARDAN_COLUMNS[seq[1].lower()]
-        lock, where = ((0.0, 180.0), "0 or 180") if is_euler(seq) else ((90.0,), "+-90")
-        with np.errstate(invalid="ignore"):
-            near = np.zeros(len(out[middle]), dtype=bool)
-            for value in lock:
-                near |= np.abs(np.abs(out[middle]) - value) < GIMBAL_WARN_DEG
-        if near.any():
+        where = "0 or 180" if is_euler(seq) else "+-90"
+        if acc.near_lock:
             outer = " and ".join(c[:-4] for c in angles if c != middle)
             warnings.warn(AnkleKinWarning(
-                f"{trial.source}: {middle[:-4]} is within {GIMBAL_WARN_DEG:g} deg of {where} in {int(near.sum())} "
-                f"frames (gimbal lock): {outer} are ill-defined there; theta stays valid"), stacklevel=3)
+                f"{source}: {middle[:-4]} is within {GIMBAL_WARN_DEG:g} deg of {where} in {acc.near_lock} "
+                f"frames (gimbal lock): {outer} are ill-defined there; theta stays valid"), stacklevel=4)
         for role in ("reference", "moving"):
-            rms = out[f"{role}_rms_mm"]
-            with np.errstate(invalid="ignore"):
-                big = rms > self.warn_residual_mm
-            if big.any():
+            count, worst = acc.big_residual[role]
+            if count:
                 warnings.warn(AnkleKinWarning(
-                    f"{trial.source}: {role} body fit residual above {self.warn_residual_mm:g} mm in {int(big.sum())} "
-                    f"frames (max {np.nanmax(rms):.2f} mm): loose cluster or swapped markers?"), stacklevel=3)
+                    f"{source}: {role} body fit residual above {self.warn_residual_mm:g} mm in {count} "
+                    f"frames (max {worst:.2f} mm): loose cluster or swapped markers?"), stacklevel=4)
 
     def summary_row(self, res: TrialAngles, nominal: dict[str, float] | None = None) -> dict[str, Any]:
         """The summary's entries for one trial: the angles of its mean pose (a rotation mean over valid frames,
         relative to neutral; a mean of per-frame theta is biased near 0), their per-frame SDs, the mean fit
         residuals and the spread of each digitization. ``nominal``: ``{"nominal_deg": value}`` of a static
-        series, placed after ``valid_frac``."""
-        t = res.table
-        valid = ~np.isnan(t["theta_deg"])
-        row: dict[str, Any] = {"frames": len(t), "valid_frac": float(valid.mean()) if len(t) else 0.0, **(nominal or {})}
+        series, placed after ``valid_frac``. Computed from the trial's sums, not its table (which a streamed
+        run does not keep)."""
+        acc = res.sums
+        row: dict[str, Any] = {"frames": acc.frames, "valid_frac": acc.valid / acc.frames if acc.frames else 0.0,
+                               **(nominal or {})}
         n = res.n_valid
         R_mean = polar_rotation(res.R_net_sum / n)[None] if n else None
         mean = {**decompose_sequence(R_mean, self.decomposition), "theta": decompose(R_mean)["theta"]} if n else {}
@@ -292,12 +285,134 @@ class Joint:
         for k in angles:
             row[f"{k}_deg"] = float(np.degrees(mean[k][0])) if n else np.nan
         for k in angles:
-            col = t[f"{k}_deg"][valid]
-            row[f"{k}_sd_deg"] = float(np.std(col, ddof=1)) if len(col) > 1 else np.nan
+            row[f"{k}_sd_deg"] = acc.sd(f"{k}_deg")
         for k in ("reference_rms_mm", "moving_rms_mm"):
-            col = t[k][valid]
-            row[k] = float(np.mean(col)) if len(col) else np.nan
+            row[k] = acc.mean(k)
         for p in "PQR":
             v = self.points[p].spread_rms_mm
             row[f"{p}_spread_mm"] = np.nan if v is None else v
         return row
+
+
+class _Accumulator:
+    """A trial's running sums over its chunks: the rotation sum for the mean pose, per-column moments over
+    the valid frames (Chan et al.'s pairwise update: the SD of a long trial without its table), warning
+    counts."""
+
+    MOMENT_COLUMNS = ("reference_rms_mm", "moving_rms_mm")
+
+    def __init__(self, first_frame: int | None = None):
+        self.first_frame = first_frame
+        self.frames = self.valid = self.n_rotations = self.near_lock = 0
+        self.R_sum = np.zeros((3, 3))
+        self.moments: dict[str, tuple[int, float, float]] = {}  # column -> (count, mean, sum of squared deviations)
+        self.big_residual = {"reference": (0, -np.inf), "moving": (0, -np.inf)}
+
+    def add(self, piece: Table, joint: Joint) -> None:
+        from ..geometry.euler import is_euler
+
+        theta = piece["theta_deg"]
+        valid = ~np.isnan(theta)
+        self.frames += len(piece)
+        self.valid += int(valid.sum())
+        angles = [c for c in angle_columns(joint.decomposition)] + ["theta_deg"]
+        for name in angles + list(self.MOMENT_COLUMNS):
+            self._moment(name, piece[name][valid])
+        seq = joint.decomposition
+        middle = angles[1] if is_euler(seq) else CARDAN_COLUMNS[seq[1].lower()]
+        lock = (0.0, 180.0) if is_euler(seq) else (90.0,)
+        with np.errstate(invalid="ignore"):
+            near = np.zeros(len(piece), dtype=bool)
+            for value in lock:
+                near |= np.abs(np.abs(piece[middle]) - value) < GIMBAL_WARN_DEG
+            self.near_lock += int(near.sum())
+            for role in ("reference", "moving"):
+                rms = piece[f"{role}_rms_mm"]
+                big = rms > joint.warn_residual_mm
+                if big.any():
+                    count, worst = self.big_residual[role]
+                    self.big_residual[role] = (count + int(big.sum()), max(worst, float(np.nanmax(rms))))
+
+    def _moment(self, name: str, x: np.ndarray) -> None:
+        if not len(x):
+            return
+        n_b, mean_b = len(x), float(np.mean(x))
+        m2_b = float(((x - mean_b) ** 2).sum())
+        n_a, mean_a, m2_a = self.moments.get(name, (0, 0.0, 0.0))
+        n = n_a + n_b
+        delta = mean_b - mean_a
+        self.moments[name] = (n, mean_a + delta * n_b / n, m2_a + m2_b + delta * delta * n_a * n_b / n)
+
+    def sd(self, name: str) -> float:
+        n, _, m2 = self.moments.get(name, (0, 0.0, 0.0))
+        return float(np.sqrt(m2 / (n - 1))) if n > 1 else np.nan
+
+    def mean(self, name: str) -> float:
+        n, mean, _ = self.moments.get(name, (0, 0.0, 0.0))
+        return mean if n else np.nan
+
+
+class JointRun:
+    """One joint over one trial, fed a chunk at a time: what :meth:`Joint.angles` and the streaming pipeline
+    share. :meth:`add` takes a chunk and the two bodies' poses in it and returns the table rows that are
+    ready; :meth:`finish` returns the rest and the trial's :class:`TrialAngles` (without its table).
+
+    With a neutral found in the trial (``first``, a frame number) the chunks before the one that has it are
+    held until it is found (usually it is in the first chunk)."""
+
+    def __init__(self, joint: Joint, source):
+        self.joint, self.source = joint, source
+        self.neutral: Neutral | None = joint.neutral if isinstance(joint.neutral, Neutral) else None
+        self.waiting: list[tuple[Trial, Pose, Pose]] = []  # chunks held until the neutral is known
+        self.rows = 0  # rows of the trial seen so far
+        self.last_frame: int | None = None
+        self.acc = _Accumulator()
+
+    def add(self, chunk: Trial, A: Pose, B: Pose) -> list[Table]:
+        if self.acc.first_frame is None and chunk.n_frames:
+            self.acc.first_frame = int(chunk.frames[0])
+        if self.neutral is None:
+            self._look_for_neutral(chunk, A, B)
+        self.rows += chunk.n_frames
+        if chunk.n_frames:
+            self.last_frame = int(chunk.frames[-1])
+        if self.neutral is None:
+            self.waiting.append((chunk, A, B))
+            return []
+        ready = [self.joint._piece(c, a, b, self.neutral, self.acc) for c, a, b in self.waiting]
+        self.waiting = []
+        return ready + [self.joint._piece(chunk, A, B, self.neutral, self.acc)]
+
+    def _look_for_neutral(self, chunk: Trial, A: Pose, B: Pose) -> None:
+        joint, rule = self.joint, self.joint.neutral
+        if rule == "first":
+            j = first_trusted(A, B, joint.max_residual_mm)
+            if j is None:
+                return
+            self.neutral = neutral_at(A, B, j, "first", int(chunk.frames[j]), self.rows + j)
+            if self.neutral.index > 0:
+                warnings.warn(AnkleKinWarning(
+                    f"{self.source}: {_joint_words(joint.name)}the first frame with both bodies fitted is frame "
+                    f"{self.neutral.frame} (the trial starts at frame {self.acc.first_frame}); the trial is zeroed "
+                    "there"), stacklevel=4)
+        else:
+            hits = np.flatnonzero(chunk.frames == rule)
+            if len(hits):
+                j = int(hits[0])
+                self.neutral = neutral_at(A, B, j, "frame", int(rule), self.rows + j, joint.max_residual_mm, self.source)
+
+    def finish(self) -> tuple[list[Table], TrialAngles]:
+        """The rows still held and the trial's result (its ``table`` None: the caller joins the pieces).
+
+        Raises
+        ------
+        AnkleKinError
+            A neutral frame number that is not in the trial.
+        """
+        if self.neutral is None and self.joint.neutral != "first" and not isinstance(self.joint.neutral, Neutral):
+            raise frame_not_in_trial(self.source, self.joint.neutral, self.acc.first_frame if self.rows else None,
+                                     self.last_frame)
+        ready = [self.joint._piece(c, a, b, self.neutral, self.acc) for c, a, b in self.waiting]
+        self.waiting = []
+        self.joint._warn(self.source, self.acc)
+        return ready, TrialAngles(None, self.neutral, self.acc.R_sum, self.acc.n_rotations, self.acc)

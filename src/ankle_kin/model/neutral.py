@@ -11,6 +11,7 @@ from ..errors import AnkleKinError
 from ..geometry.rotations import mean_rotation
 from ..trial import CHUNK_FRAMES, Trial
 from .body import RigidBody
+from .pose import Pose
 
 
 @dataclass
@@ -100,27 +101,43 @@ def neutral_in_trial(trial: Trial, reference: RigidBody, moving: RigidBody, rule
             if start >= trial.n_frames:
                 return None
             A, B = fit_rows(slice(start, stop))
-            ok = np.flatnonzero(A.trusted(max_residual_mm) & B.trusted(max_residual_mm))
-            if len(ok):
-                j = int(ok[0])
-                i = start + j
-                break
-        else:
-            return None
-    else:
-        hits = np.flatnonzero(trial.frames == rule)
-        if not len(hits):
-            held = f"frames {trial.frames[0]} to {trial.frames[-1]}" if trial.n_frames else "no frames"
-            raise AnkleKinError(
-                f"{trial.source}: neutral frame {rule} is not in the trial ({held}); "
-                "choose a frame number from the output's frame column"
-            )
-        i, j = int(hits[0]), 0
-        A, B = fit_rows(slice(i, i + 1))
-        if not (A.trusted(max_residual_mm) & B.trusted(max_residual_mm))[0]:
-            raise AnkleKinError(
-                f"{trial.source}: at the neutral frame {rule} a body cannot be fitted; choose a frame where "
-                "both bodies are visible"
-            )
-    kind = "first" if rule == "first" else "frame"
-    return Neutral(A.R[j].T @ B.R[j], B.R[j], A.R[j].T @ (B.t[j] - A.t[j]), kind, frame=int(trial.frames[i]), index=i)
+            j = first_trusted(A, B, max_residual_mm)
+            if j is not None:
+                return neutral_at(A, B, j, "first", int(trial.frames[start + j]), start + j)
+        return None
+    hits = np.flatnonzero(trial.frames == rule)
+    if not len(hits):
+        raise frame_not_in_trial(trial.source, rule, trial.frames[0] if trial.n_frames else None,
+                                 trial.frames[-1] if trial.n_frames else None)
+    i = int(hits[0])
+    A, B = fit_rows(slice(i, i + 1))
+    return neutral_at(A, B, 0, "frame", int(rule), i, max_residual_mm, trial.source)
+
+
+def first_trusted(A: Pose, B: Pose, max_residual_mm: float = np.inf) -> int | None:
+    """The first row where both poses are trusted, or None."""
+    ok = np.flatnonzero(A.trusted(max_residual_mm) & B.trusted(max_residual_mm))
+    return int(ok[0]) if len(ok) else None
+
+
+def neutral_at(A: Pose, B: Pose, j: int, kind: str, frame: int, index: int, max_residual_mm: float = np.inf,
+               source=None) -> Neutral:
+    """The neutral of row ``j`` of the poses (source frame ``frame``, row ``index`` of its trial).
+
+    Raises
+    ------
+    AnkleKinError
+        ``kind`` ``frame`` and a body cannot be fitted there.
+    """
+    if kind == "frame" and not (A.trusted(max_residual_mm)[j] and B.trusted(max_residual_mm)[j]):
+        raise AnkleKinError(
+            f"{source}: at the neutral frame {frame} a body cannot be fitted; choose a frame where "
+            "both bodies are visible"
+        )
+    return Neutral(A.R[j].T @ B.R[j], B.R[j], A.R[j].T @ (B.t[j] - A.t[j]), kind, frame=frame, index=index)
+
+
+def frame_not_in_trial(source, frame: int, first: int | None, last: int | None) -> AnkleKinError:
+    held = f"frames {first} to {last}" if first is not None else "no frames"
+    return AnkleKinError(f"{source}: neutral frame {frame} is not in the trial ({held}); "
+                         "choose a frame number from the output's frame column")
