@@ -1,5 +1,5 @@
-"""Bench inputs (written once to build/bench/, not committed): a 500,000-frame First Principles CSV and a
-60,000-frame C3D (3 bodies of 3 markers each, gaps), their sessions, and 200 small specimens."""
+"""Bench inputs (written once to build/bench/, not committed): First Principles CSVs of 500,000 and
+2,000,000 frames, a 60,000-frame C3D (3 bodies of 3 markers each, gaps), their sessions, and 200 small specimens."""
 
 from __future__ import annotations
 
@@ -76,6 +76,10 @@ def main(force: bool = False) -> Path:
     if force or not big.is_file():
         write_fp_csv(big, markers(500_000), 300.0)
         (OUT / "long_500k.yaml").write_text(yaml.safe_dump(session(big.name), sort_keys=False))
+    huge = OUT / "long_2m.csv"  # for the memory bar: peak memory must not grow with the trial
+    if force or not huge.is_file():
+        write_fp_csv(huge, markers(2_000_000, seed=2), 300.0)
+        (OUT / "long_2m.yaml").write_text(yaml.safe_dump(session(huge.name), sort_keys=False))
     c3d = OUT / "long_60k.c3d"
     if force or not c3d.is_file():
         write_c3d(c3d, LABELS, markers(60_000, seed=1), 300.0)

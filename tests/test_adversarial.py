@@ -283,7 +283,7 @@ def test_outputs_of_a_dropped_trial_are_removed_but_user_files_stay(specimen, tm
 def test_a_trial_changed_while_being_read_is_an_error(specimen, monkeypatch):
     import ankle_kin.io as io
 
-    real = io.read_trial
+    real = io.open_trial
 
     def replaced_meanwhile(path, **kw):
         trial = real(path, **kw)
@@ -293,7 +293,7 @@ def test_a_trial_changed_while_being_read_is_an_error(specimen, monkeypatch):
             path.write_bytes(data)  # the same bytes, but another file
         return trial
 
-    monkeypatch.setattr(io, "read_trial", replaced_meanwhile)
+    monkeypatch.setattr(io, "open_trial", replaced_meanwhile)
     with pytest.raises(ak.AnkleKinError, match=r"walk_01.c3d: the file changed while it was being read"):
         ak.process(specimen / "session.yaml")
 

@@ -11,7 +11,7 @@ import warnings
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 import numpy as np
 
@@ -26,8 +26,13 @@ from .table import Table
 from .trial import Trial
 
 
+CACHE_BYTES = 32 << 20  # a trial read twice (its bodies' geometry, then its angles): in memory up to this, then on disk
+
+
 class TrialSource:
-    """Reads each trial file of a session once, with the session's reader options and marker processing.
+    """Reads the trial files of a session with the session's reader options and marker processing: whole
+    (:meth:`get`, kept until :meth:`release`) or a chunk at a time (:meth:`chunks`). Each file is hashed, on a
+    second thread, while it is read.
 
     :meth:`release` drops what was read (a later :meth:`get` reads the file again): a :class:`Result` keeps its
     source, but not the trials' arrays, so that writing does not hold every input in memory."""
@@ -35,9 +40,20 @@ class TrialSource:
     def __init__(self, session: Session):
         self.session = session
         self._cache: dict[Path, Trial] = {}
+        self._chunk_cache: dict[Path, Any] = {}  # path -> io.stream.ChunkCache
         self.hashes: dict[Path, tuple[str, int]] = {}  # path -> (SHA-256, bytes) of what was read
         self.keep = {m for body in session.rigid_bodies.values() for m in body.markers}
         self.keep |= {sp.marker for j in session.joints.values() for sp in j.virtual_points.values() if sp.marker}
+
+    def _options(self, path: Path, processed: bool = True) -> dict[str, Any]:
+        s = self.session
+        return dict(units=s.units, rate_hz=s.rate_hz, keep=self.keep if processed else None,
+                    marker_names=s.marker_names_for(path), zeros_are_missing=s.zeros_are_missing)
+
+    @property
+    def _processing(self) -> bool:
+        proc = self.session.processing
+        return bool(proc.gap_fill_max_frames or proc.lowpass_hz)
 
     def get(self, path: Path, processed: bool = True) -> Trial:
         """The trial read from ``path`` (a file the session names); ``processed=False``: as the file holds it,
@@ -47,14 +63,13 @@ class TrialSource:
 
             s = self.session
             with self.hashed(path):
-                trial = read_trial(path, units=s.units, rate_hz=s.rate_hz, keep=self.keep if processed else None,
-                                   marker_names=s.marker_names_for(path), zeros_are_missing=s.zeros_are_missing)
+                trial = read_trial(path, **self._options(path, processed))
             if not processed:
                 return trial
-            proc = s.processing
-            if proc.gap_fill_max_frames or proc.lowpass_hz:
+            if self._processing:
                 from . import processing
 
+                proc = s.processing
                 try:
                     trial = processing.apply(trial, proc.gap_fill_max_frames, proc.lowpass_hz)
                 except ValueError as err:
@@ -62,30 +77,82 @@ class TrialSource:
             self._cache[path] = trial
         return self._cache[path]
 
+    def chunks(self, path: Path, again: bool = False) -> Iterator[Trial]:
+        """The trial of ``path`` as consecutive chunks of ``CHUNK_FRAMES`` frames (processed, as :meth:`get`).
+
+        Only one chunk is held at a time, except: a trial already read whole is sliced; gap filling and
+        filtering need the whole trial (read whole); ``again=True`` (it will be read a second time) keeps the
+        chunks for then (:class:`~ankle_kin.io.stream.ChunkCache`: in memory up to ``CACHE_BYTES``, then in a
+        temporary file)."""
+        from .trial import CHUNK_FRAMES
+
+        if path in self._chunk_cache:
+            cache = self._chunk_cache[path] if again else self._chunk_cache.pop(path)
+            yield from cache.chunks()
+            if not again:
+                cache.close()
+            return
+        if path in self._cache or self._processing:
+            trial = self.get(path)
+            for start in range(0, max(trial.n_frames, 1), CHUNK_FRAMES):
+                yield trial.slice(start, start + CHUNK_FRAMES)
+            return
+        from .io import open_trial
+        from .io.stream import ChunkCache, read_ahead
+
+        cache = ChunkCache(CACHE_BYTES) if again else None
+        with self.hashed(path):
+            for chunk in read_ahead(open_trial(path, **self._options(path)).chunks(CHUNK_FRAMES)):
+                if cache is not None:
+                    cache.add(chunk)
+                yield chunk
+        if cache is not None:
+            self._chunk_cache[path] = cache
+
     def release(self) -> None:
         """Forget the trials read so far (their hashes stay)."""
         self._cache.clear()
+        for cache in self._chunk_cache.values():
+            cache.close()
+        self._chunk_cache.clear()
 
     @contextmanager
     def hashed(self, path: Path):
-        """Hash ``path`` around reading it: the record holds the hash of the bytes that were read, and a file
-        replaced or changed while it was read is an error."""
+        """Hash ``path`` on a second thread while the caller reads it: the record holds the hash of the bytes
+        that were read, and a file replaced or changed while it was read is an error."""
+        import threading
+
         from .record import sha256_file
 
         try:
             before = os.stat(path)
             if not stat.S_ISREG(before.st_mode):
                 raise OSError("not a regular file")
-            digest = sha256_file(path)
         except OSError:
             yield  # the reader gives the one-line error for a missing, unreadable or special file
             return
-        yield
+        digest: dict[str, Any] = {}
+
+        def run() -> None:
+            try:
+                digest["sha256"] = sha256_file(path)
+            except OSError as err:
+                digest["error"] = err
+
+        worker = threading.Thread(target=run, name="ankle-kin-sha256", daemon=True)
+        worker.start()
+        try:
+            yield
+        finally:
+            worker.join()
         after = os.stat(path) if os.path.exists(path) else None
         if after is None or (after.st_ino, after.st_size, after.st_mtime_ns) != (
                 before.st_ino, before.st_size, before.st_mtime_ns):
             raise TrialReadError(f"{path}: the file changed while it was being read; run again once it is complete")
-        self.hashes[path] = (digest, before.st_size)
+        if "error" in digest:
+            err = digest["error"]
+            raise TrialReadError(f"{path}: cannot be read ({err.strerror or err}); check its permissions")
+        self.hashes[path] = (digest["sha256"], before.st_size)
 
 
 def body_from_session(session: Session, inputs: TrialSource, name: str) -> RigidBody:
@@ -117,7 +184,9 @@ def body_from_session(session: Session, inputs: TrialSource, name: str) -> Rigid
             paths = [statics[0]]
         else:
             paths = [session.trials[0].path]
-    return RigidBody.from_trials(name, body.markers, [inputs.get(p) for p in paths])
+    later = {t.path for t in session.trials}  # read again for their angles
+    return RigidBody.from_chunks(name, body.markers, [inputs.chunks(p, again=p in later) for p in paths],
+                                 [str(p) for p in paths])
 
 
 def specimen_from_session(session: Session, inputs: TrialSource) -> Specimen:
@@ -230,42 +299,58 @@ class Result:
         AnkleKinError
             The folder cannot be written (nothing is left half-written).
         """
-        from .io.writers import MOTION_FORMATS, TABLE_FORMATS, FolderInUseError, StagedOutputs, summary_name, write_motion
+        from .io.writers import TABLE_FORMATS, StagedOutputs
 
         if format not in TABLE_FORMATS:
             raise AnkleKinError(f"format {format!r}: not a table format; use one of {', '.join(TABLE_FORMATS)}")
         target = Path(out_dir) if out_dir is not None else self.session.output
         check_target(self.session, target, format, report, list(extra or ()))
-        try:
+        with _output_errors(target):
             with StagedOutputs(target) as staged:
-                if format == "c3d":
-                    self._write_c3d(staged)
-                for name, table in self.columns.items():
-                    if format == "c3d":
-                        break
-                    if format in MOTION_FORMATS:
-                        cols = self.specimen.joints[self.joint_of[name]].motion_columns
-                        motion = Table({label: table[col] for col, label in cols})
-                        write_motion(staged.path_for(f"{name}.{format}"), motion, f"{self.session.specimen} {name}")
-                    else:
-                        staged.write_table(f"{name}.{format}", table, format)
-                summary_fmt = "csv" if format in MOTION_FORMATS else format
-                staged.write_table(summary_name(format), self.summary_table, summary_fmt)
-                for name, table in (extra or {}).items():
-                    staged.write_table(name, table, "parquet" if name.endswith(".parquet") else "csv")
-                if report:
-                    from .report import write_report
-
-                    write_report(self, staged)
-                self.record["outputs"] = staged.names + ["run.json"]  # what a later run may replace or remove
-                staged.write_json("run.json", self.record)
-                self.written = staged.commit()
-                self.out_dir = target
-        except FolderInUseError as err:
-            raise AnkleKinError(f"{target}: {err}; wait for it to finish or choose another folder") from err
-        except OSError as err:
-            raise AnkleKinError(f"{target}: cannot write the output ({err.strerror}); check the folder") from err
+                self._commit(staged, target, format, report, extra)
         return self.written
+
+    def _commit(self, staged, target: Path, format: str, report: bool = False,
+                extra: dict[str, Any] | None = None) -> None:
+        """Stage what is not staged yet (a streamed run staged its tables while computing), then commit."""
+        from .io.writers import MOTION_FORMATS, summary_name, write_motion
+
+        if format == "c3d":
+            self._write_c3d(staged)
+        for name, table in self.columns.items():
+            if format == "c3d":
+                break
+            if format in MOTION_FORMATS:
+                cols = self.specimen.joints[self.joint_of[name]].motion_columns
+                motion = Table({label: table[col] for col, label in cols})
+                write_motion(staged.path_for(f"{name}.{format}"), motion, f"{self.session.specimen} {name}")
+            else:
+                staged.write_table(f"{name}.{format}", table, format)
+        summary_fmt = "csv" if format in MOTION_FORMATS else format
+        staged.write_table(summary_name(format), self.summary_table, summary_fmt)
+        for name, table in (extra or {}).items():
+            staged.write_table(name, table, "parquet" if name.endswith(".parquet") else "csv")
+        if report:
+            from .report import write_report
+
+            write_report(self, staged)
+        self.record["outputs"] = staged.names + ["run.json"]  # what a later run may replace or remove
+        staged.write_json("run.json", self.record)
+        self.written = staged.commit()
+        self.out_dir = target
+
+
+@contextmanager
+def _output_errors(target: Path):
+    """An output folder that is busy or cannot be written, as one line (nothing is left half-written)."""
+    from .io.writers import FolderInUseError
+
+    try:
+        yield
+    except FolderInUseError as err:
+        raise AnkleKinError(f"{target}: {err}; wait for it to finish or choose another folder") from err
+    except OSError as err:
+        raise AnkleKinError(f"{target}: cannot write the output ({err.strerror or err}); check the folder") from err
 
 
 def planned_outputs(session: Session, fmt: str = "csv", report: bool = False, extra: list[str] | None = None) -> list[str]:
@@ -351,19 +436,30 @@ def reserved_output(session: Session, target: Path, fmt: str = "csv", report: bo
 def process_and_write(session: Session | str | Path, out_dir: str | Path | None = None, format: str = "csv",
                       report: bool = False) -> Result:
     """:func:`process` then :meth:`Result.write`, with the output folder checked and locked before any work:
-    what ``ankle-kin process`` and each specimen of ``batch`` do."""
+    what ``ankle-kin process`` and each specimen of ``batch`` do.
+
+    CSV and Parquet tables without a report are streamed: each trial is read, computed and written a chunk
+    at a time (flat memory at any trial length), to the same files; the Result then holds no tables."""
+    from .io.writers import StagedOutputs
+
     if not isinstance(session, Session):
         from .config import load_session
 
         session = load_session(session)
     target = Path(out_dir) if out_dir is not None else session.output
     with reserved_output(session, target, format, report):
-        result = process(session)
-        result.write(target, format, report)
+        if format in ("csv", "parquet") and not report:
+            with _output_errors(target):
+                with StagedOutputs(target) as staged:
+                    result = process(session, _staged=(staged, format))
+                    result._commit(staged, target, format)
+        else:
+            result = process(session)
+            result.write(target, format, report)
     return result
 
 
-def process(session: Session | str | Path) -> Result:
+def process(session: Session | str | Path, _staged: tuple | None = None) -> Result:
     """Compute every trial of a session (a :class:`~ankle_kin.config.Session` or the path of its YAML file).
 
     Every :class:`~ankle_kin.errors.AnkleKinWarning` raised on the way is passed on once and kept in
@@ -384,7 +480,7 @@ def process(session: Session | str | Path) -> Result:
                 session = load_session(session)
             else:  # validated earlier: its warnings were shown then; keep them for the record
                 messages += session.warnings
-            result = _compute(session)
+            result = _compute(session, *(_staged or ()))
     finally:  # pass every warning on once (also when the run failed), and keep the tool's own for the record
         for w in caught:
             if issubclass(w.category, AnkleKinWarning):
@@ -398,24 +494,48 @@ def process(session: Session | str | Path) -> Result:
     return result
 
 
-def _compute(s: Session) -> Result:
+def _compute(s: Session, staged=None, fmt: str = "csv") -> Result:
+    """The trials' tables in memory, or (``staged``: a :class:`~ankle_kin.io.writers.StagedOutputs`) written
+    into it a chunk at a time as they are computed, in format ``fmt`` (csv or parquet): then a long trial
+    never has to fit in memory, and ``Result.columns`` stays empty."""
     from .record import relative, run_record
 
     inputs = TrialSource(s)
     specimen = specimen_from_session(s, inputs)
     results, per_trial, columns, joint_of = {}, [], {}, {}
     for spec in s.trials:
-        trial = inputs.get(spec.path)
-        for joint_name, res in specimen.angles(trial).items():
+        names = {joint_name: s.table_name(joint_name, spec) for joint_name in specimen.joints}
+        first: list[Trial] = []
+
+        def chunks():
+            for chunk in inputs.chunks(spec.path):
+                if not first:
+                    first.append(chunk)
+                yield chunk
+
+        if staged is None:
+            pieces: dict[str, list] = {name: [] for name in names}
+            trial_results = specimen.run(chunks(), lambda joint_name, piece: pieces[joint_name].append(piece), spec.path)
+            for joint_name, res in trial_results.items():
+                columns[names[joint_name]] = res.table = Table.concat(pieces[joint_name])
+        else:
+            writers = {joint_name: staged.open_table(f"{name}.{fmt}", fmt) for joint_name, name in names.items()}
+            try:
+                trial_results = specimen.run(chunks(), lambda joint_name, piece: writers[joint_name].write(piece),
+                                             spec.path)
+            finally:
+                for w in writers.values():
+                    w.close()
+        head = first[0]
+        for joint_name, res in trial_results.items():
             results[joint_name, spec.name] = res
-            columns[s.table_name(joint_name, spec)] = res.table
-            joint_of[s.table_name(joint_name, spec)] = joint_name
-            valid = int(np.isfinite(res.table["theta_deg"]).sum())
+            joint_of[names[joint_name]] = joint_name
+            frames, valid = res.sums.frames, res.sums.valid
             per_trial.append({
                 **({"joint": joint_name} if s.joints_given else {}),
-                "trial": spec.name, "file": relative(spec.path, s.base_dir), "frames": trial.n_frames,
-                "valid_frames": valid, "valid_frac": valid / trial.n_frames if trial.n_frames else 0.0,
-                "rate_hz": trial.rate_hz, "units": trial.units,
+                "trial": spec.name, "file": relative(spec.path, s.base_dir), "frames": frames,
+                "valid_frames": valid, "valid_frac": valid / frames if frames else 0.0,
+                "rate_hz": head.rate_hz, "units": head.units,
                 "neutral": None if res.neutral is None else res.neutral.as_record(specimen.joints[joint_name].R_A_V),
             })
     summary = specimen.summary(results, s.nominal_deg, with_joint=s.joints_given)

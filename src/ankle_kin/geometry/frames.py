@@ -46,12 +46,48 @@ def frame_from_three_points(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> tupl
     return R, p
 
 
+def thinning_stride(n: int, at_most: int) -> int:
+    """The smallest power of two ``s`` with ``ceil(n / s) <= at_most``: keeping every s-th of n rows keeps at
+    most ``at_most``, evenly spaced (a power of two, so that a stream can thin as it goes: :class:`EvenSample`)."""
+    s = 1
+    while -(-n // s) > at_most:
+        s *= 2
+    return s
+
+
 def evenly_spaced(mask: np.ndarray, at_most: int) -> np.ndarray:
-    """Indices of the True frames of ``mask`` (F,), thinned to ``at_most`` evenly spaced ones."""
+    """Indices of the True frames of ``mask`` (F,), thinned to at most ``at_most`` evenly spaced ones: every
+    :func:`thinning_stride`-th."""
     rows = np.flatnonzero(mask)
-    if len(rows) > at_most:
-        rows = rows[np.linspace(0, len(rows) - 1, at_most).round().astype(int)]
-    return rows
+    return rows[:: thinning_stride(len(rows), at_most)]
+
+
+class EvenSample:
+    """:func:`evenly_spaced` over a trial that arrives in chunks, in bounded memory: :meth:`add` each chunk's
+    mask and rows; :attr:`rows` are then exactly ``rows[evenly_spaced(mask, at_most)]`` of the whole trial."""
+
+    def __init__(self, at_most: int):
+        self.at_most, self.stride, self.seen = at_most, 1, 0
+        self._kept: list[np.ndarray] = []  # rows whose index among the True rows is a multiple of stride
+        self._count = 0
+
+    def add(self, mask: np.ndarray, rows: np.ndarray) -> None:
+        """``mask`` (n,) bool, ``rows`` (n, ...): the next chunk."""
+        picked = rows[mask]
+        index = self.seen + np.arange(len(picked))
+        self.seen += len(picked)
+        part = picked[index % self.stride == 0]
+        self._kept.append(part)
+        self._count += len(part)
+        new = thinning_stride(self.seen, self.at_most)
+        if new != self.stride:  # thin what is kept: every (new / stride)-th of it
+            kept = np.concatenate(self._kept)
+            kept = kept[:: new // self.stride]
+            self._kept, self._count, self.stride = [kept], len(kept), new
+
+    @property
+    def rows(self) -> np.ndarray:
+        return np.concatenate(self._kept)
 
 
 def _rms_residual(R, t, p_body, xyz_G, seen, n_visible) -> np.ndarray:

@@ -31,9 +31,14 @@ BAD_FLOAT_LIMIT = -3.0e28
 
 
 def mask_missing(xyz: np.ndarray) -> None:
-    """In place: a sample with any coordinate below the BAD_FLOAT limit, or not finite, becomes all NaN."""
+    """In place: a sample (..., 3) with any coordinate below the BAD_FLOAT limit, or not finite, becomes all
+    NaN. (Two comparisons per coordinate, which NaN fails: cheaper than reductions over the short last axis.)"""
     with np.errstate(invalid="ignore"):
-        xyz[(xyz < BAD_FLOAT_LIMIT).any(axis=-1) | ~np.isfinite(xyz).all(axis=-1)] = np.nan
+        ok = (xyz[..., 0] >= BAD_FLOAT_LIMIT) & (xyz[..., 0] < np.inf)
+        for k in (1, 2):
+            ok &= (xyz[..., k] >= BAD_FLOAT_LIMIT) & (xyz[..., k] < np.inf)
+    if not ok.all():
+        xyz[~ok] = np.nan
 _NA = ["", "NaN", "nan", "NAN", "MISSING", "Missing", "missing", "-nan", "N/A", "n/a"]
 _AXIS = re.compile(r"^(?P<name>.*?)[\s_.]*(?P<axis>[xyzXYZ])$")
 _DELIMS = ("\t", ",", ";", "|")

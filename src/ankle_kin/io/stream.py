@@ -154,3 +154,101 @@ class TrialStream:
             filled += n
         return Trial(self.labels, xyz[:filled], frames[:filled], self.rate_hz, self.source, self.units,
                      notes=list(self.notes), format=self.format, claimed_frames=self.claimed_frames)
+
+
+class ChunkCache:
+    """Chunks kept for a second pass over a trial (its bodies' geometry first, then its angles): in memory up
+    to ``memory_bytes``, beyond that in an unnamed temporary file (which the system deletes with the
+    process), so that a long trial is parsed once and still never held in memory."""
+
+    def __init__(self, memory_bytes: int):
+        self.memory_bytes = memory_bytes
+        self._held: list[Trial] = []
+        self._size = 0
+        self._file = None
+        self._spilled: list[tuple[Trial, int]] = []  # (an empty trial with the chunk's header, frames)
+
+    def add(self, chunk: Trial) -> None:
+        self._size += chunk.xyz.nbytes + chunk.frames.nbytes
+        if self._file is None and self._size <= self.memory_bytes:
+            self._held.append(chunk)
+            return
+        if self._file is None:
+            import tempfile
+
+            self._file = tempfile.TemporaryFile(prefix="ankle-kin-")
+            held, self._held = self._held, []
+            for c in held:
+                self._spill(c)
+        self._spill(chunk)
+
+    def _spill(self, chunk: Trial) -> None:
+        self._file.write(np.ascontiguousarray(chunk.frames, np.int64).tobytes())
+        self._file.write(np.ascontiguousarray(chunk.xyz, np.float64).tobytes())
+        empty = Trial(chunk.labels, np.zeros((0, len(chunk.labels), 3)), np.zeros(0, np.int64), chunk.rate_hz,
+                      chunk.source, chunk.units, format=chunk.format, claimed_frames=chunk.claimed_frames)
+        self._spilled.append((empty, chunk.n_frames))  # the header only: a view would keep the chunk alive
+
+    def chunks(self) -> Iterator[Trial]:
+        """The chunks, in order (each call reads them again)."""
+        if self._file is None:
+            yield from self._held
+            return
+        self._file.flush()
+        self._file.seek(0)
+        for head, n in self._spilled:
+            frames = np.fromfile(self._file, np.int64, n)
+            xyz = np.fromfile(self._file, np.float64, n * len(head.labels) * 3).reshape(n, len(head.labels), 3)
+            yield Trial(head.labels, xyz, frames, head.rate_hz, head.source, head.units, format=head.format,
+                        claimed_frames=head.claimed_frames)
+
+    def close(self) -> None:
+        if self._file is not None:
+            self._file.close()
+        self._held, self._spilled, self._file = [], [], None
+
+
+def read_ahead(items: Iterator, depth: int = 2) -> Iterator:
+    """``items``, produced on a second thread up to ``depth`` ahead of the consumer: parsing (which releases
+    the GIL) overlaps with the computing of the chunks before. An exception in the producer is raised in
+    the consumer, where the item would have been; a consumer that stops early stops the producer."""
+    import queue
+    import threading
+
+    q: queue.Queue = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+    END = object()
+
+    def produce() -> None:
+        try:
+            for item in items:
+                while not stop.is_set():
+                    try:
+                        q.put((item, None), timeout=0.1)
+                        break
+                    except queue.Full:
+                        continue
+                if stop.is_set():
+                    return
+            q.put((END, None))
+        except BaseException as err:  # noqa: BLE001 (handed to the consumer, which raises it)
+            q.put((END, err))
+
+    worker = threading.Thread(target=produce, name="ankle-kin-read-ahead", daemon=True)
+    worker.start()
+    try:
+        while True:
+            item, err = q.get()
+            if item is END:
+                if err is not None:
+                    raise err
+                return
+            yield item
+    finally:
+        stop.set()
+        while worker.is_alive():  # let a producer blocked on a full queue see the stop
+            try:
+                q.get_nowait()
+            except queue.Empty:
+                pass
+            worker.join(timeout=0.05)

@@ -125,6 +125,10 @@ class StagedOutputs:
         """Write a :class:`~ankle_kin.table.Table` (or a pandas DataFrame) as CSV or Parquet."""
         write_table(self.path_for(name), table, fmt)
 
+    def open_table(self, name: str, fmt: str = "csv") -> "TableWriter":
+        """A :class:`TableWriter` for ``name``: the table's rows written as they come."""
+        return TableWriter(self.path_for(name), fmt)
+
     def write_json(self, name: str, obj: Any) -> None:
         self.path_for(name).write_text(json.dumps(obj, indent=2) + "\n")
 
@@ -348,16 +352,94 @@ def write_table(path: Path, table, fmt: str = "csv") -> None:
         return
     import pyarrow.csv as pv
 
-    quoting = "none"
+    with open(path, "wb") as fh:
+        fh.write((",".join(arrow.column_names) + "\n").encode())
+        pv.write_csv(arrow, fh, pv.WriteOptions(include_header=False, quoting_style=_quoting(table, arrow, pa)))
+
+
+class TableWriter:
+    """A table written a piece at a time, to the same bytes (CSV) or the same table (Parquet, in row groups)
+    as :func:`write_table` of the whole: :meth:`write` each piece (a :class:`~ankle_kin.table.Table`, not
+    changed afterwards), then :meth:`close`. The pieces are converted and written on a second thread (at most
+    ``depth`` waiting), so that writing overlaps with computing the next ones; a failure there is raised by the
+    next :meth:`write` or by :meth:`close`."""
+
+    def __init__(self, path: Path, fmt: str = "csv", depth: int = 2):
+        import queue
+        import threading
+
+        self.path, self.fmt = path, fmt
+        self._fh = None
+        self._parquet = None
+        self._error: BaseException | None = None
+        self._queue: queue.Queue = queue.Queue(maxsize=depth)
+        self._thread = threading.Thread(target=self._drain, name="ankle-kin-writer", daemon=True)
+        self._thread.start()
+
+    def write(self, piece) -> None:
+        if self._error is not None:
+            self._raise()
+        self._queue.put(piece)
+
+    def close(self) -> None:
+        """Write what is waiting and close the file (an empty file when no piece came)."""
+        self._queue.put(None)
+        self._thread.join()
+        if self._error is not None:
+            self._raise()
+
+    def _raise(self) -> None:
+        err, self._error = self._error, None
+        raise err
+
+    def _drain(self) -> None:
+        while True:
+            piece = self._queue.get()
+            if piece is None:
+                break
+            if self._error is None:
+                try:
+                    self._write(piece)
+                except BaseException as err:  # noqa: BLE001 (raised in the caller's thread)
+                    self._error = err
+        try:
+            if self._parquet is not None:
+                self._parquet.close()
+            if self._fh is not None:
+                self._fh.close()
+            if self._parquet is None and self._fh is None and self._error is None:
+                self.path.touch()
+        except BaseException as err:  # noqa: BLE001
+            self._error = self._error or err
+
+    def _write(self, piece) -> None:
+        import pyarrow as pa
+
+        arrow = piece.to_arrow()
+        if self.fmt == "parquet":
+            import pyarrow.parquet as pq
+
+            if self._parquet is None:
+                self._parquet = pq.ParquetWriter(self.path, arrow.schema)
+            self._parquet.write_table(arrow)
+            return
+        import pyarrow.csv as pv
+
+        if self._fh is None:
+            self._fh = open(self.path, "wb")
+            self._fh.write((",".join(arrow.column_names) + "\n").encode())
+        pv.write_csv(arrow, self._fh, pv.WriteOptions(include_header=False, quoting_style=_quoting(piece, arrow, pa)))
+
+
+def _quoting(table, arrow, pa) -> str:
+    """``needed`` when some string cell holds a comma, quote or newline, else ``none`` (no quotes at all)."""
     for name, col in zip(arrow.column_names, arrow.columns):
         if pa.types.is_dictionary(col.type) or pa.types.is_string(col.type):
             strings = table.columns[name].categories if hasattr(table, "columns") and pa.types.is_dictionary(
                 col.type) else col.to_pylist()
             if any(("," in str(v) or '"' in str(v) or "\n" in str(v)) for v in strings if v is not None):
-                quoting = "needed"
-    with open(path, "wb") as fh:
-        fh.write((",".join(arrow.column_names) + "\n").encode())
-        pv.write_csv(arrow, fh, pv.WriteOptions(include_header=False, quoting_style=quoting))
+                return "needed"
+    return "none"
 
 
 def remove_stale_temporaries(folder: Path, finals: list[Path]) -> None:

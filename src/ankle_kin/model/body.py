@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..geometry.frames import GEOMETRY_MAX_FRAMES, evenly_spaced, fit_eq1, fit_rigid, reference_geometry
+from ..geometry.frames import GEOMETRY_MAX_FRAMES, EvenSample, fit_eq1, fit_rigid, reference_geometry
 from ..trial import Trial
 from .pose import Pose
 
@@ -40,16 +40,22 @@ class RigidBody:
         ------
         DegenerateGeometryError, MarkerNotFoundError
         """
+        return cls.from_chunks(name, markers, [[t] for t in trials], [str(t.source) for t in trials])
+
+    @classmethod
+    def from_chunks(cls, name: str, markers: list[str], trials, sources: list[str]) -> "RigidBody":
+        """:meth:`from_trials` for trials that arrive as consecutive chunks (each of ``trials`` an iterable of
+        :class:`~ankle_kin.trial.Trial` pieces): the same geometry, in the memory of one chunk."""
         parts = []
-        for trial in trials:
-            cols = [trial.marker_index(m) for m in markers]
-            full = np.ones(trial.n_frames, dtype=bool)
-            for c in cols:
-                full &= np.isfinite(trial.xyz[:, c, 0]) & np.isfinite(trial.xyz[:, c, 1]) & np.isfinite(trial.xyz[:, c, 2])
-            parts.append(trial.xyz[evenly_spaced(full, GEOMETRY_MAX_FRAMES)][:, cols])
+        for chunks in trials:
+            sample = EvenSample(GEOMETRY_MAX_FRAMES)
+            for chunk in chunks:
+                x = chunk.xyz[:, [chunk.marker_index(m) for m in markers]]
+                sample.add(np.isfinite(x).all(axis=(1, 2)), x)
+            if sample.seen:
+                parts.append(sample.rows)
         xyz = np.concatenate(parts, axis=0) if parts else np.zeros((0, len(markers), 3))
-        sources = [str(t.source) for t in trials]
-        return cls(name, list(markers), reference_geometry(xyz, name, ", ".join(sources)), sources)
+        return cls(name, list(markers), reference_geometry(xyz, name, ", ".join(sources)), list(sources))
 
     @classmethod
     def from_points(cls, name: str, markers: list[str], p_mm: np.ndarray, source: str = "") -> "RigidBody":
