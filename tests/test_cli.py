@@ -1,6 +1,7 @@
 """The command line: exact error lines, exit codes, warnings, and nothing partial left behind."""
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -230,6 +231,8 @@ def test_every_command_is_documented(command, cli):
     assert f"| `{command} " in (ROOT / "README.md").read_text(), "the README's commands table misses it"
     rc, out, _ = cli(command, "--help")
     assert rc == 0 and "Usage:" in out and len(out.split()) > 25
+    text = " ".join(line.strip("│ ") for line in out.splitlines())  # the help as prose, without its boxes
+    assert not re.search(r" \.( |$)", text) and "<bool>" not in text, "a help text lost words (rich takes [..] as markup)"
 
 
 def test_installed_entry_point(tmp_path):

@@ -107,7 +107,7 @@ def process(
 ) -> None:
     """Compute per-frame net joint angles in the virtual frame V for every trial of a session.
 
-    Writes OUT/<trial>.csv (or .parquet) per trial, OUT/summary.csv and OUT/run.json, all or nothing.
+    Writes OUT/<trial>.csv (or the --format) per trial, OUT/summary.csv and OUT/run.json, all or nothing.
     """
     _print_run(_guarded(lambda: _process(session, out, fmt.value, report)), quiet)
 
@@ -194,10 +194,10 @@ def simulate(
     noise_mm: float = typer.Option(0.1, "--noise-mm", help="Marker noise SD per coordinate, mm (0.1: Optotrak-grade)."),
     tip_error_mm: float = typer.Option(0.0, "--tip-error-mm", help="Probe placement error SD per coordinate, mm."),
     misalign_deg: Optional[float] = typer.Option(
-        None, "--misalign-deg", help="Angle between line PQ and the true joint axis [goniometer 0, ankle 4]."),
+        None, "--misalign-deg", help="Angle between line PQ and the true joint axis (default: goniometer 0, ankle 4)."),
     fmt: Optional[SimFormat] = typer.Option(
-        None, "--format", help="Trial format [goniometer c3d; ankle mixed: C3D, and walk_02 as NDI CSV]."),
-    frames: Optional[int] = typer.Option(None, "--frames", min=2, help="Frames per trial [goniometer 200, ankle 400]."),
+        None, "--format", help="Trial format (default: goniometer c3d; ankle mixed: C3D, and walk_02 as NDI CSV)."),
+    frames: Optional[int] = typer.Option(None, "--frames", min=2, help="Frames per trial (default: goniometer 200, ankle 400)."),
 ) -> None:
     """Write a synthetic specimen with known ground truth: session.yaml, trials and truth/<trial>.csv."""
     from .simulate import write_ankle_specimen, write_goniometer
@@ -329,7 +329,7 @@ def inspect(
 @app.command()
 def batch(
     paths: list[Path] = typer.Argument(..., help="Session files, or folders to search for them."),
-    jobs: Optional[int] = typer.Option(None, "--jobs", "-j", min=1, help="Worker processes [one per core]."),
+    jobs: Optional[int] = typer.Option(None, "--jobs", "-j", min=1, help="Worker processes (default: one per core, at most one per specimen)."),
     out_root: Optional[Path] = typer.Option(
         None, "--out-root", help="Write each specimen under DIR (by its session's folder) and DIR/batch_summary.csv; "
         "default: each session's `output`, and ./batch_summary.csv."),
