@@ -20,7 +20,7 @@ demo: setup
 	@echo "tables: sample_data/out/walk_01.csv, sample_data/out/walk_02.csv, sample_data/out/summary.csv; run record: sample_data/out/run.json"
 
 test: setup
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -n auto  # one worker per core (pytest-xdist)
 
 # The golden tables change only here, never in a test.
 golden: setup

@@ -60,8 +60,10 @@ def kabsch(body, x):
 
 def geometry(x):
     X = x[np.isfinite(x).all(axis=(1, 2))]
-    if len(X) > 2000:  # as ankle-kin: at most 2000 evenly spaced frames
-        X = X[np.linspace(0, len(X) - 1, 2000).round().astype(int)]
+    step = 1
+    while -(-len(X) // step) > 2000:  # as ankle-kin: at most 2000 evenly spaced frames, every 2^k-th
+        step *= 2
+    X = X[::step]
     R, t = eq1(X[:, 0], X[:, 1], X[:, 2])
     body = np.einsum("fji,fmj->fmi", R, X - t[:, None]).mean(0)
     for _ in range(3):

@@ -1,9 +1,13 @@
 """`make bench`: ankle-kin against a straightforward numpy/scipy/pandas baseline, side by side.
 
-Measures (wall times are the best of N runs, commands run as subprocesses with bytecode caching on):
+Measures (wall times are the best of N runs, commands run as subprocesses with bytecode caching on; peak
+memory is each command's own: the inputs are generated in a subprocess, so this process stays small, since a
+child's peak RSS starts from its parent's):
   1. `ankle-kin process` on a 500,000-frame First Principles CSV vs bench/baseline.py (time, peak RSS),
-     and that both give the same angles;
-  2. `ankle-kin process` on a 60,000-frame C3D (whole command);
+     and that both give the same angles; and against the floor for the same work measured in this run
+     (bench/floor.py: imports, parsing, core math, CSV writing, hashing, each alone);
+  2. `ankle-kin process` on a 60,000-frame C3D (whole command), and its floor;
+  2b. peak memory of `ankle-kin process` on a 2,000,000-frame CSV (flat: the trial is streamed);
   3. the core math (fit two bodies, V transform, net rotation, angles) in frames per second on one core,
      beside np.linalg.svd fits;
   4. `ankle-kin --help`;
@@ -104,11 +108,17 @@ def core_math(n: int = 1_000_000) -> tuple[float, float, float]:
     return n / best_s, n / public_s, n / svd_s
 
 
-def main() -> None:
-    sys.path.insert(0, str(ROOT / "bench"))
-    import make_data
+def floor(trial: str, table: Path) -> dict[str, float]:
+    import json
 
-    make_data.main()
+    out = subprocess.run([str(BIN / "python"), str(ROOT / "bench" / "floor.py"), trial, str(table)], cwd=BENCH, env=ENV,
+                         check=True, capture_output=True, text=True).stdout
+    return json.loads(out)
+
+
+def main() -> None:
+    subprocess.run([str(BIN / "python"), str(ROOT / "bench" / "make_data.py")], check=True, env=ENV,
+                   stdout=subprocess.DEVNULL)  # not in this process: its memory would count in every child's peak
     ak = str(BIN / "ankle-kin")
     py = str(BIN / "python")
     rows = []
@@ -119,6 +129,13 @@ def main() -> None:
     t_ak, med_ak, mem_ak = best([ak, "process", "long_500k.yaml", "--out", "out500k", "-q"], 3)
     t_bl, med_bl, mem_bl = best([py, str(ROOT / "bench" / "baseline.py"), "long_500k.yaml", "baseline_500k.csv"], 2)
     t60, med60, mem60 = best([ak, "process", "long_60k.yaml", "--out", "out60k", "-q"], 7)
+    floors = {"500k": [], "60k": []}
+    for _ in range(2):  # the floors, between runs of the command: same machine state
+        floors["500k"].append(floor("long_500k.csv", BENCH / "out500k" / "long_500k.csv"))
+        floors["60k"].append(floor("long_60k.c3d", BENCH / "out60k" / "long_60k.csv"))
+    f500 = {k: min(f[k] for f in floors["500k"]) for k in floors["500k"][0]}
+    f60 = {k: min(f[k] for f in floors["60k"]) for k in floors["60k"][0]}
+    t_2m, _, mem_2m = best([ak, "process", "long_2m.yaml", "--out", "out2m", "-q"], 1)
     th, medh, _ = best([ak, "--help"], 7)
 
     batch = BENCH / "batch"
@@ -139,11 +156,18 @@ def main() -> None:
 
     a, b = pd.read_csv(BENCH / "out500k" / "long_500k.csv"), pd.read_csv(BENCH / "baseline_500k.csv")
     diff = max(float(np.nanmax(np.abs(a[c] - b[c]))) for c in ("alpha_deg", "beta_deg", "gamma_deg", "theta_deg"))
+    def parts(f):
+        return ", ".join(f"{k} {v:.2f}" for k, v in f.items())
+
+    s500, s60 = sum(f500.values()), sum(f60.values())
     rows = [
         ("process 500k-frame CSV", f"{t_ak:.2f} s (median {med_ak:.2f}), {mem_ak:.0f} MiB",
          f"{t_bl:.2f} s (median {med_bl:.2f}), {mem_bl:.0f} MiB",
          f"{t_ak / t_bl:.2f}x time (bar 0.5x), {mem_ak:.0f} MiB (bar 300); angles agree to {diff:.1e} deg"),
-        ("process 60k-frame C3D", f"{t60:.2f} s (median {med60:.2f}), {mem60:.0f} MiB", "", "bar 0.6 s"),
+        ("  its floor", f"{s500:.2f} s", parts(f500), f"{t_ak / s500:.2f}x the floor (goal 1.2x)"),
+        ("process 60k-frame C3D", f"{t60:.2f} s (median {med60:.2f}), {mem60:.0f} MiB", "", "goal 0.3 s"),
+        ("  its floor", f"{s60:.2f} s", parts(f60), f"{t60 / s60:.2f}x the floor"),
+        ("process 2M-frame CSV", f"{t_2m:.1f} s, {mem_2m:.0f} MiB", "", "goal: peak under 200 MiB (flat)"),
         ("core math, one core", f"{fast / 1e6:.2f} M frames/s", f"{svd / 1e6:.2f} M frames/s (SVD)",
          "bar 3 M frames/s; same theta to 1e-9"),
         ("core math, public route", f"{public / 1e6:.2f} M frames/s", "", "fit_rigid + angles_from_poses"),

@@ -175,9 +175,12 @@ def fit_rigid(p_body: np.ndarray, xyz_G: np.ndarray, min_markers: int = 3):
     p_body = np.asarray(p_body, dtype=float)
     xyz_G = np.asarray(xyz_G, dtype=float)
     F, M = xyz_G.shape[:2]
-    seen = np.isfinite(xyz_G).all(axis=-1)
+    seen = np.isfinite(xyz_G[..., 0]) & np.isfinite(xyz_G[..., 1]) & np.isfinite(xyz_G[..., 2])
     n_visible = seen.sum(axis=1)
-    R = np.full((F, 3, 3), np.nan)
+    # R is a frames-first view of a frames-last array: the kernels (and the net rotation after) work on the
+    # frames-last form without transposing it back and forth
+    R_T = np.full((3, 3, F), np.nan)
+    R = R_T.transpose(2, 0, 1)
     t = np.full((F, 3), np.nan)
     rms = np.full(F, np.nan)
     degenerate = np.zeros(F, dtype=bool)
@@ -207,23 +210,24 @@ def fit_rigid(p_body: np.ndarray, xyz_G: np.ndarray, min_markers: int = 3):
             G = np.ascontiguousarray(X.transpose(1, 2, 0))  # (k, 3, n)
             if planar is not None:
                 Rn, c_G, e = planar.fit(G)
-                Rr = np.empty((G.shape[2], 3, 3))
+                c_B = sub.mean(axis=0)
                 for i in range(3):
                     for j in range(3):
-                        Rr[:, i, j] = Rn[i][j]
-                c_G = np.stack(c_G, axis=-1)
-            else:
-                c_G = G.mean(axis=0).T  # (n, 3)
-                dG = G - c_G.T[None]
-                H = np.einsum("mi,mjn->nij", centred, dG)
-                E0 = 0.5 * (float((centred**2).sum()) + (dG**2).sum(axis=(0, 1)))
-                Rr = rotation_from_correlation(H, E0)
-                pred = np.einsum("nij,mj->min", Rr, centred)
-                e = np.sqrt(((pred - dG) ** 2).sum(axis=(0, 1)) / len(cols))
+                        R_T[i, j, r] = Rn[i][j]
+                    t[r, i] = c_G[i] - (Rn[i][0] * c_B[0] + Rn[i][1] * c_B[1] + Rn[i][2] * c_B[2])
+                rms[r] = e
+                continue
+            c_G = G.mean(axis=0).T  # (n, 3)
+            dG = G - c_G.T[None]
+            H = np.einsum("mi,mjn->nij", centred, dG)
+            E0 = 0.5 * (float((centred**2).sum()) + (dG**2).sum(axis=(0, 1)))
+            Rr = rotation_from_correlation(H, E0)
+            pred = np.einsum("nij,mj->min", Rr, centred)
+            e = np.sqrt(((pred - dG) ** 2).sum(axis=(0, 1)) / len(cols))
             R[r] = Rr
             t[r] = c_G - Rr @ sub.mean(axis=0)
             rms[r] = e
-    bad = ~(np.isfinite(rms) & np.isfinite(R.reshape(F, 9)).all(axis=1))
+    bad = ~(np.isfinite(rms) & np.isfinite(R_T.sum(axis=(0, 1))))  # a NaN or inf anywhere in R shows in the sum
     if bad.any():
         R[bad], t[bad], rms[bad] = np.nan, np.nan, np.nan
     return R, t, rms, n_visible, degenerate
