@@ -33,13 +33,14 @@ def long_specimen(tmp_path_factory):
     return out
 
 
-def _variant(specimen, tmp_path, **changes):
-    data = yaml.safe_load((specimen / "session.yaml").read_text())
+def _variant(_src, _dest, **changes):
+    """The session of folder ``_src`` with ``changes``, written into ``_dest`` beside links to its files."""
+    data = yaml.safe_load((_src / "session.yaml").read_text())
     data.update(changes)
-    path = tmp_path / "session.yaml"
-    for f in specimen.iterdir():  # the session's files beside it
+    path = _dest / "session.yaml"
+    for f in _src.iterdir():  # the session's files beside it
         if f.is_file() and f.name != "session.yaml":
-            (tmp_path / f.name).symlink_to(f)
+            (_dest / f.name).symlink_to(f)
     path.write_text(yaml.safe_dump(data))
     return path
 
@@ -64,26 +65,40 @@ def _same_files(a, b):
     assert {k: v for k, v in ra.items() if "time" not in k} == {k: v for k, v in rb.items() if "time" not in k}
 
 
-@pytest.mark.filterwarnings("ignore:.*the first frame with both bodies fitted")
-@pytest.mark.parametrize("neutral", ["static", "first", "late-first", "frame"])
-def test_streamed_files_equal_the_in_memory_ones(long_specimen, tmp_path, monkeypatch, neutral):
-    monkeypatch.setattr(pipeline, "CACHE_BYTES", 1 << 20)  # the geometry pass spills to a temporary file
-    changes = {"static": {}, "first": {"neutral": "first"}, "frame": {"neutral": {"frame": LONG - 100}}}.get(neutral)
-    if neutral == "late-first":  # the first frame with both bodies: in the second chunk (the rows wait for it)
-        from ankle_kin.io.ndi_text import format_ndi_text
+def _hidden_foot(specimen, tmp_path, frames):
+    """walk_02 with the foot hidden in its first ``frames`` frames, as late.csv."""
+    from ankle_kin.io.ndi_text import format_ndi_text
 
-        trial = ak.read_trial(long_specimen / "walk_02.csv")
-        xyz = trial.xyz.copy()
-        xyz[: CHUNK_FRAMES + 300, 4:] = np.nan  # the foot hidden
-        (tmp_path / "late.csv").write_text(format_ndi_text(trial.labels, xyz, trial.rate_hz))
-        changes = {"neutral": "first", "trials": ["late.csv"]}
+    trial = ak.read_trial(specimen / "walk_02.csv")
+    xyz = trial.xyz.copy()
+    xyz[:frames, 4:] = np.nan
+    (tmp_path / "late.csv").write_text(format_ndi_text(trial.labels, xyz, trial.rate_hz))
+
+
+@pytest.mark.filterwarnings("ignore:.*the first frame with both bodies fitted")
+@pytest.mark.parametrize("neutral, hold", [("static", 2), ("first", 2), ("late-first", 2), ("late-first", 0),
+                                           ("frame", 2), ("frame", 0), ("never", 2)])
+def test_streamed_files_equal_the_in_memory_ones(long_specimen, tmp_path, monkeypatch, neutral, hold):
+    """hold 0: a neutral not in the first chunk makes the trial be searched, then read again for its rows."""
+    from ankle_kin.model import joint
+
+    monkeypatch.setattr(pipeline, "CACHE_BYTES", 1 << 20)  # the geometry pass spills to a temporary file
+    monkeypatch.setattr(joint, "HOLD_CHUNKS", hold)
+    changes = {"static": {}, "first": {"neutral": "first"}, "frame": {"neutral": {"frame": LONG - 100}}}.get(neutral)
+    if neutral in ("late-first", "never"):  # the first frame with both bodies: in the second chunk, or none
+        _hidden_foot(long_specimen, tmp_path, CHUNK_FRAMES + 300 if neutral == "late-first" else LONG)
+        changes = {"neutral": "first", "trials": ["late.csv"], "geometry_trial": "static.c3d"}
     session = _variant(long_specimen, tmp_path, **changes)
     a, b = _both(session, tmp_path)
     _same_files(a, b)
+    table = pd.read_csv(b / ("late.csv" if "trials" in changes else "walk_01.csv"))
     if neutral == "late-first":
-        table = pd.read_csv(b / "late.csv")
         assert table["theta_deg"].first_valid_index() == CHUNK_FRAMES + 300
         assert any(f"is frame {CHUNK_FRAMES + 301}" in w for w in json.loads((b / "run.json").read_text())["warnings"])
+    if neutral == "never":
+        assert table["theta_deg"].isna().all() and set(table["status"]) == {joint.NO_NEUTRAL}
+    if neutral == "frame":
+        assert abs(table.loc[LONG - 101, "theta_deg"]) < 1e-9 and len(table) == LONG
 
 
 def test_streamed_parquet_equals_the_in_memory_table(long_specimen, tmp_path):
@@ -224,3 +239,107 @@ def test_table_writer_raises_a_failure_of_its_thread(tmp_path):
     w.write(Table({"v": np.zeros(3)}))
     with pytest.raises(FileNotFoundError):
         w.close()
+
+
+# --- failures while streaming (found by a review of the streaming change) -----------------------------------
+
+def test_a_failed_streamed_run_leaves_no_joint_folders(long_specimen, tmp_path):
+    lines = (long_specimen / "walk_02.csv").read_text().splitlines(keepends=True)
+    lines[-5] = lines[-5].replace(",", ",x", 1)
+    (tmp_path / "broken.csv").write_text("".join(lines))
+    data = yaml.safe_load((long_specimen / "session.yaml").read_text())
+    joints = {"ankle": {"reference": "shank", "moving": "foot", "virtual_points": data.pop("virtual_points")},
+              "rev": {"reference": "foot", "moving": "shank", "virtual_points": {"P": [40, 0, 0], "Q": [-40, 0, 0],
+                                                                                  "R": [0, 60, 0]}}}
+    data.pop("reference"), data.pop("moving")
+    data.update(joints=joints, trials=["walk_01.c3d", "broken.csv"])
+    session = _variant(long_specimen, tmp_path)
+    session.write_text(yaml.safe_dump(data))
+    for out in (tmp_path / "new", tmp_path / "mine"):
+        if out.name == "mine":
+            out.mkdir()
+            (out / "notes.txt").write_text("kept")
+        with pytest.raises(ak.AnkleKinError, match="broken.csv: malformed data rows"):
+            pipeline.process_and_write(session, out)
+        assert (not out.exists()) if out.name == "new" else sorted(p.name for p in out.iterdir()) == ["notes.txt"]
+
+
+def test_a_trial_changed_between_its_two_reads_is_an_error(long_specimen, tmp_path, monkeypatch):
+    """The geometry pass, then the angles: with no room to keep the chunks the trial is read twice."""
+    from ankle_kin.io.stream import ChunkCache
+    from ankle_kin.model.body import RigidBody
+
+    def no_room(self, chunk):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(ChunkCache, "_spill", no_room)
+    monkeypatch.setattr(pipeline, "CACHE_BYTES", 0)
+    session = _variant(long_specimen, tmp_path, neutral="first")  # geometry from walk_01, the first trial
+    a, b = _both(session, tmp_path)  # the cache failing is not an error: the trial is read again
+    _same_files(a, b)
+    real = RigidBody.from_chunks.__func__
+
+    def then_changed(cls, name, markers, trials, sources):
+        body = real(cls, name, markers, trials, sources)
+        trial = tmp_path / "walk_01.c3d"
+        data = trial.read_bytes()
+        trial.unlink()
+        trial.write_bytes(data[:-2] + bytes([data[-2] ^ 1, data[-1]]))  # one bit of the last sample
+        return body
+
+    monkeypatch.setattr(RigidBody, "from_chunks", classmethod(then_changed))
+    with pytest.raises(ak.AnkleKinError, match="walk_01.c3d: the file changed between two reads of this run"):
+        pipeline.process_and_write(session, tmp_path / "again")
+
+
+def test_a_streamed_result_cannot_be_written_elsewhere(specimen, tmp_path):
+    result = pipeline.process_and_write(specimen / "session.yaml", tmp_path / "a")
+    with pytest.raises(ak.AnkleKinError, match="tables were written there as they were computed"):
+        result.write(tmp_path / "b")
+    assert not (tmp_path / "b").exists() and (tmp_path / "a" / "walk_01.csv").is_file()
+
+
+@pytest.mark.parametrize("cell", ["   ", "  n/a  ", " null "])
+def test_padded_missing_words_late_in_a_file_stay_on_the_fast_reader(long_specimen, tmp_path, monkeypatch, cell):
+    from ankle_kin.io import ndi_text
+
+    lines = (long_specimen / "walk_02.csv").read_text().splitlines(keepends=True)
+    row = len(lines) - 20
+    fields = lines[row].split(",")
+    fields[4] = cell  # a coordinate of the second marker
+    lines[row] = ",".join(fields)
+    (tmp_path / "odd.csv").write_text("".join(lines))
+
+    def not_here(*args):
+        raise AssertionError("the slow reader ran")
+
+    monkeypatch.setattr(ndi_text, "_read_as_text", not_here)
+    trial = ak.read_trial(tmp_path / "odd.csv")
+    whole = ak.read_trial(long_specimen / "walk_02.csv")
+    i = row - (len(lines) - whole.n_frames)
+    assert np.isnan(trial.xyz[i, 1]).all() and np.array_equal(np.delete(trial.xyz, i, 0), np.delete(whole.xyz, i, 0),
+                                                              equal_nan=True)
+
+
+def test_sigterm_while_streaming_leaves_the_earlier_set_and_no_temporaries(long_specimen, tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "out"
+    pipeline.process_and_write(long_specimen / "session.yaml", out)
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    slow = ("import sys, time; import ankle_kin.io.writers as w; real = w.TableWriter._write; "
+            "w.TableWriter._write = lambda self, piece: (time.sleep(0.3), real(self, piece))[1]; "
+            "from ankle_kin.cli import main; sys.argv = ['ankle-kin', 'process', sys.argv[1], '--out', sys.argv[2]]; main()")
+    proc = subprocess.Popen([sys.executable, "-c", slow, str(long_specimen / "session.yaml"), str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 60
+    while not list(out.glob(".*.tmp-*")) and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.005)
+    assert proc.poll() is None, "the run ended before it staged anything"
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143 and "Error: terminated; an output folder holds the earlier set" in err
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # no temporaries, the earlier set intact

@@ -72,11 +72,11 @@ def _guarded(job):
         except AnkleKinError as err:
             flush(caught)
             _fail(str(err))
-        except KeyboardInterrupt:
+        except KeyboardInterrupt as err:  # Ctrl-C, or SIGTERM while outputs were staged (io.writers.Terminated)
             flush(caught)
-            typer.echo("Error: interrupted; an output folder holds the earlier set or the new one, never a mix",
-                       err=True)
-            raise typer.Exit(code=130) from None
+            how, code = ("terminated", 143) if type(err).__name__ == "Terminated" else ("interrupted", 130)
+            typer.echo(f"Error: {how}; an output folder holds the earlier set or the new one, never a mix", err=True)
+            raise typer.Exit(code=code) from None
     flush(caught)
     return value
 

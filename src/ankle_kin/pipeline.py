@@ -106,7 +106,7 @@ class TrialSource:
                 if cache is not None:
                     cache.add(chunk)
                 yield chunk
-        if cache is not None:
+        if cache is not None and not cache.failed:
             self._chunk_cache[path] = cache
 
     def release(self) -> None:
@@ -152,6 +152,9 @@ class TrialSource:
         if "error" in digest:
             err = digest["error"]
             raise TrialReadError(f"{path}: cannot be read ({err.strerror or err}); check its permissions")
+        if path in self.hashes and self.hashes[path][0] != digest["sha256"]:  # read twice (a long trial can be)
+            raise TrialReadError(f"{path}: the file changed between two reads of this run; run again once it is "
+                                 "complete")
         self.hashes[path] = (digest["sha256"], before.st_size)
 
 
@@ -184,9 +187,9 @@ def body_from_session(session: Session, inputs: TrialSource, name: str) -> Rigid
             paths = [statics[0]]
         else:
             paths = [session.trials[0].path]
-    later = {t.path for t in session.trials}  # read again for their angles
-    return RigidBody.from_chunks(name, body.markers, [inputs.chunks(p, again=p in later) for p in paths],
-                                 [str(p) for p in paths])
+    later = {t.path for t in session.trials}  # a trial is read again for its angles: streamed, its chunks kept
+    trials = [inputs.chunks(p, again=True) if p in later else [inputs.get(p)] for p in paths]  # others: read once
+    return RigidBody.from_chunks(name, body.markers, trials, [str(p) for p in paths])
 
 
 def specimen_from_session(session: Session, inputs: TrialSource) -> Specimen:
@@ -250,6 +253,7 @@ class Result:
     warnings: list[str] = field(default_factory=list)
     out_dir: Path | None = None  # where :meth:`write` wrote
     written: list[Path] = field(default_factory=list)
+    streamed: bool = False  # the tables went to ``out_dir`` as they were computed: this Result holds none
     _pandas: dict[str, Any] = field(default_factory=dict, repr=False)
 
     @property
@@ -303,6 +307,9 @@ class Result:
 
         if format not in TABLE_FORMATS:
             raise AnkleKinError(f"format {format!r}: not a table format; use one of {', '.join(TABLE_FORMATS)}")
+        if self.streamed:
+            raise AnkleKinError(f"{self.out_dir}: this run's tables were written there as they were computed and are "
+                                "not held; use ak.process(session) for a Result that can be written elsewhere")
         target = Path(out_dir) if out_dir is not None else self.session.output
         check_target(self.session, target, format, report, list(extra or ()))
         with _output_errors(target):
@@ -507,21 +514,21 @@ def _compute(s: Session, staged=None, fmt: str = "csv") -> Result:
         names = {joint_name: s.table_name(joint_name, spec) for joint_name in specimen.joints}
         first: list[Trial] = []
 
-        def chunks():
-            for chunk in inputs.chunks(spec.path):
+        def chunks(path=spec.path):
+            for chunk in inputs.chunks(path):
                 if not first:
                     first.append(chunk)
                 yield chunk
 
         if staged is None:
             pieces: dict[str, list] = {name: [] for name in names}
-            trial_results = specimen.run(chunks(), lambda joint_name, piece: pieces[joint_name].append(piece), spec.path)
+            trial_results = specimen.run(chunks, lambda joint_name, piece: pieces[joint_name].append(piece), spec.path)
             for joint_name, res in trial_results.items():
                 columns[names[joint_name]] = res.table = Table.concat(pieces[joint_name])
         else:
             writers = {joint_name: staged.open_table(f"{name}.{fmt}", fmt) for joint_name, name in names.items()}
             try:
-                trial_results = specimen.run(chunks(), lambda joint_name, piece: writers[joint_name].write(piece),
+                trial_results = specimen.run(chunks, lambda joint_name, piece: writers[joint_name].write(piece),
                                              spec.path)
             finally:
                 for w in writers.values():
@@ -540,7 +547,8 @@ def _compute(s: Session, staged=None, fmt: str = "csv") -> Result:
             })
     summary = specimen.summary(results, s.nominal_deg, with_joint=s.joints_given)
     inputs.release()
-    return Result(s, specimen, inputs, columns, summary, run_record(s, specimen, per_trial, inputs.hashes), joint_of)
+    return Result(s, specimen, inputs, columns, summary, run_record(s, specimen, per_trial, inputs.hashes), joint_of,
+                  streamed=staged is not None)
 
 
 __all__ = ["process", "process_and_write", "reserved_output", "check_target", "Result", "TrialSource", "specimen_from_session", "body_from_session", "TABLE_COLUMNS"]

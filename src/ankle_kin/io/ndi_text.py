@@ -227,9 +227,10 @@ def _blocks(layout: _Layout):
             return
         except (pa.ArrowInvalid, pa.ArrowTypeError, ValueError) as err:
             odd = _invalid_cell(err)  # pyarrow names the cell without its surrounding spaces
-            if odd is not None and odd not in null_values and len(null_values) < len(_NA) + 16 * MAX_ODD_SPELLINGS \
-                    and odd.strip().lower() in _MISSING_WORDS:
-                null_values += [" " * i + odd + " " * j for i in range(4) for j in range(4)]
+            padded = [] if odd is None else [" " * i + odd + " " * j for i in range(4) for j in range(4)]
+            new = [v for v in padded if v not in null_values]
+            if new and len(null_values) < len(_NA) + 16 * MAX_ODD_SPELLINGS and odd.strip().lower() in _MISSING_WORDS:
+                null_values += new  # (also a known word with spaces around it: "  n/a  ", a blank of spaces)
                 continue
             frames_parts, xyz = _read_as_text(layout.path, layout.offset, layout.read_names, layout.wanted,
                                               layout.columns, layout.delim, layout.encoding, err)

@@ -168,19 +168,27 @@ class ChunkCache:
         self._file = None
         self._spilled: list[tuple[Trial, int]] = []  # (an empty trial with the chunk's header, frames)
 
+    failed = False  # the temporary file could not be written: nothing is kept (the trial is read again)
+
     def add(self, chunk: Trial) -> None:
+        if self.failed:
+            return
         self._size += chunk.xyz.nbytes + chunk.frames.nbytes
         if self._file is None and self._size <= self.memory_bytes:
             self._held.append(chunk)
             return
-        if self._file is None:
-            import tempfile
+        try:
+            if self._file is None:
+                import tempfile
 
-            self._file = tempfile.TemporaryFile(prefix="ankle-kin-")
-            held, self._held = self._held, []
-            for c in held:
-                self._spill(c)
-        self._spill(chunk)
+                self._file = tempfile.TemporaryFile(prefix="ankle-kin-")
+                held, self._held = self._held, []
+                for c in held:
+                    self._spill(c)
+            self._spill(chunk)
+        except OSError:  # a full or unwritable temporary folder: keeping the chunks was only to save a read
+            self.close()
+            self.failed = True
 
     def _spill(self, chunk: Trial) -> None:
         self._file.write(np.ascontiguousarray(chunk.frames, np.int64).tobytes())

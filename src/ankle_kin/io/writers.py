@@ -36,6 +36,11 @@ class FolderInUseError(OSError):
     """Another live process holds the output folder's lock."""
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM arrived while outputs were staged: raised like Ctrl-C, so that the staged files are removed
+    (the default action would kill the process and leave them)."""
+
+
 class OutputLock:
     """An exclusive ``flock`` on the output folder (re-entrant within one process)."""
 
@@ -82,6 +87,8 @@ class StagedOutputs:
     def __init__(self, folder: str | Path, clean_stale: bool = True):
         self.folder = Path(folder)
         self._staged: list[tuple[Path, Path]] = []
+        self._made: list[Path] = []  # folders path_for created (removed again if the set is discarded and they are empty)
+        self._sigterm = None
         self.managed = clean_stale
         self._lock = OutputLock(self.folder) if clean_stale else None
 
@@ -90,9 +97,14 @@ class StagedOutputs:
             self._lock.__enter__()
             try:
                 recover(self.folder)  # a commit a killed run left half-done is finished first
+                remove_stale_temporaries(self.folder, _previous_outputs(self.folder))  # what a killed run staged
             except BaseException:
                 self._lock.__exit__()
                 raise
+            try:
+                self._sigterm = signal.signal(signal.SIGTERM, _terminate)
+            except ValueError:  # not the main thread: signals cannot be handled here
+                self._sigterm = None
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
@@ -100,13 +112,18 @@ class StagedOutputs:
             if exc_type is not None:
                 self.discard()
         finally:
+            if self._sigterm is not None:
+                signal.signal(signal.SIGTERM, self._sigterm)
+                self._sigterm = None
             if self._lock is not None:
                 self._lock.__exit__()
 
     def path_for(self, name: str) -> Path:
         """A temporary path to write ``name`` to; it becomes ``folder/name`` on commit."""
         final = self.folder / name
+        missing = [p for p in [final.parent, *final.parent.parents] if not p.exists()]
         final.parent.mkdir(parents=True, exist_ok=True)
+        self._made += missing  # deepest first
         tmp = final.with_name(f".{final.name}.tmp-{os.getpid()}")
         self._staged.append((tmp, final))
         return tmp
@@ -192,6 +209,16 @@ class StagedOutputs:
             except FileNotFoundError:
                 pass
         self._staged = []
+        for folder in sorted(set(self._made), key=lambda p: len(p.parts), reverse=True):  # deepest first; if empty
+            try:
+                folder.rmdir()
+            except OSError:
+                pass
+        self._made = []
+
+
+def _terminate(signum, frame):
+    raise Terminated()
 
 
 def _backup(final: Path, move: bool = False) -> Path:

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, field
-from typing import Any, Union
+from typing import Any, Callable, Iterable, Iterator, Union
 
 import numpy as np
 
@@ -189,12 +189,10 @@ class Joint:
         Computed in chunks of frames, vectorized within each (a :class:`JointRun`); a frame without both
         poses (or, with ``net_rotation: paper``, without B's) has empty angles and a status saying why.
         """
-        run, pieces = JointRun(self, trial.source), []
-        for start in range(0, max(trial.n_frames, 1), TRIAL_CHUNK):
-            chunk = trial.slice(start, start + TRIAL_CHUNK)
-            pieces += run.add(chunk, *self.poses(chunk))
-        ready, res = run.finish()
-        res.table = Table.concat(pieces + ready)
+        pieces: list[Table] = []
+        res = run_trial({self.name: self}, lambda: trial_chunks(trial), lambda _, piece: pieces.append(piece),
+                        trial.source)[self.name]
+        res.table = Table.concat(pieces)
         return res
 
     def _piece(self, chunk: Trial, A: Pose, B: Pose, neutral: Neutral | None, acc: "_Accumulator") -> Table:
@@ -353,66 +351,120 @@ class _Accumulator:
 
 
 class JointRun:
-    """One joint over one trial, fed a chunk at a time: what :meth:`Joint.angles` and the streaming pipeline
-    share. :meth:`add` takes a chunk and the two bodies' poses in it and returns the table rows that are
-    ready; :meth:`finish` returns the rest and the trial's :class:`TrialAngles` (without its table).
-
-    With a neutral found in the trial (``first``, a frame number) the chunks before the one that has it are
-    held until it is found (usually it is in the first chunk)."""
+    """One joint over one trial, fed a chunk at a time (by :func:`run_trial`): :meth:`look` for the neutral
+    in each chunk until it is known, then :meth:`piece` gives each chunk's table rows; :meth:`finish` the
+    trial's :class:`TrialAngles` (without its table)."""
 
     def __init__(self, joint: Joint, source):
         self.joint, self.source = joint, source
         self.neutral: Neutral | None = joint.neutral if isinstance(joint.neutral, Neutral) else None
-        self.waiting: list[tuple[Trial, Pose, Pose]] = []  # chunks held until the neutral is known
-        self.rows = 0  # rows of the trial seen so far
+        self.rows = 0  # rows of the trial looked at so far
         self.last_frame: int | None = None
         self.acc = _Accumulator()
 
-    def add(self, chunk: Trial, A: Pose, B: Pose) -> list[Table]:
+    @property
+    def searching(self) -> bool:
+        """The neutral is one frame of this trial that has not been found yet."""
+        return self.neutral is None
+
+    def look(self, chunk: Trial, A: Pose, B: Pose) -> None:
+        """Note the chunk's place in the trial and, while it is unknown, look for the neutral in it."""
         if self.acc.first_frame is None and chunk.n_frames:
             self.acc.first_frame = int(chunk.frames[0])
         if self.neutral is None:
-            self._look_for_neutral(chunk, A, B)
+            joint, rule = self.joint, self.joint.neutral
+            if rule == "first":
+                j = first_trusted(A, B, joint.max_residual_mm)
+                if j is not None:
+                    self.neutral = neutral_at(A, B, j, "first", int(chunk.frames[j]), self.rows + j)
+                    if self.neutral.index > 0:
+                        warnings.warn(AnkleKinWarning(
+                            f"{self.source}: {_joint_words(joint.name)}the first frame with both bodies fitted is "
+                            f"frame {self.neutral.frame} (the trial starts at frame {self.acc.first_frame}); the "
+                            "trial is zeroed there"), stacklevel=4)
+            else:
+                hits = np.flatnonzero(chunk.frames == rule)
+                if len(hits):
+                    j = int(hits[0])
+                    self.neutral = neutral_at(A, B, j, "frame", int(rule), self.rows + j, joint.max_residual_mm,
+                                              self.source)
         self.rows += chunk.n_frames
         if chunk.n_frames:
             self.last_frame = int(chunk.frames[-1])
-        if self.neutral is None:
-            self.waiting.append((chunk, A, B))
-            return []
-        ready = [self.joint._piece(c, a, b, self.neutral, self.acc) for c, a, b in self.waiting]
-        self.waiting = []
-        return ready + [self.joint._piece(chunk, A, B, self.neutral, self.acc)]
 
-    def _look_for_neutral(self, chunk: Trial, A: Pose, B: Pose) -> None:
-        joint, rule = self.joint, self.joint.neutral
-        if rule == "first":
-            j = first_trusted(A, B, joint.max_residual_mm)
-            if j is None:
-                return
-            self.neutral = neutral_at(A, B, j, "first", int(chunk.frames[j]), self.rows + j)
-            if self.neutral.index > 0:
-                warnings.warn(AnkleKinWarning(
-                    f"{self.source}: {_joint_words(joint.name)}the first frame with both bodies fitted is frame "
-                    f"{self.neutral.frame} (the trial starts at frame {self.acc.first_frame}); the trial is zeroed "
-                    "there"), stacklevel=4)
-        else:
-            hits = np.flatnonzero(chunk.frames == rule)
-            if len(hits):
-                j = int(hits[0])
-                self.neutral = neutral_at(A, B, j, "frame", int(rule), self.rows + j, joint.max_residual_mm, self.source)
+    def piece(self, chunk: Trial, A: Pose, B: Pose) -> Table:
+        """The chunk's table rows (with the neutral found, or none in the whole trial)."""
+        return self.joint._piece(chunk, A, B, self.neutral, self.acc)
 
-    def finish(self) -> tuple[list[Table], TrialAngles]:
-        """The rows still held and the trial's result (its ``table`` None: the caller joins the pieces).
-
-        Raises
-        ------
-        AnkleKinError
-            A neutral frame number that is not in the trial.
-        """
-        if self.neutral is None and self.joint.neutral != "first" and not isinstance(self.joint.neutral, Neutral):
+    def finish(self) -> TrialAngles:
+        """Raises AnkleKinError for a neutral frame number that is not in the trial."""
+        if self.neutral is None and self.joint.neutral != "first":
             raise frame_not_in_trial(self.source, self.joint.neutral, self.acc.first_frame if self.rows else None,
                                      self.last_frame)
-        ready = [self.joint._piece(c, a, b, self.neutral, self.acc) for c, a, b in self.waiting]
-        self.waiting = []
         self.joint._warn(self.source, self.acc)
-        return ready, TrialAngles(None, self.neutral, self.acc.R_sum, self.acc.n_rotations, self.acc)
+        return TrialAngles(None, self.neutral, self.acc.R_sum, self.acc.n_rotations, self.acc)
+
+
+HOLD_CHUNKS = 2  # chunks held while a joint's neutral (a frame of the trial) is not yet found
+
+
+def trial_chunks(trial: Trial) -> Iterator[Trial]:
+    """A trial in memory as consecutive chunks of ``TRIAL_CHUNK`` frames (views; one empty chunk if it is empty)."""
+    for start in range(0, max(trial.n_frames, 1), TRIAL_CHUNK):
+        yield trial.slice(start, start + TRIAL_CHUNK)
+
+
+def run_trial(joints: dict[str, Joint], chunks: Callable[[], Iterable[Trial]], emit: Callable[[str, Table], None],
+              source) -> dict[str, TrialAngles]:
+    """Every joint of ``joints`` over one trial, in flat memory: ``chunks()`` gives the trial as consecutive
+    chunks (called a second time only in the case below); each body is fitted once per chunk (joints that share
+    it share its fit); ``emit(joint name, rows)`` receives each joint's table rows, in order.
+
+    A neutral that is a frame of the trial (``first``, a frame number) is looked for in the chunks as they come,
+    which are held meanwhile; if it is not in the first ``HOLD_CHUNKS + 1``, the rest of the trial is only
+    searched (nothing held), and the trial is then read again for its rows.
+
+    Returns joint name -> :class:`TrialAngles` (without tables).
+    """
+    runs = {name: JointRun(joint, source) for name, joint in joints.items()}
+
+    def poses_of(chunk: Trial) -> dict[str, tuple[Pose, Pose]]:
+        fitted: dict[tuple[str, str], Pose] = {}
+        out = {}
+        for name, joint in joints.items():
+            for body in (joint.reference, joint.moving):
+                if (body.name, joint.fit) not in fitted:
+                    fitted[body.name, joint.fit] = body.fit(chunk.xyz[:, body.columns(chunk)], joint.fit)
+            out[name] = (fitted[joint.reference.name, joint.fit], fitted[joint.moving.name, joint.fit])
+        return out
+
+    def rows(chunk: Trial, poses) -> None:
+        for name, run in runs.items():
+            emit(name, run.piece(chunk, *poses[name]))
+
+    held: list[tuple[Trial, dict]] = []
+    again = False
+    for chunk in chunks():
+        poses = poses_of(chunk)
+        if again:  # only searching: the rows come from the second reading
+            for name, run in runs.items():
+                if run.searching:
+                    run.look(chunk, *poses[name])
+            if not any(run.searching for run in runs.values()):
+                break
+            continue
+        for name, run in runs.items():
+            run.look(chunk, *poses[name])
+        held.append((chunk, poses))
+        if not any(run.searching for run in runs.values()):
+            for c, p in held:
+                rows(c, p)
+            held = []
+        elif len(held) > HOLD_CHUNKS:
+            held, again = [], True
+    if again:
+        for chunk in chunks():
+            rows(chunk, poses_of(chunk))
+    for c, p in held:  # a neutral that no frame gives: the rows say so
+        rows(c, p)
+    return {name: run.finish() for name, run in runs.items()}

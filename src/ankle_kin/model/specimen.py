@@ -10,9 +10,7 @@ from typing import Callable, Iterable
 from ..table import Table
 from ..trial import Trial
 from .body import RigidBody
-from .joint import Joint, JointRun, TrialAngles
-from .neutral import TRIAL_CHUNK
-from .pose import Pose
+from .joint import Joint, TrialAngles, run_trial, trial_chunks
 
 
 @dataclass
@@ -46,33 +44,16 @@ class Specimen:
     def angles(self, trial: Trial) -> dict[str, TrialAngles]:
         """Joint name -> its :class:`~ankle_kin.model.joint.TrialAngles` for ``trial``."""
         pieces: dict[str, list[Table]] = {name: [] for name in self.joints}
-        results = self.run((trial.slice(s, s + TRIAL_CHUNK) for s in range(0, max(trial.n_frames, 1), TRIAL_CHUNK)),
-                           lambda name, piece: pieces[name].append(piece), trial.source)
+        results = self.run(lambda: trial_chunks(trial), lambda name, piece: pieces[name].append(piece), trial.source)
         for name, res in results.items():
             res.table = Table.concat(pieces[name])
         return results
 
-    def run(self, chunks: Iterable[Trial], emit: Callable[[str, Table], None], source) -> dict[str, TrialAngles]:
-        """Every joint over one trial given as consecutive chunks: each body is fitted once per chunk (two
-        joints that share it share its fit); ``emit(joint name, rows)`` receives each joint's table rows in
-        order as they are ready. Returns joint name -> :class:`TrialAngles` (without tables)."""
-        runs = {name: JointRun(joint, source) for name, joint in self.joints.items()}
-        for chunk in chunks:
-            poses: dict[tuple[str, str], Pose] = {}
-            for name, joint in self.joints.items():
-                for body in (joint.reference, joint.moving):
-                    key = (body.name, joint.fit)
-                    if key not in poses:
-                        poses[key] = body.fit(chunk.xyz[:, body.columns(chunk)], joint.fit)
-                A, B = poses[joint.reference.name, joint.fit], poses[joint.moving.name, joint.fit]
-                for piece in runs[name].add(chunk, A, B):
-                    emit(name, piece)
-        results = {}
-        for name, run in runs.items():
-            ready, results[name] = run.finish()
-            for piece in ready:
-                emit(name, piece)
-        return results
+    def run(self, chunks: Callable[[], Iterable[Trial]], emit: Callable[[str, Table], None], source) -> dict[str, TrialAngles]:
+        """Every joint over one trial given as consecutive chunks, in flat memory (see
+        :func:`~ankle_kin.model.joint.run_trial`); ``emit(joint name, rows)`` receives each joint's table rows
+        in order. Returns joint name -> :class:`TrialAngles` (without tables)."""
+        return run_trial(self.joints, chunks, emit, source)
 
     def summary(self, results: dict[tuple[str, str], TrialAngles], nominal_deg: dict[str, float] | None = None,
                 with_joint: bool = False) -> Table:
