@@ -42,7 +42,9 @@ class TrialSource:
         self._cache: dict[Path, Trial] = {}
         self._chunk_cache: dict[Path, Any] = {}  # path -> io.stream.ChunkCache
         self.hashes: dict[Path, tuple[str, int]] = {}  # path -> (SHA-256, bytes) of what was read
-        self.keep = {m for body in session.rigid_bodies.values() for m in body.markers}
+        used = {name for j in session.joints.values() for name in (j.reference, j.moving)}  # a body no joint uses
+        used |= {session.probe.body} if session.probe is not None else set()               # is not read
+        self.keep = {m for name, body in session.rigid_bodies.items() if name in used for m in body.markers}
         self.keep |= {sp.marker for j in session.joints.values() for sp in j.virtual_points.values() if sp.marker}
 
     def _options(self, path: Path, processed: bool = True) -> dict[str, Any]:
