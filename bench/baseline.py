@@ -61,7 +61,7 @@ def kabsch(body, x):
 def geometry(x):
     X = x[np.isfinite(x).all(axis=(1, 2))]
     step = 1
-    while -(-len(X) // step) > 2000:  # as ankle-kin: at most 2000 evenly spaced frames, every 2^k-th
+    while -(-len(X) // step) > 4000:  # as ankle-kin: at most 4000 evenly spaced frames, every 2^k-th
         step *= 2
     X = X[::step]
     R, t = eq1(X[:, 0], X[:, 1], X[:, 2])

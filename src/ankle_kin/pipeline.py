@@ -27,6 +27,7 @@ from .trial import Trial
 
 
 CACHE_BYTES = 32 << 20  # a trial read twice (its bodies' geometry, then its angles): in memory up to this, then on disk
+THREAD_BYTES = 4 << 20  # files from this size are parsed and hashed on threads (below, a thread costs more than it saves)
 
 
 class TrialSource:
@@ -104,7 +105,8 @@ class TrialSource:
 
         cache = ChunkCache(CACHE_BYTES) if again else None
         with self.hashed(path):
-            for chunk in read_ahead(open_trial(path, **self._options(path)).chunks(CHUNK_FRAMES)):
+            chunks = open_trial(path, **self._options(path)).chunks(CHUNK_FRAMES)
+            for chunk in (read_ahead(chunks) if _size(path) >= THREAD_BYTES else chunks):
                 if cache is not None:
                     cache.add(chunk)
                 yield chunk
@@ -120,8 +122,8 @@ class TrialSource:
 
     @contextmanager
     def hashed(self, path: Path):
-        """Hash ``path`` on a second thread while the caller reads it: the record holds the hash of the bytes
-        that were read, and a file replaced or changed while it was read is an error."""
+        """Hash ``path`` (from ``THREAD_BYTES``: on a second thread, while the caller reads it): the record holds
+        the hash of the bytes that were read, and a file replaced or changed while it was read is an error."""
         import threading
 
         from .record import sha256_file
@@ -141,12 +143,16 @@ class TrialSource:
             except OSError as err:
                 digest["error"] = err
 
-        worker = threading.Thread(target=run, name="ankle-kin-sha256", daemon=True)
-        worker.start()
-        try:
+        if before.st_size < THREAD_BYTES:
+            run()
             yield
-        finally:
-            worker.join()
+        else:
+            worker = threading.Thread(target=run, name="ankle-kin-sha256", daemon=True)
+            worker.start()
+            try:
+                yield
+            finally:
+                worker.join()
         after = os.stat(path) if os.path.exists(path) else None
         if after is None or (after.st_ino, after.st_size, after.st_mtime_ns) != (
                 before.st_ino, before.st_size, before.st_mtime_ns):
@@ -158,6 +164,13 @@ class TrialSource:
             raise TrialReadError(f"{path}: the file changed between two reads of this run; run again once it is "
                                  "complete")
         self.hashes[path] = (digest["sha256"], before.st_size)
+
+
+def _size(path: Path) -> int:
+    try:
+        return os.stat(path).st_size
+    except OSError:
+        return 0
 
 
 def body_from_session(session: Session, inputs: TrialSource, name: str) -> RigidBody:

@@ -247,7 +247,7 @@ def fit_eq1(p_body: np.ndarray, xyz_G: np.ndarray):
     return R, t, rms, n_visible, degenerate
 
 
-GEOMETRY_MAX_FRAMES = 2000
+GEOMETRY_MAX_FRAMES = 4000  # at most this many, and at least half of it when the trial has them (every 2^k-th)
 
 
 def reference_geometry(xyz_G: np.ndarray, name: str, source: str, iterations: int = 3,

@@ -387,31 +387,52 @@ def write_table(path: Path, table, fmt: str = "csv") -> None:
 class TableWriter:
     """A table written a piece at a time, to the same bytes (CSV) or the same table (Parquet, in row groups)
     as :func:`write_table` of the whole: :meth:`write` each piece (a :class:`~ankle_kin.table.Table`, not
-    changed afterwards), then :meth:`close`. The pieces are converted and written on a second thread (at most
-    ``depth`` waiting), so that writing overlaps with computing the next ones; a failure there is raised by the
-    next :meth:`write` or by :meth:`close`."""
+    changed afterwards), then :meth:`close`.
+
+    From the second piece on, the pieces are converted and written on a second thread (at most ``depth``
+    waiting), so that writing overlaps with computing the next ones; a one-piece table (a short trial) is
+    written in the caller's thread. A failure in the thread is raised by the next :meth:`write` or by
+    :meth:`close`."""
 
     def __init__(self, path: Path, fmt: str = "csv", depth: int = 2):
-        import queue
-        import threading
-
-        self.path, self.fmt = path, fmt
+        self.path, self.fmt, self.depth = path, fmt, depth
         self._fh = None
         self._parquet = None
         self._error: BaseException | None = None
-        self._queue: queue.Queue = queue.Queue(maxsize=depth)
-        self._thread = threading.Thread(target=self._drain, name="ankle-kin-writer", daemon=True)
-        self._thread.start()
+        self._first = None  # the first piece, held until a second one shows the table is long
+        self._queue = None
+        self._thread = None
 
     def write(self, piece) -> None:
         if self._error is not None:
             self._raise()
+        if self._first is None and self._thread is None:
+            self._first = piece
+            return
+        if self._thread is None:
+            import queue
+            import threading
+
+            self._queue = queue.Queue(maxsize=self.depth)
+            self._thread = threading.Thread(target=self._drain, name="ankle-kin-writer", daemon=True)
+            self._thread.start()
+            self._queue.put(self._first)
+            self._first = None
         self._queue.put(piece)
 
     def close(self) -> None:
         """Write what is waiting and close the file (an empty file when no piece came)."""
-        self._queue.put(None)
-        self._thread.join()
+        if self._thread is None:
+            if self._first is not None:
+                try:
+                    self._write(self._first)
+                except BaseException as err:  # noqa: BLE001 (raised below, once the file is closed)
+                    self._error = err
+                self._first = None
+            self._finish()
+        else:
+            self._queue.put(None)
+            self._thread.join()
         if self._error is not None:
             self._raise()
 
@@ -429,6 +450,9 @@ class TableWriter:
                     self._write(piece)
                 except BaseException as err:  # noqa: BLE001 (raised in the caller's thread)
                     self._error = err
+        self._finish()
+
+    def _finish(self) -> None:
         try:
             if self._parquet is not None:
                 self._parquet.close()
