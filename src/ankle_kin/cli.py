@@ -3,6 +3,7 @@ so that ``ankle-kin --help`` stays fast."""
 
 from __future__ import annotations
 
+import os
 import sys
 from enum import Enum
 from pathlib import Path
@@ -76,6 +77,10 @@ def _guarded(job):
             flush(caught)
             how, code = ("terminated", 143) if type(err).__name__ == "Terminated" else ("interrupted", 130)
             typer.echo(f"Error: {how}; an output folder holds the earlier set or the new one, never a mix", err=True)
+            if code == 143:  # everything is closed and cleaned up: leave now, not through an interpreter shutdown
+                sys.stdout.flush()  # that a signal-interrupted pyarrow can crash (seen: 1 in 40 SIGTERMs)
+                sys.stderr.flush()
+                os._exit(code)
             raise typer.Exit(code=code) from None
     flush(caught)
     return value

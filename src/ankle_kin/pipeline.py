@@ -17,6 +17,7 @@ import numpy as np
 
 from .config import Session
 from .errors import AnkleKinError, AnkleKinWarning, ConfigError, TrialReadError
+from .io.stream import join_uninterrupted
 from .model.body import RigidBody
 from .model.neutral import static_neutral
 from .model.joint import TABLE_COLUMNS, Joint
@@ -143,16 +144,27 @@ class TrialSource:
             except OSError as err:
                 digest["error"] = err
 
+        worker = None
         if before.st_size < THREAD_BYTES:
             run()
-            yield
         else:
             worker = threading.Thread(target=run, name="ankle-kin-sha256", daemon=True)
             worker.start()
-            try:
-                yield
-            finally:
-                worker.join()
+        try:
+            yield
+        except GeneratorExit:  # a reader that stopped early (it found what it looked for): its read still counts
+            self._check_hash(path, before, digest, worker)
+            raise
+        except BaseException:
+            if worker is not None:
+                join_uninterrupted(worker)
+            raise
+        self._check_hash(path, before, digest, worker)
+
+    def _check_hash(self, path: Path, before, digest: dict, worker) -> None:
+        """Record the hash of what was read; a file that changed meanwhile, or since an earlier read, is an error."""
+        if worker is not None:
+            join_uninterrupted(worker)
         after = os.stat(path) if os.path.exists(path) else None
         if after is None or (after.st_ino, after.st_size, after.st_mtime_ns) != (
                 before.st_ino, before.st_size, before.st_mtime_ns):
@@ -432,27 +444,28 @@ def reserved_output(session: Session, target: Path, fmt: str = "csv", report: bo
     ------
     AnkleKinError
     """
-    from .io.writers import FolderInUseError, OutputLock
+    from .io.writers import FolderInUseError, OutputLock, terminate_as_interrupt
 
     check_target(session, target, fmt, report, extra)
     new_dirs = [p for p in [target, *target.parents] if not p.exists()]  # made for the lock: gone if the run fails
-    try:
-        lock = OutputLock(target).__enter__()
-    except FolderInUseError as err:
-        raise AnkleKinError(f"{target}: {err}; wait for it to finish or choose another folder") from err
-    except OSError as err:
-        raise AnkleKinError(f"{target}: cannot write the output ({err.strerror or err}); check the folder") from err
-    try:
-        yield target
-    except BaseException:
+    with terminate_as_interrupt():  # SIGTERM, as Ctrl-C: the folders made for the run are removed too
+        try:
+            lock = OutputLock(target).__enter__()
+        except FolderInUseError as err:
+            raise AnkleKinError(f"{target}: {err}; wait for it to finish or choose another folder") from err
+        except OSError as err:
+            raise AnkleKinError(f"{target}: cannot write the output ({err.strerror or err}); check the folder") from err
+        try:
+            yield target
+        except BaseException:
+            lock.__exit__()
+            for folder in new_dirs:  # deepest first; only if still empty
+                try:
+                    folder.rmdir()
+                except OSError:
+                    break
+            raise
         lock.__exit__()
-        for folder in new_dirs:  # deepest first; only if still empty
-            try:
-                folder.rmdir()
-            except OSError:
-                break
-        raise
-    lock.__exit__()
 
 
 def process_and_write(session: Session | str | Path, out_dir: str | Path | None = None, format: str = "csv",
@@ -530,10 +543,14 @@ def _compute(s: Session, staged=None, fmt: str = "csv") -> Result:
         first: list[Trial] = []
 
         def chunks(path=spec.path):
-            for chunk in inputs.chunks(path):
-                if not first:
-                    first.append(chunk)
-                yield chunk
+            reading = inputs.chunks(path)
+            try:
+                for chunk in reading:
+                    if not first:
+                        first.append(chunk)
+                    yield chunk
+            finally:  # stopped early: finish the reading here, so that its checks' errors reach the caller
+                reading.close()
 
         if staged is None:
             pieces: dict[str, list] = {name: [] for name in names}
@@ -545,9 +562,12 @@ def _compute(s: Session, staged=None, fmt: str = "csv") -> Result:
             try:
                 trial_results = specimen.run(chunks, lambda joint_name, piece: writers[joint_name].write(piece),
                                              spec.path)
-            finally:
                 for w in writers.values():
                     w.close()
+            except BaseException:  # (also during a close: the others are stopped too)
+                for w in writers.values():
+                    w.abort()
+                raise
         head = first[0]
         for joint_name, res in trial_results.items():
             results[joint_name, spec.name] = res

@@ -216,6 +216,22 @@ class ChunkCache:
         self._held, self._spilled, self._file = [], [], None
 
 
+def join_uninterrupted(thread, before=None) -> None:
+    """Wait for ``thread`` to end, even through Ctrl-C or SIGTERM (raised again once it has ended): a thread
+    left running in pyarrow while the interpreter shuts down can crash it. ``before()``, if given, is called
+    each time round (e.g. to unblock the thread)."""
+    interrupted = None
+    while thread.is_alive():
+        try:
+            if before is not None:
+                before()
+            thread.join(timeout=0.05)
+        except KeyboardInterrupt as err:
+            interrupted = interrupted or err
+    if interrupted is not None:
+        raise interrupted
+
+
 def read_ahead(items: Iterator, depth: int = 2) -> Iterator:
     """``items``, produced on a second thread up to ``depth`` ahead of the consumer: parsing (which releases
     the GIL) overlaps with the computing of the chunks before. An exception in the producer is raised in
@@ -254,9 +270,11 @@ def read_ahead(items: Iterator, depth: int = 2) -> Iterator:
             yield item
     finally:
         stop.set()
-        while worker.is_alive():  # let a producer blocked on a full queue see the stop
+
+        def drain() -> None:  # let a producer blocked on a full queue see the stop
             try:
                 q.get_nowait()
             except queue.Empty:
                 pass
-            worker.join(timeout=0.05)
+
+        join_uninterrupted(worker, drain)

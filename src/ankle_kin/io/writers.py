@@ -29,6 +29,7 @@ def summary_name(fmt: str) -> str:
     """The summary table's file name for a table format (OpenSim formats hold time series: the summary is CSV)."""
     return f"summary.{'csv' if fmt in MOTION_FORMATS else fmt}"
 JOURNAL_NAME = ".ankle-kin-commit.json"
+STAGING_PREFIX = ".ankle-kin-staging-"  # + PID + .json: the temporaries a run has staged, until it commits
 RECORD_NAME = "run.json"
 
 
@@ -39,6 +40,40 @@ class FolderInUseError(OSError):
 class Terminated(KeyboardInterrupt):
     """SIGTERM arrived while outputs were staged: raised like Ctrl-C, so that the staged files are removed
     (the default action would kill the process and leave them)."""
+
+
+class terminate_as_interrupt:
+    """While active, SIGTERM raises :class:`Terminated` (once: a second SIGTERM during the cleanup is ignored).
+    Only in the main thread of a process that is not a worker of a pool (a batch's workers keep the default
+    action, so that a batch stopped with SIGTERM stops, and one killed worker is one failed specimen)."""
+
+    def __init__(self):
+        self._old = None
+
+    def __enter__(self) -> "terminate_as_interrupt":
+        import multiprocessing
+        import threading
+
+        if multiprocessing.parent_process() is not None or threading.current_thread() is not threading.main_thread():
+            return self
+        current = signal.getsignal(signal.SIGTERM)
+        if getattr(current, "_ankle_kin", False):  # an outer one is active
+            return self
+        fired = []
+
+        def handler(signum, frame):
+            if not fired:
+                fired.append(signum)
+                raise Terminated()
+
+        handler._ankle_kin = True
+        self._old = signal.signal(signal.SIGTERM, handler)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._old is not None:
+            signal.signal(signal.SIGTERM, self._old)
+            self._old = None
 
 
 class OutputLock:
@@ -97,14 +132,12 @@ class StagedOutputs:
             self._lock.__enter__()
             try:
                 recover(self.folder)  # a commit a killed run left half-done is finished first
-                remove_stale_temporaries(self.folder, _previous_outputs(self.folder))  # what a killed run staged
+                remove_killed_staging(self.folder)  # what a killed run had staged
+                remove_stale_temporaries(self.folder, _previous_outputs(self.folder))
             except BaseException:
                 self._lock.__exit__()
                 raise
-            try:
-                self._sigterm = signal.signal(signal.SIGTERM, _terminate)
-            except ValueError:  # not the main thread: signals cannot be handled here
-                self._sigterm = None
+            self._sigterm = terminate_as_interrupt().__enter__()
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
@@ -113,7 +146,7 @@ class StagedOutputs:
                 self.discard()
         finally:
             if self._sigterm is not None:
-                signal.signal(signal.SIGTERM, self._sigterm)
+                self._sigterm.__exit__()
                 self._sigterm = None
             if self._lock is not None:
                 self._lock.__exit__()
@@ -126,6 +159,9 @@ class StagedOutputs:
         self._made += missing  # deepest first
         tmp = final.with_name(f".{final.name}.tmp-{os.getpid()}")
         self._staged.append((tmp, final))
+        if self.managed:  # what to remove if this process is killed before it commits or discards (a hint: no fsync)
+            (self.folder / f"{STAGING_PREFIX}{os.getpid()}.json").write_text(json.dumps(
+                [t.relative_to(self.folder).as_posix() for t, _ in self._staged]))
         return tmp
 
     def staged_path(self, name: str) -> Path:
@@ -200,6 +236,7 @@ class StagedOutputs:
         finally:
             _release_signals(blocked)
         done, self._staged = [final for _, final in staged], []
+        (self.folder / f"{STAGING_PREFIX}{os.getpid()}.json").unlink(missing_ok=True)
         return done
 
     def discard(self) -> None:
@@ -209,16 +246,14 @@ class StagedOutputs:
             except FileNotFoundError:
                 pass
         self._staged = []
+        if self.managed:
+            (self.folder / f"{STAGING_PREFIX}{os.getpid()}.json").unlink(missing_ok=True)
         for folder in sorted(set(self._made), key=lambda p: len(p.parts), reverse=True):  # deepest first; if empty
             try:
                 folder.rmdir()
             except OSError:
                 pass
         self._made = []
-
-
-def _terminate(signum, frame):
-    raise Terminated()
 
 
 def _backup(final: Path, move: bool = False) -> Path:
@@ -379,7 +414,7 @@ def write_table(path: Path, table, fmt: str = "csv") -> None:
         return
     import pyarrow.csv as pv
 
-    with open(path, "wb") as fh:
+    with pa.OSFile(str(path), "wb") as fh:  # arrow's own file: the writer never calls back into Python
         fh.write((",".join(arrow.column_names) + "\n").encode())
         pv.write_csv(arrow, fh, pv.WriteOptions(include_header=False, quoting_style=_quoting(table, arrow, pa)))
 
@@ -402,6 +437,7 @@ class TableWriter:
         self._first = None  # the first piece, held until a second one shows the table is long
         self._queue = None
         self._thread = None
+        self._aborted = self._closed = False
 
     def write(self, piece) -> None:
         if self._error is not None:
@@ -420,8 +456,32 @@ class TableWriter:
             self._first = None
         self._queue.put(piece)
 
+    def abort(self) -> None:
+        """Stop writing (the run failed): what is waiting is dropped, the thread ends, the file is closed."""
+        from .stream import join_uninterrupted
+
+        if self._closed:
+            return
+        self._closed = self._aborted = True
+        self._first = None
+        if self._thread is not None:
+            import queue
+
+            def unblock() -> None:
+                try:
+                    self._queue.put_nowait(None)
+                except queue.Full:
+                    pass
+
+            join_uninterrupted(self._thread, unblock)
+        else:
+            self._finish()
+
     def close(self) -> None:
         """Write what is waiting and close the file (an empty file when no piece came)."""
+        from .stream import join_uninterrupted
+
+        self._closed = True
         if self._thread is None:
             if self._first is not None:
                 try:
@@ -431,8 +491,19 @@ class TableWriter:
                 self._first = None
             self._finish()
         else:
-            self._queue.put(None)
-            self._thread.join()
+            import queue
+
+            sent = []
+
+            def send_end() -> None:  # the end mark, once (a put that Ctrl-C could interrupt would leave it out)
+                if not sent:
+                    try:
+                        self._queue.put_nowait(None)
+                        sent.append(True)
+                    except queue.Full:
+                        pass
+
+            join_uninterrupted(self._thread, send_end)
         if self._error is not None:
             self._raise()
 
@@ -445,7 +516,7 @@ class TableWriter:
             piece = self._queue.get()
             if piece is None:
                 break
-            if self._error is None:
+            if self._error is None and not self._aborted:
                 try:
                     self._write(piece)
                 except BaseException as err:  # noqa: BLE001 (raised in the caller's thread)
@@ -477,7 +548,7 @@ class TableWriter:
         import pyarrow.csv as pv
 
         if self._fh is None:
-            self._fh = open(self.path, "wb")
+            self._fh = pa.OSFile(str(self.path), "wb")  # arrow's own file: no calls back into Python
             self._fh.write((",".join(arrow.column_names) + "\n").encode())
         pv.write_csv(arrow, self._fh, pv.WriteOptions(include_header=False, quoting_style=_quoting(piece, arrow, pa)))
 
@@ -493,15 +564,51 @@ def _quoting(table, arrow, pa) -> str:
     return "none"
 
 
+def remove_killed_staging(folder: Path) -> None:
+    """Delete what runs that were killed before committing had staged (their staging lists name the files;
+    the PID in each name no longer runs), and the lists; also a half-written journal's temporary."""
+    for listing in folder.glob(f"{STAGING_PREFIX}*.json"):
+        try:
+            pid = int(listing.name[len(STAGING_PREFIX):-len(".json")])
+        except ValueError:
+            continue
+        if pid == os.getpid() or _alive(pid):
+            continue
+        try:
+            names = json.loads(listing.read_text())
+        except (OSError, ValueError):
+            names = []
+        for name in names if isinstance(names, list) else []:
+            p = folder / str(name)
+            try:  # only our own temporaries inside the folder
+                p.resolve().relative_to(folder.resolve())
+            except ValueError:
+                continue
+            if p.name.endswith(f".tmp-{pid}"):
+                p.unlink(missing_ok=True)
+                try:
+                    p.parent.rmdir() if p.parent != folder else None  # a joint folder it made, if now empty
+                except OSError:
+                    pass
+        listing.unlink(missing_ok=True)
+    for tmp in folder.glob(f"{JOURNAL_NAME}.tmp-*"):
+        _remove_if_orphaned(tmp)
+
+
+def _remove_if_orphaned(tmp: Path) -> None:
+    """Delete ``tmp`` (``NAME.tmp-PID`` or ``NAME.bak-PID``) if the process PID no longer runs."""
+    try:
+        pid = int(tmp.name.rsplit("-", 1)[1])
+    except ValueError:
+        return
+    if pid != os.getpid() and not _alive(pid):
+        tmp.unlink(missing_ok=True)
+
+
 def remove_stale_temporaries(folder: Path, finals: list[Path]) -> None:
     """Delete the ``.NAME.tmp-PID`` and ``.NAME.bak-PID`` files that a killed run (its PID no longer runs) left
     beside ``finals`` (this run's outputs and the earlier run's): never anything else, a user's files included."""
     for final in dict.fromkeys(finals):
         for pattern in (f".{final.name}.tmp-*", f".{final.name}.bak-*"):
             for tmp in final.parent.glob(pattern):
-                try:
-                    pid = int(tmp.name.rsplit("-", 1)[1])
-                except ValueError:
-                    continue
-                if pid != os.getpid() and not _alive(pid):
-                    tmp.unlink(missing_ok=True)
+                _remove_if_orphaned(tmp)

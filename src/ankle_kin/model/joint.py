@@ -444,7 +444,8 @@ def run_trial(joints: dict[str, Joint], chunks: Callable[[], Iterable[Trial]], e
 
     held: list[tuple[Trial, dict]] = []
     again = False
-    for chunk in chunks():
+    reading = iter(chunks())
+    for chunk in reading:
         poses = poses_of(chunk)
         if again:  # only searching: the rows come from the second reading
             for name, run in runs.items():
@@ -462,6 +463,8 @@ def run_trial(joints: dict[str, Joint], chunks: Callable[[], Iterable[Trial]], e
             held = []
         elif len(held) > HOLD_CHUNKS:
             held, again = [], True
+    if hasattr(reading, "close"):
+        reading.close()  # a reading stopped early is finished now (its checks run, and their errors are raised)
     if again:
         for chunk in chunks():
             rows(chunk, poses_of(chunk))
