@@ -244,7 +244,7 @@ def _arrow_blocks(layout: _Layout, null_values: list[str]):
     import pyarrow as pa
     import pyarrow.csv as pv
 
-    with pa.OSFile(str(layout.path), "rb") as fh:  # arrow's own file: its reader never calls back into Python
+    with open(layout.path, "rb") as fh:  # (a pa.OSFile here costs 30 MiB more peak memory: arrow reads ahead)
         fh.seek(layout.offset)
         reader = pv.open_csv(
             fh,
@@ -356,7 +356,7 @@ def _read_as_text(path, offset, read_names, wanted, columns, delim, encoding, fi
     import pyarrow.csv as pv
 
     try:
-        with pa.OSFile(str(path), "rb") as fh:
+        with open(path, "rb") as fh:
             fh.seek(offset)
             table = pv.read_csv(
                 fh,
