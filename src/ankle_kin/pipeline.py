@@ -33,8 +33,8 @@ THREAD_BYTES = 4 << 20  # files from this size are parsed and hashed on threads 
 
 class TrialSource:
     """Reads the trial files of a session with the session's reader options and marker processing: whole
-    (:meth:`get`, kept until :meth:`release`) or a chunk at a time (:meth:`chunks`). Each file is hashed, on a
-    second thread, while it is read.
+    (:meth:`get`, kept until :meth:`release`) or a chunk at a time (:meth:`chunks`). Each file is hashed as it
+    is read (:meth:`hashed`).
 
     :meth:`release` drops what was read (a later :meth:`get` reads the file again): a :class:`Result` keeps its
     source, but not the trials' arrays, so that writing does not hold every input in memory."""
@@ -97,9 +97,7 @@ class TrialSource:
                 cache.close()
             return
         if path in self._cache or self._processing:
-            trial = self.get(path)
-            for start in range(0, max(trial.n_frames, 1), CHUNK_FRAMES):
-                yield trial.slice(start, start + CHUNK_FRAMES)
+            yield from self.get(path).chunks(CHUNK_FRAMES)
             return
         from .io import open_trial
         from .io.stream import ChunkCache, read_ahead
@@ -444,17 +442,13 @@ def reserved_output(session: Session, target: Path, fmt: str = "csv", report: bo
     ------
     AnkleKinError
     """
-    from .io.writers import FolderInUseError, OutputLock, terminate_as_interrupt
+    from .io.writers import OutputLock, terminate_as_interrupt
 
     check_target(session, target, fmt, report, extra)
     new_dirs = [p for p in [target, *target.parents] if not p.exists()]  # made for the lock: gone if the run fails
     with terminate_as_interrupt():  # SIGTERM, as Ctrl-C: the folders made for the run are removed too
-        try:
+        with _output_errors(target):
             lock = OutputLock(target).__enter__()
-        except FolderInUseError as err:
-            raise AnkleKinError(f"{target}: {err}; wait for it to finish or choose another folder") from err
-        except OSError as err:
-            raise AnkleKinError(f"{target}: cannot write the output ({err.strerror or err}); check the folder") from err
         try:
             yield target
         except BaseException:

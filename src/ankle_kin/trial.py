@@ -56,7 +56,7 @@ class Trial:
         """Time of each frame in seconds, 0 at the first frame, shape (F,)."""
         if self.n_frames == 0:
             return np.zeros(0)
-        return (self.frames - self.frames[0]) / float(self.rate_hz)
+        return self.time_since(self.frames[0])
 
     def time_since(self, first_frame: int) -> np.ndarray:
         """Time of each frame in seconds since source frame ``first_frame`` (a chunk's times within its trial)."""
@@ -67,6 +67,12 @@ class Trial:
         return Trial(self.labels, self.xyz[start:stop], self.frames[start:stop], self.rate_hz, self.source, self.units,
                      filled=None if self.filled is None else self.filled[start:stop], format=self.format,
                      claimed_frames=self.claimed_frames)
+
+    def chunks(self, n: int = CHUNK_FRAMES):
+        """The trial as consecutive pieces of ``n`` frames (views; one empty piece if the trial is empty), as
+        :meth:`ankle_kin.io.stream.TrialStream.chunks` gives a trial being read."""
+        for start in range(0, max(self.n_frames, 1), n):
+            yield self.slice(start, start + n)
 
     def marker_index(self, name: str) -> int:
         """Column of marker ``name``; exact match first, then ignoring a ``Subject:`` prefix.

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterable, Iterator, Union
+from typing import Any, Callable, Iterable, Union
 
 import numpy as np
 
@@ -16,7 +16,7 @@ from ..table import Categorical, Table
 from ..trial import Trial
 from .angles import CARDAN_COLUMNS, SCREW_COLUMNS, net_motion, angle_columns, decompose, decompose_sequence
 from .body import RigidBody
-from .neutral import TRIAL_CHUNK, Neutral, first_trusted, frame_not_in_trial, neutral_at, neutral_in_trial
+from .neutral import Neutral, frame_not_in_trial, neutral_in_chunk, neutral_in_trial
 from .points import VirtualPoint
 from .pose import Pose, status_text
 from .virtual import origin_fraction, virtual_frame
@@ -190,7 +190,7 @@ class Joint:
         poses (or, with ``net_rotation: paper``, without B's) has empty angles and a status saying why.
         """
         pieces: list[Table] = []
-        res = run_trial({self.name: self}, lambda: trial_chunks(trial), lambda _, piece: pieces.append(piece),
+        res = run_trial({self.name: self}, trial.chunks, lambda _, piece: pieces.append(piece),
                         trial.source)[self.name]
         res.table = Table.concat(pieces)
         return res
@@ -372,22 +372,14 @@ class JointRun:
         if self.acc.first_frame is None and chunk.n_frames:
             self.acc.first_frame = int(chunk.frames[0])
         if self.neutral is None:
-            joint, rule = self.joint, self.joint.neutral
-            if rule == "first":
-                j = first_trusted(A, B, joint.max_residual_mm)
-                if j is not None:
-                    self.neutral = neutral_at(A, B, j, "first", int(chunk.frames[j]), self.rows + j)
-                    if self.neutral.index > 0:
-                        warnings.warn(AnkleKinWarning(
-                            f"{self.source}: {_joint_words(joint.name)}the first frame with both bodies fitted is "
-                            f"frame {self.neutral.frame} (the trial starts at frame {self.acc.first_frame}); the "
-                            "trial is zeroed there"), stacklevel=4)
-            else:
-                hits = np.flatnonzero(chunk.frames == rule)
-                if len(hits):
-                    j = int(hits[0])
-                    self.neutral = neutral_at(A, B, j, "frame", int(rule), self.rows + j, joint.max_residual_mm,
-                                              self.source)
+            joint = self.joint
+            self.neutral = neutral_in_chunk(chunk.frames, A, B, joint.neutral, self.rows, joint.max_residual_mm,
+                                            self.source)
+            if self.neutral is not None and self.neutral.kind == "first" and self.neutral.index > 0:
+                warnings.warn(AnkleKinWarning(
+                    f"{self.source}: {_joint_words(joint.name)}the first frame with both bodies fitted is frame "
+                    f"{self.neutral.frame} (the trial starts at frame {self.acc.first_frame}); the trial is zeroed "
+                    "there"), stacklevel=4)
         self.rows += chunk.n_frames
         if chunk.n_frames:
             self.last_frame = int(chunk.frames[-1])
@@ -406,12 +398,6 @@ class JointRun:
 
 
 HOLD_CHUNKS = 2  # chunks held while a joint's neutral (a frame of the trial) is not yet found
-
-
-def trial_chunks(trial: Trial) -> Iterator[Trial]:
-    """A trial in memory as consecutive chunks of ``TRIAL_CHUNK`` frames (views; one empty chunk if it is empty)."""
-    for start in range(0, max(trial.n_frames, 1), TRIAL_CHUNK):
-        yield trial.slice(start, start + TRIAL_CHUNK)
 
 
 def run_trial(joints: dict[str, Joint], chunks: Callable[[], Iterable[Trial]], emit: Callable[[str, Table], None],

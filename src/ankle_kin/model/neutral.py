@@ -77,7 +77,6 @@ def static_neutral(trial: Trial, reference: RigidBody, moving: RigidBody, fit: s
 
 
 FIRST_WINDOWS = (0, 64, 4096)  # `first`: frames searched in windows of growing length, then chunks
-TRIAL_CHUNK = CHUNK_FRAMES
 
 
 def neutral_in_trial(trial: Trial, reference: RigidBody, moving: RigidBody, rule: str | int = "first",
@@ -96,22 +95,41 @@ def neutral_in_trial(trial: Trial, reference: RigidBody, moving: RigidBody, rule
         return reference.fit(trial.xyz[sl][:, cols_A], fit), moving.fit(trial.xyz[sl][:, cols_B], fit)
 
     if rule == "first":  # windows of growing length: usually the first few frames settle it
-        starts = list(FIRST_WINDOWS[:2]) + list(range(FIRST_WINDOWS[2], max(trial.n_frames, FIRST_WINDOWS[2]), TRIAL_CHUNK))
+        starts = list(FIRST_WINDOWS[:2]) + list(range(FIRST_WINDOWS[2], max(trial.n_frames, FIRST_WINDOWS[2]), CHUNK_FRAMES))
         for start, stop in zip(starts, starts[1:] + [trial.n_frames]):
             if start >= trial.n_frames:
                 return None
-            A, B = fit_rows(slice(start, stop))
-            j = first_trusted(A, B, max_residual_mm)
-            if j is not None:
-                return neutral_at(A, B, j, "first", int(trial.frames[start + j]), start + j)
+            found = neutral_in_chunk(trial.frames[start:stop], *fit_rows(slice(start, stop)), rule, start)
+            if found is not None:
+                return found
         return None
     hits = np.flatnonzero(trial.frames == rule)
     if not len(hits):
         raise frame_not_in_trial(trial.source, rule, trial.frames[0] if trial.n_frames else None,
                                  trial.frames[-1] if trial.n_frames else None)
     i = int(hits[0])
-    A, B = fit_rows(slice(i, i + 1))
-    return neutral_at(A, B, 0, "frame", int(rule), i, max_residual_mm, trial.source)
+    return neutral_in_chunk(trial.frames[i : i + 1], *fit_rows(slice(i, i + 1)), rule, i, max_residual_mm, trial.source)
+
+
+def neutral_in_chunk(frames: np.ndarray, A: Pose, B: Pose, rule: str | int, row0: int = 0,
+                     max_residual_mm: float = np.inf, source=None) -> Neutral | None:
+    """The neutral by ``rule`` (``"first"`` or a source frame number) among consecutive rows of a trial:
+    ``frames`` (n,) and the two bodies' poses there, the first row being row ``row0`` of the trial; None when
+    these rows do not hold it.
+
+    Raises
+    ------
+    AnkleKinError
+        The frame number is here, but a body cannot be fitted there.
+    """
+    if rule == "first":
+        j = first_trusted(A, B, max_residual_mm)
+        return None if j is None else neutral_at(A, B, j, "first", int(frames[j]), row0 + j)
+    hits = np.flatnonzero(frames == rule)
+    if not len(hits):
+        return None
+    j = int(hits[0])
+    return neutral_at(A, B, j, "frame", int(rule), row0 + j, max_residual_mm, source)
 
 
 def first_trusted(A: Pose, B: Pose, max_residual_mm: float = np.inf) -> int | None:

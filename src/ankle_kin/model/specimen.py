@@ -4,13 +4,12 @@ tibia -> talus -> calcaneus -> metatarsals, one joint per pair, each with its ow
 from __future__ import annotations
 
 from dataclasses import dataclass
-
 from typing import Callable, Iterable
 
 from ..table import Table
 from ..trial import Trial
 from .body import RigidBody
-from .joint import Joint, TrialAngles, run_trial, trial_chunks
+from .joint import Joint, TrialAngles, run_trial
 
 
 @dataclass
@@ -44,7 +43,7 @@ class Specimen:
     def angles(self, trial: Trial) -> dict[str, TrialAngles]:
         """Joint name -> its :class:`~ankle_kin.model.joint.TrialAngles` for ``trial``."""
         pieces: dict[str, list[Table]] = {name: [] for name in self.joints}
-        results = self.run(lambda: trial_chunks(trial), lambda name, piece: pieces[name].append(piece), trial.source)
+        results = self.run(trial.chunks, lambda name, piece: pieces[name].append(piece), trial.source)
         for name, res in results.items():
             res.table = Table.concat(pieces[name])
         return results
