@@ -465,15 +465,7 @@ class TableWriter:
         self._closed = self._aborted = True
         self._first = None
         if self._thread is not None:
-            import queue
-
-            def unblock() -> None:
-                try:
-                    self._queue.put_nowait(None)
-                except queue.Full:
-                    pass
-
-            join_uninterrupted(self._thread, unblock)
+            join_uninterrupted(self._thread, self._end_mark())
         else:
             self._finish()
 
@@ -491,21 +483,25 @@ class TableWriter:
                 self._first = None
             self._finish()
         else:
-            import queue
-
-            sent = []
-
-            def send_end() -> None:  # the end mark, once (a put that Ctrl-C could interrupt would leave it out)
-                if not sent:
-                    try:
-                        self._queue.put_nowait(None)
-                        sent.append(True)
-                    except queue.Full:
-                        pass
-
-            join_uninterrupted(self._thread, send_end)
+            join_uninterrupted(self._thread, self._end_mark())
         if self._error is not None:
             self._raise()
+
+    def _end_mark(self):
+        """A callable that queues the end mark once, when there is room (never blocking: a blocked put that
+        Ctrl-C interrupts would leave the thread waiting for it)."""
+        import queue
+
+        sent = []
+
+        def send() -> None:
+            if not sent:
+                try:
+                    self._queue.put_nowait(None)
+                    sent.append(True)
+                except queue.Full:
+                    pass
+        return send
 
     def _raise(self) -> None:
         err, self._error = self._error, None

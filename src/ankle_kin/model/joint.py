@@ -248,13 +248,20 @@ class Joint:
             texts = [NO_NEUTRAL for _ in texts]
         return Categorical(inverse.reshape(-1).astype(np.int32), texts)
 
-    def _warn(self, source, acc: "_Accumulator") -> None:
+    @property
+    def _gimbal(self) -> tuple[str, tuple[float, ...], str]:
+        """The column whose value locks the other two (the sequence's middle angle), the values (deg) where it
+        does, and their words."""
         from ..geometry.euler import is_euler
 
         seq = self.decomposition
-        angles = angle_columns(seq)
-        middle = angles[1] if is_euler(seq) else CARDAN_COLUMNS[seq[1].lower()]
-        where = "0 or 180" if is_euler(seq) else "+-90"
+        if is_euler(seq):
+            return angle_columns(seq)[1], (0.0, 180.0), "0 or 180"
+        return CARDAN_COLUMNS[seq[1].lower()], (90.0,), "+-90"
+
+    def _warn(self, source, acc: "_Accumulator") -> None:
+        angles = angle_columns(self.decomposition)
+        middle, _, where = self._gimbal
         if acc.near_lock:
             outer = " and ".join(c[:-4] for c in angles if c != middle)
             warnings.warn(AnkleKinWarning(
@@ -307,18 +314,14 @@ class _Accumulator:
         self.big_residual = {"reference": (0, -np.inf), "moving": (0, -np.inf)}
 
     def add(self, piece: Table, joint: Joint) -> None:
-        from ..geometry.euler import is_euler
-
         theta = piece["theta_deg"]
         valid = ~np.isnan(theta)
         self.frames += len(piece)
         self.valid += int(valid.sum())
-        angles = [c for c in angle_columns(joint.decomposition)] + ["theta_deg"]
+        angles = angle_columns(joint.decomposition) + ["theta_deg"]
         for name in angles + list(self.MOMENT_COLUMNS):
             self._moment(name, piece[name][valid])
-        seq = joint.decomposition
-        middle = angles[1] if is_euler(seq) else CARDAN_COLUMNS[seq[1].lower()]
-        lock = (0.0, 180.0) if is_euler(seq) else (90.0,)
+        middle, lock, _ = joint._gimbal
         with np.errstate(invalid="ignore"):
             near = np.zeros(len(piece), dtype=bool)
             for value in lock:
