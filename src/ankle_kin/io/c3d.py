@@ -58,7 +58,7 @@ def open_c3d(path: str | Path, *, units: str | None = None, rate_hz: float | Non
             raise TrialReadError(f"{path}: not a C3D file ({err}); export the trial as C3D or NDI text") from err
         raise TrialReadError(f"{path}: corrupt C3D file ({err}); re-export the trial") from err
     except OSError as err:
-        raise TrialReadError(f"{path}: cannot be read ({err.strerror or str(err) or type(err).__name__}); check the file") from err
+        raise _unreadable(path, err) from err
     n_markers = layout.used
     labels: list[str] = []
     for key in ["LABELS"] + [f"LABELS{i}" for i in range(2, 100)]:
@@ -97,8 +97,7 @@ def open_c3d(path: str | Path, *, units: str | None = None, rate_hz: float | Non
                 raise TrialReadError(f"{path}: not enough memory to read the trial ({str(err) or 'MemoryError'}); "
                                      "read it on a machine with more memory, or export fewer frames") from err
             except OSError as err:
-                raise TrialReadError(f"{path}: cannot be read ({err.strerror or str(err) or type(err).__name__}); "
-                                     "check the file") from err
+                raise _unreadable(path, err) from err
             if columns is not None:
                 xyz = xyz[:, columns]
             if scale != 1.0:
@@ -108,6 +107,10 @@ def open_c3d(path: str | Path, *, units: str | None = None, rate_hz: float | Non
             yield first + np.arange(start, start + len(xyz)), xyz
 
     return TrialStream(labels, rate, path, unit, blocks, layout.frames, "c3d", info.claimed_frames, notes)
+
+
+def _unreadable(path: Path, err: OSError) -> TrialReadError:
+    return TrialReadError(f"{path}: cannot be read ({err.strerror or str(err) or type(err).__name__}); check the file")
 
 
 def write_c3d(path: str | Path, labels: list[str], xyz_mm: np.ndarray, rate_hz: float, *, units: str = "mm",
