@@ -207,3 +207,30 @@ def test_an_unreachable_scheduler_is_one_line(specimens, cli):
     port = _free_port()
     rc, _, err = cli("batch", specimens, "--scheduler", f"tcp://127.0.0.1:{port}")
     assert rc == 1 and f"tcp://127.0.0.1:{port}: cannot reach a Dask scheduler there" in err
+
+
+@pytest.mark.parametrize("dies", ["once", "always"])
+def test_a_worker_that_dies_fails_only_its_own_specimen(specimens, tmp_path, dies):
+    """A killed worker breaks the whole local pool: the others are run again, in a fresh pool; a specimen that
+    kills its worker every time fails alone."""
+    import subprocess
+    import sys
+
+    marker = tmp_path / "died-once"
+    code = ("import os, signal, sys; from pathlib import Path; import ankle_kin.batch as b; real = b.run_many\n"
+            "def run_many(jobs):\n"
+            f"    if any('S01' in j[0] for j in jobs) and ({dies == 'always'} or not Path({str(marker)!r}).exists()):\n"
+            f"        Path({str(marker)!r}).touch(); os.kill(os.getpid(), signal.SIGKILL)\n"
+            "    return real(jobs)\n"
+            "b.run_many = run_many\n"
+            "from ankle_kin.cli import main; sys.argv = ['ankle-kin'] + sys.argv[1:]; main()")
+    proc = subprocess.run([sys.executable, "-c", code, "batch", str(specimens), "--jobs", "2", "--out-root",
+                           str(tmp_path / "o")], capture_output=True, text=True, timeout=300)
+    rows = {r["session"].split(os.sep)[-2]: r for r in read_summary(tmp_path / "o" / "batch_summary.csv")}
+    assert set(rows) == {"S00", "S01", "S02", "S03"}
+    assert all(rows[k]["status"] == "ok" for k in ("S00", "S02", "S03")), proc.stdout
+    if dies == "once":
+        assert proc.returncode == 0 and rows["S01"]["status"] == "ok"
+    else:
+        assert proc.returncode == 1 and rows["S01"]["status"] == "failed"
+        assert "its worker died while running it, twice" in rows["S01"]["error"]

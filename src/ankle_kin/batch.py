@@ -200,7 +200,7 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
         preload()  # import the pipeline once here: forked workers inherit it instead of importing it each
         pool = cf.ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint, mp_context=_fork_context())
         submit, as_done = pool.submit, cf.as_completed
-        close = lambda: pool.shutdown(wait=True, cancel_futures=True)  # noqa: E731
+        close = lambda: pool.shutdown(wait=True, cancel_futures=True)  # noqa: E731 (twice is harmless)
     futures: list = []
     chunk_of: dict = {}
     try:
@@ -211,7 +211,11 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
             futures.append(fut)
             chunk_of[fut] = jobs_list[i : i + per_task]
         stop = False
+        broken: list[tuple] = []  # jobs of tasks whose worker died (the local pool is broken for all of them)
         for fut in as_done(futures):
+            if scheduler is None and _worker_died(fut):
+                broken += chunk_of[fut]
+                continue
             for r in _task_results(fut, chunk_of[fut]):
                 outcome.results.append(r)
                 stop = stop or (fail_fast and r["status"] == "failed")
@@ -221,6 +225,14 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
                 for f in futures:
                     f.cancel()
                 break
+        close()
+        if broken and not stop:  # again, in a fresh pool; what dies again, alone: each death is then its own
+            for r in _run_again(broken, workers):
+                outcome.results.append(r)
+                if on_result is not None:
+                    on_result(r, outcome)
+        elif broken:
+            outcome.results.extend(r for job in broken for r in _died(job, "the worker running it failed"))
     except KeyboardInterrupt:
         outcome.interrupted = True
         for f in futures:
@@ -287,6 +299,51 @@ def refuse_collisions(sessions: list[Path], out_root: Path | None, fmt: str = "c
     return refused
 
 
+def _worker_died(future) -> bool:
+    """The task's process-pool worker died (killed, out of memory): the pool is broken, not the specimen."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    return not future.cancelled() and isinstance(future.exception(), BrokenProcessPool)
+
+
+def _died(job: tuple, why: str) -> list[dict]:
+    """The failed result of a specimen whose worker, not the specimen, failed."""
+    return [{"session": job[0], "specimen": Path(job[0]).stem, "status": "failed", "trials": [], "out": job[1],
+             "error": why, "warnings": [], "seconds": 0.0}]
+
+
+def _run_again(jobs: list[tuple], workers: int) -> list[dict]:
+    """The specimens of tasks whose worker died (a dead worker breaks the whole pool, so most of them are
+    innocent): each as its own task in a fresh pool; those whose pool breaks again, each alone in a one-worker
+    pool, so that a specimen that kills its worker fails by itself and the others run as they would have."""
+    import concurrent.futures as cf
+
+    def pool_of(n: int):
+        return cf.ProcessPoolExecutor(max_workers=n, initializer=_ignore_sigint, mp_context=_fork_context())
+
+    results, alone = [], []
+    pool = pool_of(max(1, min(workers, len(jobs))))
+    try:
+        futures = {pool.submit(run_many, [job]): job for job in jobs}
+        for fut in cf.as_completed(futures):
+            if _worker_died(fut):
+                alone.append(futures[fut])
+            else:
+                results += _task_results(fut, [futures[fut]])
+    finally:
+        pool.shutdown(wait=True)
+    for job in alone:
+        pool = pool_of(1)
+        try:
+            fut = pool.submit(run_many, [job])
+            cf.wait([fut])
+            results += (_died(job, "its worker died while running it, twice (killed, or out of memory?); run it "
+                                   "alone to see why") if _worker_died(fut) else _task_results(fut, [job]))
+        finally:
+            pool.shutdown(wait=True)
+    return results
+
+
 def _task_results(future, jobs: list[tuple]) -> list[dict]:
     """A finished task's results; a task that died (a killed worker, a lost connection) fails its specimens,
     not the batch."""
@@ -294,9 +351,7 @@ def _task_results(future, jobs: list[tuple]) -> list[dict]:
         return future.result()
     except Exception as err:  # the worker, not the specimen, failed: say so for each of its specimens
         detail = " ".join(str(err).split())[:200] or type(err).__name__
-        return [{"session": job[0], "specimen": Path(job[0]).stem, "status": "failed", "trials": [], "out": job[1],
-                 "error": f"the worker running it failed ({type(err).__name__}: {detail})", "warnings": [],
-                 "seconds": 0.0} for job in jobs]
+        return [r for job in jobs for r in _died(job, f"the worker running it failed ({type(err).__name__}: {detail})")]
 
 
 def _dask_executor(scheduler: str, workers: int):
@@ -325,7 +380,12 @@ def _dask_executor(scheduler: str, workers: int):
                             "or check the address") from err
     n = max(len(client.scheduler_info().get("workers", {})), 1)
 
-    def close():
+    closed = []
+
+    def close():  # (called twice by run_batch: after the tasks, and on the way out)
+        if closed:
+            return
+        closed.append(True)
         client.close()
         if cluster is not None:
             cluster.close()
