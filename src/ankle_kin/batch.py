@@ -198,7 +198,7 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
         outcome.workers = workers
     else:
         preload()  # import the pipeline once here: forked workers inherit it instead of importing it each
-        pool = cf.ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint, mp_context=_fork_context())
+        pool = _pool(workers)
         submit, as_done = pool.submit, cf.as_completed
         close = lambda: pool.shutdown(wait=True, cancel_futures=True)  # noqa: E731 (twice is harmless)
     futures: list = []
@@ -232,7 +232,7 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
                 if on_result is not None:
                     on_result(r, outcome)
         elif broken:
-            outcome.results.extend(r for job in broken for r in _died(job, "the worker running it failed"))
+            outcome.results.extend(_died(job, "the worker running it failed") for job in broken)
     except KeyboardInterrupt:
         outcome.interrupted = True
         for f in futures:
@@ -306,10 +306,17 @@ def _worker_died(future) -> bool:
     return not future.cancelled() and isinstance(future.exception(), BrokenProcessPool)
 
 
-def _died(job: tuple, why: str) -> list[dict]:
+def _died(job: tuple, why: str) -> dict:
     """The failed result of a specimen whose worker, not the specimen, failed."""
-    return [{"session": job[0], "specimen": Path(job[0]).stem, "status": "failed", "trials": [], "out": job[1],
-             "error": why, "warnings": [], "seconds": 0.0}]
+    return {"session": job[0], "specimen": Path(job[0]).stem, "status": "failed", "trials": [], "out": job[1],
+            "error": why, "warnings": [], "seconds": 0.0}
+
+
+def _pool(workers: int):
+    """The local process pool: forked workers (they inherit the preloaded pipeline) that ignore Ctrl-C."""
+    import concurrent.futures as cf
+
+    return cf.ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint, mp_context=_fork_context())
 
 
 def _run_again(jobs: list[tuple], workers: int) -> list[dict]:
@@ -318,11 +325,8 @@ def _run_again(jobs: list[tuple], workers: int) -> list[dict]:
     pool, so that a specimen that kills its worker fails by itself and the others run as they would have."""
     import concurrent.futures as cf
 
-    def pool_of(n: int):
-        return cf.ProcessPoolExecutor(max_workers=n, initializer=_ignore_sigint, mp_context=_fork_context())
-
     results, alone = [], []
-    pool = pool_of(max(1, min(workers, len(jobs))))
+    pool = _pool(max(1, min(workers, len(jobs))))
     try:
         futures = {pool.submit(run_many, [job]): job for job in jobs}
         for fut in cf.as_completed(futures):
@@ -333,12 +337,12 @@ def _run_again(jobs: list[tuple], workers: int) -> list[dict]:
     finally:
         pool.shutdown(wait=True)
     for job in alone:
-        pool = pool_of(1)
+        pool = _pool(1)
         try:
             fut = pool.submit(run_many, [job])
             cf.wait([fut])
-            results += (_died(job, "its worker died while running it, twice (killed, or out of memory?); run it "
-                                   "alone to see why") if _worker_died(fut) else _task_results(fut, [job]))
+            results += ([_died(job, "its worker died while running it, twice (killed, or out of memory?); run it "
+                                    "alone to see why")] if _worker_died(fut) else _task_results(fut, [job]))
         finally:
             pool.shutdown(wait=True)
     return results
@@ -351,7 +355,7 @@ def _task_results(future, jobs: list[tuple]) -> list[dict]:
         return future.result()
     except Exception as err:  # the worker, not the specimen, failed: say so for each of its specimens
         detail = " ".join(str(err).split())[:200] or type(err).__name__
-        return [r for job in jobs for r in _died(job, f"the worker running it failed ({type(err).__name__}: {detail})")]
+        return [_died(job, f"the worker running it failed ({type(err).__name__}: {detail})") for job in jobs]
 
 
 def _dask_executor(scheduler: str, workers: int):

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 import struct
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable, Iterator
 
@@ -119,8 +119,7 @@ class TrialStream:
             count -= m
             frames = parts_f[0] if len(parts_f) == 1 else np.concatenate(parts_f)
             xyz = parts_x[0] if len(parts_x) == 1 else np.concatenate(parts_x)
-            return Trial(self.labels, xyz, frames.astype(np.int64, copy=False), self.rate_hz, self.source, self.units,
-                         format=self.format, claimed_frames=self.claimed_frames)
+            return self._trial(xyz, frames.astype(np.int64, copy=False))
 
         for frames, xyz in self._checked():
             held.append((frames, xyz))
@@ -132,8 +131,7 @@ class TrialStream:
             if count:
                 yield take(count)
             else:
-                yield Trial(self.labels, np.zeros((0, len(self.labels), 3)), np.zeros(0, np.int64), self.rate_hz,
-                            self.source, self.units, format=self.format, claimed_frames=self.claimed_frames)
+                yield self._trial(np.zeros((0, len(self.labels), 3)), np.zeros(0, np.int64))
 
     def read(self) -> Trial:
         """The whole trial in memory (blocks copied into one preallocated array)."""
@@ -152,8 +150,14 @@ class TrialStream:
                 frames = np.concatenate([frames[:filled], np.empty(grow, np.int64)])
             xyz[filled : filled + n], frames[filled : filled + n] = x, f
             filled += n
-        return Trial(self.labels, xyz[:filled], frames[:filled], self.rate_hz, self.source, self.units,
-                     notes=list(self.notes), format=self.format, claimed_frames=self.claimed_frames)
+        trial = self._trial(xyz[:filled], frames[:filled])
+        trial.notes = list(self.notes)
+        return trial
+
+    def _trial(self, xyz: np.ndarray, frames: np.ndarray) -> Trial:
+        """A :class:`~ankle_kin.trial.Trial` of these frames, with this stream's header."""
+        return Trial(self.labels, xyz, frames, self.rate_hz, self.source, self.units, format=self.format,
+                     claimed_frames=self.claimed_frames)
 
 
 class ChunkCache:
@@ -193,8 +197,7 @@ class ChunkCache:
     def _spill(self, chunk: Trial) -> None:
         self._file.write(np.ascontiguousarray(chunk.frames, np.int64).tobytes())
         self._file.write(np.ascontiguousarray(chunk.xyz, np.float64).tobytes())
-        empty = Trial(chunk.labels, np.zeros((0, len(chunk.labels), 3)), np.zeros(0, np.int64), chunk.rate_hz,
-                      chunk.source, chunk.units, format=chunk.format, claimed_frames=chunk.claimed_frames)
+        empty = replace(chunk, xyz=np.zeros((0, len(chunk.labels), 3)), frames=np.zeros(0, np.int64), filled=None)
         self._spilled.append((empty, chunk.n_frames))  # the header only: a view would keep the chunk alive
 
     def chunks(self) -> Iterator[Trial]:
@@ -207,8 +210,7 @@ class ChunkCache:
         for head, n in self._spilled:
             frames = np.fromfile(self._file, np.int64, n)
             xyz = np.fromfile(self._file, np.float64, n * len(head.labels) * 3).reshape(n, len(head.labels), 3)
-            yield Trial(head.labels, xyz, frames, head.rate_hz, head.source, head.units, format=head.format,
-                        claimed_frames=head.claimed_frames)
+            yield replace(head, xyz=xyz, frames=frames)
 
     def close(self) -> None:
         if self._file is not None:

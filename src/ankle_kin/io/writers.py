@@ -151,6 +151,11 @@ class StagedOutputs:
             if self._lock is not None:
                 self._lock.__exit__()
 
+    @property
+    def _listing(self) -> Path:
+        """This run's staging list (:func:`remove_killed_staging` reads it if the run is killed)."""
+        return self.folder / f"{STAGING_PREFIX}{os.getpid()}.json"
+
     def path_for(self, name: str) -> Path:
         """A temporary path to write ``name`` to; it becomes ``folder/name`` on commit."""
         final = self.folder / name
@@ -160,7 +165,7 @@ class StagedOutputs:
         tmp = final.with_name(f".{final.name}.tmp-{os.getpid()}")
         self._staged.append((tmp, final))
         if self.managed:  # what to remove if this process is killed before it commits or discards (a hint: no fsync)
-            (self.folder / f"{STAGING_PREFIX}{os.getpid()}.json").write_text(json.dumps(
+            self._listing.write_text(json.dumps(
                 [t.relative_to(self.folder).as_posix() for t, _ in self._staged]))
         return tmp
 
@@ -236,7 +241,7 @@ class StagedOutputs:
         finally:
             _release_signals(blocked)
         done, self._staged = [final for _, final in staged], []
-        (self.folder / f"{STAGING_PREFIX}{os.getpid()}.json").unlink(missing_ok=True)
+        self._listing.unlink(missing_ok=True)
         return done
 
     def discard(self) -> None:
@@ -247,7 +252,7 @@ class StagedOutputs:
                 pass
         self._staged = []
         if self.managed:
-            (self.folder / f"{STAGING_PREFIX}{os.getpid()}.json").unlink(missing_ok=True)
+            self._listing.unlink(missing_ok=True)
         for folder in sorted(set(self._made), key=lambda p: len(p.parts), reverse=True):  # deepest first; if empty
             try:
                 folder.rmdir()
@@ -412,11 +417,8 @@ def write_table(path: Path, table, fmt: str = "csv") -> None:
 
         pq.write_table(arrow, path)
         return
-    import pyarrow.csv as pv
-
     with pa.OSFile(str(path), "wb") as fh:  # arrow's own file: the writer never calls back into Python
-        fh.write((",".join(arrow.column_names) + "\n").encode())
-        pv.write_csv(arrow, fh, pv.WriteOptions(include_header=False, quoting_style=_quoting(table, arrow, pa)))
+        _append_csv(fh, table, arrow, header=True)
 
 
 class TableWriter:
@@ -541,12 +543,20 @@ class TableWriter:
                 self._parquet = pq.ParquetWriter(self.path, arrow.schema)
             self._parquet.write_table(arrow)
             return
-        import pyarrow.csv as pv
-
-        if self._fh is None:
+        header = self._fh is None
+        if header:
             self._fh = pa.OSFile(str(self.path), "wb")  # arrow's own file: no calls back into Python
-            self._fh.write((",".join(arrow.column_names) + "\n").encode())
-        pv.write_csv(arrow, self._fh, pv.WriteOptions(include_header=False, quoting_style=_quoting(piece, arrow, pa)))
+        _append_csv(self._fh, piece, arrow, header)
+
+
+def _append_csv(fh, table, arrow, header: bool) -> None:
+    """``arrow`` (the arrow form of ``table``) as CSV rows onto ``fh``, after the header line if ``header``."""
+    import pyarrow as pa
+    import pyarrow.csv as pv
+
+    if header:
+        fh.write((",".join(arrow.column_names) + "\n").encode())
+    pv.write_csv(arrow, fh, pv.WriteOptions(include_header=False, quoting_style=_quoting(table, arrow, pa)))
 
 
 def _quoting(table, arrow, pa) -> str:
