@@ -94,7 +94,7 @@ def test_fast_chain_equals_the_straightforward_chain():
     xa = np.einsum("fij,mj->fmi", R_G_A, body_A) + rng.normal(0, 0.2, (n, 3, 3))
     xb = np.einsum("fij,mj->fmi", R_G_A @ joint, body_B) + rng.normal(0, 0.2, (n, 3, 3))
     R_A_V, R_A_B0 = Rotation.random(2, random_state=4).as_matrix()
-    got = angles_from_poses(fit_rigid(body_A, xa)[0], fit_rigid(body_B, xb)[0], R_A_V, R_A_B0)
+    got = angles_from_poses(fit_rigid(body_A, xa)[0], fit_rigid(body_B, xb)[0], R_A_V, R_A_B0, axis_min_deg=0.0)
     ref = _reference_angles(fit_rigid_svd(body_A, xa)[0], fit_rigid_svd(body_B, xb)[0], R_A_V, R_A_B0)
     assert_same_angles(got, ref)
 
@@ -110,7 +110,7 @@ def test_angles_from_poses_equals_decompose_property(seed, spread):
     R_net = Rotation.from_rotvec(rng.normal(0, 1, (n, 3)) * spread).as_matrix()
     R_G_B = R_G_A @ R_A_V @ R_net @ R_A_V.T @ R_A_B0
     R_G_A[rng.random(n) < 0.1] = np.nan  # a missing pose gives NaN in every column
-    got = angles_from_poses(R_G_A, R_G_B, R_A_V, R_A_B0)
+    got = angles_from_poses(R_G_A, R_G_B, R_A_V, R_A_B0, axis_min_deg=0.0)  # every axis, for the kernels
     missing = np.isnan(R_G_A[:, 0, 0])
     for col in got.values():
         assert np.isnan(col[missing]).all()

@@ -99,17 +99,97 @@ def test_a_specimen_built_by_hand_equals_the_pipeline(specimen):
     np.testing.assert_allclose(joint.R_A_V, result.specimen.joints["joint"].R_A_V, atol=1e-15)
 
 
-def test_angles_from_poses_equals_the_table(specimen):
-    result = ak.process(specimen / "session.yaml")
+@pytest.mark.parametrize("seq,side,names", [("xyz", "right", None),
+                                             ("jcs", "left", {"x": "dorsiflexion", "z": "-inversion"})])
+def test_angles_from_poses_equals_the_table(specimen, seq, side, names):
+    """The same columns, values and order as the session's table (axis NaN below axis_min_deg, side, names)."""
+    path = edit_session(specimen, decomposition=seq, side=side, names=names)
+    result = ak.process(path)
     joint = result.specimen.joints["joint"]
     A, B = joint.poses(ak.read_trial(specimen / "walk_01.c3d"))
-    cols = ak.angles_from_poses(A.R, B.R, joint.R_A_V, joint.neutral.R_A_B)
+    cols = ak.angles_from_poses(A.R, B.R, joint.R_A_V, joint.neutral.R_A_B, seq, side=side, names=names)
     table = result.tables["walk_01"]
-    turned = table["theta_deg"].to_numpy() >= 1.0  # the table leaves the axis out below axis_min_deg
-    for c in ANGLE_COLS[4:]:
-        cols[c] = np.where(turned, cols[c], np.nan)
-    for c in ANGLE_COLS:
+    assert list(cols) == [c for c in joint.columns if c in cols]  # the table's column order
+    assert list(cols)[-4:] == ["theta_deg", "axis_x", "axis_y", "axis_z"] and len(cols) == 7 + len(names or {})
+    for c in cols:
         np.testing.assert_allclose(cols[c], table[c].to_numpy(), atol=1e-12, equal_nan=True, err_msg=c)
+
+
+def _two_bodies(frames_B):
+    """Bodies A and B of 80 mm (known geometry, V = A's frame) and a trial: A still, B's markers per frame."""
+    geometry = np.array([[0.0, 0, 0], [80, 0, 0], [20, 50, 0]])
+    A = ak.RigidBody.from_points("A", ["a1", "a2", "a3"], geometry)
+    B = ak.RigidBody.from_points("B", ["b1", "b2", "b3"], geometry)
+    points = {"P": ak.fixed_point([40, 0, 0]), "Q": ak.fixed_point([-40, 0, 0]), "R": ak.fixed_point([0, 100, 0])}
+    xyz = np.stack([np.concatenate([geometry, b]) + 500.0 for b in frames_B(geometry)])  # (F, 6, 3)
+    trial = ak.Trial(["a1", "a2", "a3", "b1", "b2", "b3"], xyz, np.arange(1, len(xyz) + 1), 100.0, "synthetic")
+    return A, B, points, trial
+
+
+def test_a_joint_built_by_hand_checks_the_residual_as_a_session_does():
+    """B's cluster collapses to a fifth of its size in frame 2 (fit residual ~20 mm): no angles there, and
+    neither the static neutral nor `first` uses that frame."""
+    A, B, points, trial = _two_bodies(lambda g: [g, (g - g.mean(0)) * 0.2 + g.mean(0), g])
+    joint = ak.Joint.build(A, B, points, ak.Neutral(np.eye(3)))
+    with pytest.warns(ak.AnkleKinWarning, match="moving body fit residual above 1 mm in 1 frames"):
+        table = joint.angles(trial).table
+    assert table["moving_rms_mm"][1] > 10
+    assert list(table["status"])[1].startswith("moving: markers do not match the body's geometry")
+    assert np.isnan(table["theta_deg"][1]) and list(table["status"])[::2] == ["ok", "ok"]
+    assert ak.static_neutral(trial, A, B).frames_used == 2
+    from ankle_kin.model.neutral import neutral_in_trial
+
+    _, _, _, late = _two_bodies(lambda g: [(g - g.mean(0)) * 0.2 + g.mean(0), g])
+    assert neutral_in_trial(late, A, B, "first").frame == 2
+
+
+def test_near_zero_rotation_has_no_axis_in_the_library_as_in_a_session():
+    """theta ~ 1e-11 deg: the helical axis is noise, and both routes leave it empty (axis_min_deg)."""
+    from scipy.spatial.transform import Rotation
+
+    tiny = Rotation.from_rotvec([2e-13, -1e-13, 1e-13]).as_matrix()
+    A, B, points, trial = _two_bodies(lambda g: [g, g @ tiny.T])
+    joint = ak.Joint.build(A, B, points, "first")
+    table = joint.angles(trial).table
+    poses_A, poses_B = joint.poses(trial)
+    cols = ak.angles_from_poses(poses_A.R, poses_B.R, joint.R_A_V, joint.neutral_for(trial).R_A_B)
+    assert 0 < cols["theta_deg"][1] < 1e-9
+    for c in ("axis_x", "axis_y", "axis_z"):
+        assert np.isnan(cols[c]).all() and np.isnan(table[c]).all()
+
+
+def test_each_library_default_is_the_session_default():
+    """One declaration (model.defaults): the session schema, Session, Joint and the library's functions."""
+    import inspect
+
+    from ankle_kin.config import KEYS, Session
+    from ankle_kin.model import angles, neutral, points
+    from ankle_kin.model.defaults import DEFAULTS, Defaults
+
+    fields = {f.name for f in dataclasses.fields(Defaults)}
+    assert fields <= set(KEYS)
+    for name in fields:
+        assert KEYS[name].default == getattr(DEFAULTS, name), name
+    session_defaults = {f.name: f.default for f in dataclasses.fields(Session)}
+    joint_defaults = {f.name: f.default for f in dataclasses.fields(ak.Joint)}
+    for name in fields - {"neutral", "decomposition", "side", "warn_tip_spread_mm", "warn_origin_outside"}:
+        assert session_defaults[name] == getattr(DEFAULTS, name), name  # the per-joint keys live on JointSpec
+    for name in fields - {"warn_tip_spread_mm", "warn_origin_outside"}:
+        assert joint_defaults[name] == getattr(DEFAULTS, name), name
+    as_named = {"method": "fit", "rule": "neutral", "seq": "decomposition", "warn_spread_mm": "warn_tip_spread_mm"}
+    functions = [neutral.static_neutral, neutral.neutral_in_trial, neutral.neutral_in_chunk, neutral.first_trusted,
+                 points.digitize, points.marker_point, angles.angles_from_poses, angles.net_motion, ak.Joint.build,
+                 ak.RigidBody.fit, ak.Pose.trusted, ak.Pose.codes, ak.pivot_calibration]
+    checked = 0
+    for fn in functions:
+        for p in inspect.signature(fn).parameters.values():
+            name = as_named.get(p.name, p.name)
+            if name in fields and p.default is not inspect.Parameter.empty:
+                assert p.default == getattr(DEFAULTS, name), f"{fn.__qualname__}({p.name})"
+                checked += 1
+    assert checked >= 20
+    with pytest.raises(ValueError, match="Defaults.max_residual_mm must be positive"):
+        Defaults(max_residual_mm=0)
 
 
 def test_explicit_values_make_a_specimen():

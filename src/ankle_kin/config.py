@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 from .errors import AnkleKinWarning, ConfigError, close_matches
+from .model.defaults import DEFAULTS
 
 FIT_MODES = ("svd", "eq1")
 NET_MODES = ("relative", "paper")
@@ -94,8 +95,8 @@ class JointSpec:
     moving: str
     virtual_points: dict[str, PointSpec]
     neutral: NeutralSpec
-    decomposition: str = "xyz"
-    side: str = "right"
+    decomposition: str = DEFAULTS.decomposition
+    side: str = DEFAULTS.side
     names: dict[str, str] = field(default_factory=dict)
 
 
@@ -148,14 +149,14 @@ class Session:
     joints: dict[str, JointSpec]
     trials: list[TrialSpec]
     output: Path
-    fit: str = "svd"
-    net_rotation: str = "relative"
+    fit: str = DEFAULTS.fit
+    net_rotation: str = DEFAULTS.net_rotation
     geometry_trial: Path | None = None
-    axis_min_deg: float = 1.0
-    max_residual_mm: float = 10.0
-    warn_tip_spread_mm: float = 1.0
-    warn_residual_mm: float = 1.0
-    warn_origin_outside: bool = True
+    axis_min_deg: float = DEFAULTS.axis_min_deg
+    max_residual_mm: float = DEFAULTS.max_residual_mm
+    warn_tip_spread_mm: float = DEFAULTS.warn_tip_spread_mm
+    warn_residual_mm: float = DEFAULTS.warn_residual_mm
+    warn_origin_outside: bool = DEFAULTS.warn_origin_outside
     processing: Processing = field(default_factory=Processing)
     marker_names: list[str] | None = None
     zeros_are_missing: bool = False
@@ -413,13 +414,15 @@ def _names(c: _Checker, value: Any, key: str, decomposition: str | None = None) 
             what = "the first, second and third angle (Euler sequence)" if axes[0] == "1" else "the angles about V's axes"
             raise c.fail(f"{key}.{axis}", f"expected one of {', '.join(axes)} ({what})")
         text = c.string(name, f"{key}.{axis}")
-        if not text.replace("_", "a").isalnum() or not text[0].isalpha():
-            raise c.fail(f"{key}.{axis}", f"{text!r} cannot name a column; use letters, digits and _ (e.g. dorsiflexion)")
-        if text in RESERVED_NAMES:
-            raise c.fail(f"{key}.{axis}", f"{text!r} would give a column the table already has ({text}_deg); "
+        bare = text[1:] if text.startswith("-") else text  # `-inversion`: the angle with its sign reversed
+        if not bare or not bare.replace("_", "a").isalnum() or not bare[0].isalpha():
+            raise c.fail(f"{key}.{axis}", f"{text!r} cannot name a column; use letters, digits and _ (e.g. "
+                                          "dorsiflexion), with a leading - to reverse the sign (e.g. -inversion)")
+        if bare in RESERVED_NAMES:
+            raise c.fail(f"{key}.{axis}", f"{text!r} would give a column the table already has ({bare}_deg); "
                                           "choose an anatomical name (e.g. dorsiflexion)")
         out[str(axis)] = text
-    if len(set(out.values())) != len(out):
+    if len({n.lstrip("-") for n in out.values()}) != len(out):
         raise c.fail(key, "two angles share a name; give each its own")
     return out
 
@@ -621,16 +624,17 @@ SCHEMA: tuple[Key, ...] = (
         "digitization), `{trial: FILE, marker: LABEL}`, or `[x, y, z]` in A (mm); `P: FILE` is short for "
         "`{trial: FILE}`", default=REQUIRED, default_doc="required without `joints`"),
     Key("neutral", _neutral, "`{trial: FILE}` (mean pose of a static trial), `first` (first valid frame of each "
-        "trial; a warning says so when the key is absent), or `{frame: N}`", default="first", setting="neutral",
+        "trial; a warning says so when the key is absent), or `{frame: N}`", default=DEFAULTS.neutral, setting="neutral",
         record=lambda n: n.kind),
     Key("decomposition", _decomposition, "rotation sequence of the angles, scipy's notation: `xyz` (fixed axes, "
         "the paper's eq. 12), `XZY` (rotating axes), any of the 12 Cardan/Euler orders; presets `jcs` (= `XZY`) "
-        "and `paper` (= `xyz`); a joint may give its own", default="xyz", setting="decomposition"),
+        "and `paper` (= `xyz`); a joint may give its own", default=DEFAULTS.decomposition, setting="decomposition"),
     Key("side", _side, "`right` or `left`: a left limb is reported in V mirrored (z reversed), so that a mirror-"
-        "image motion gives the same numbers as on the right; a joint may give its own", default="right",
+        "image motion gives the same numbers as on the right; a joint may give its own", default=DEFAULTS.side,
         setting="side"),
-    Key("names", _names, "anatomical names of the angles, `{x: dorsiflexion, y: internal_rotation, z: eversion}` "
-        "(Euler sequences: `{1: ..., 2: ..., 3: ...}`): adds `<name>_deg` columns; a joint may give its own",
+    Key("names", _names, "anatomical names of the angles, `{x: dorsiflexion, y: internal_rotation, z: -inversion}` "
+        "(Euler sequences: `{1: ..., 2: ..., 3: ...}`): adds `<name>_deg` columns; a leading `-` reverses the "
+        "sign (`inversion_deg = -gamma_deg`); a joint may give its own",
         default_doc="none"),
     Key("joint_name", lambda c, v, k: _plain_name(c, c.string(str(v), k), k), "name of the top-level form's one joint (exports, the "
         "library face)", default="joint"),
@@ -649,9 +653,9 @@ SCHEMA: tuple[Key, ...] = (
     Key("output", lambda c, v, k: c.resolve(c.string(str(v), k)), "default output folder (`--out` overrides)",
         default=lambda c: f"out/{c.parsed['specimen']}", default_doc="`out/<specimen>`"),
     Key("fit", lambda c, v, k: c.one_of(v, k, FIT_MODES), "`svd` (least squares, the Kabsch/SVD solution, "
-        "computed in closed form) or `eq1` (the paper's exact 3-marker frame)", default="svd", setting="fit"),
+        "computed in closed form) or `eq1` (the paper's exact 3-marker frame)", default=DEFAULTS.fit, setting="fit"),
     Key("net_rotation", lambda c, v, k: c.one_of(v, k, NET_MODES), "`relative` (B relative to A) or `paper` "
-        "(the paper's global form)", default="relative", setting="net_rotation"),
+        "(the paper's global form)", default=DEFAULTS.net_rotation, setting="net_rotation"),
     Key("geometry_trial", _path, "trial where the bodies' reference geometry is measured",
         default_doc="the neutral trial, else the first trial"),
     Key("processing", _processing, "`gap_fill_max_frames`, `lowpass_hz` (see \"Gaps and noise\")",
@@ -662,15 +666,17 @@ SCHEMA: tuple[Key, ...] = (
     Key("marker_names", _optional(lambda c, v, k: c.marker_names(v, k)), "names of the items of every NDI binary "
         "(`.n3d`) trial, in order; a trial entry `{file: x.n3d, marker_names: [...]}` may give its own"),
     Key("warn_tip_spread_mm", _positive, "warn when a digitized point wanders more than this (RMS) over its trial",
-        default=1.0),
-    Key("warn_residual_mm", _positive, "warn when a body fit's RMS residual exceeds this", default=1.0),
+        default=DEFAULTS.warn_tip_spread_mm),
+    Key("warn_residual_mm", _positive, "warn when a body fit's RMS residual exceeds this",
+        default=DEFAULTS.warn_residual_mm),
     Key("max_residual_mm", _positive, "a frame whose body fit residual, or any inter-marker distance, is off by "
         "more than this gets no angles and a status saying so (stuck, swapped or mislabelled markers; skin "
-        "markers deform by a few mm)", default=10.0, setting="max_residual_mm"),
+        "markers deform by a few mm)", default=DEFAULTS.max_residual_mm, setting="max_residual_mm"),
     Key("warn_origin_outside", _flag, "warn when V's origin O lies outside segment PQ (`false`: e.g. an elbow "
-        "whose P is on the acromion)", default=True),
+        "whose P is on the acromion)", default=DEFAULTS.warn_origin_outside),
     Key("axis_min_deg", _positive, "below this net rotation the helical axis columns are empty (with 0.1 mm "
-        "marker noise the axis is off by ~14 deg at 1 deg)", default=1.0, setting="axis_min_deg"),
+        "marker noise the axis is off by ~14 deg at 1 deg)", default=DEFAULTS.axis_min_deg,
+        setting="axis_min_deg"),
 )
 KEYS = {k.name: k for k in SCHEMA}
 TOP_JOINT_KEYS = ("reference", "moving", "virtual_points")

@@ -297,15 +297,15 @@ class Result:
 
     def _write_c3d(self, staged) -> None:
         """One C3D per trial: the trial's markers when it was a C3D, and one POINT ``<joint>_angles`` per joint
-        (X, Y, Z = the joint's three angles, degrees), listed in POINT:ANGLES."""
+        (X, Y, Z = the joint's three angles, degrees, under their anatomical names' signs where the joint has
+        ``names``), listed in POINT:ANGLES."""
         from .io.c3d import write_c3d
-        from .model.angles import angle_columns
 
         for spec in self.session.trials:
             angles, frames = {}, None
             for joint_name, joint in self.specimen.joints.items():
                 table = self.columns[self.session.table_name(joint_name, spec)]
-                angles[f"{joint_name}_angles"] = np.stack([table[c] for c in angle_columns(joint.decomposition)], -1)
+                angles[f"{joint_name}_angles"] = np.stack([table[c] for c, _ in joint.motion_columns[1:4]], -1)
                 frames = table["frame"]
             trial = self.inputs.get(spec.path, processed=False)  # the markers as recorded
             labels, xyz = (trial.labels, trial.xyz) if trial.format == "c3d" else ([], np.zeros((len(frames), 0, 3)))

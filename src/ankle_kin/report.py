@@ -126,9 +126,9 @@ def write_report(result, staged, folder: str = "report") -> str:
             s = part.dropna(subset=["nominal_deg"]).sort_values("nominal_deg").copy()
             s["theta_error_deg"] = s["theta_deg"] - s["nominal_deg"].abs()
             moving = s[s["nominal_deg"] != 0]
-            cols = [c for c in angle_cols if part[c].notna().any()]
             joint_obj = result.specimen.joints[joint] if joint else next(iter(result.specimen.joints.values()))
-            names = dict(angle_labels(joint_obj)[:3])
+            names = dict(angle_labels(joint_obj)[:3])  # the joint's angles, under their names (sign applied)
+            cols = [c for c in names if c in part and part[c].notna().any()]
             static_figures(part, staged.path_for(f"{folder}/static_theta{suffix}.png"),
                            staged.path_for(f"{folder}/static_rpy{suffix}.png"), cols, names)
             parts += [f"## Static series{f' ({joint})' if joint else ''}", "",

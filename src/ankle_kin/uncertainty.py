@@ -71,7 +71,7 @@ def monte_carlo(result, noise_mm: float = 0.1, tip_error_mm: float = 1.0, draws:
     rng = np.random.default_rng(seed)
     rows = []
     for name, joint in result.specimen.joints.items():
-        rows += _joint_rows(result, name, joint, noise_mm, tip_error_mm, draws, max_frames, rng)
+        rows += _with_names(joint, _joint_rows(result, name, joint, noise_mm, tip_error_mm, draws, max_frames, rng))
     if not result.session.joints_given:
         rows = [{k: v for k, v in r.items() if k != "joint"} for r in rows]
     return Table.from_rows(rows)
@@ -161,6 +161,20 @@ def _joint_rows(result, name, joint, noise_mm, tip_error_mm, draws, max_frames, 
                 "sens_R_deg_per_mm": float(sens["R"][j]),
             })
     return rows
+
+
+def _with_names(joint, rows: list[dict]) -> list[dict]:
+    """A row per named angle (the table's ``<name>_deg``), before each trial's theta row: a name with a reversed
+    sign (``-inversion``) mirrors the error's 95 % range; SDs and sensitivities are unchanged."""
+    out, named = [], joint.named
+    for row in rows:
+        if row["angle"] == "theta_deg":
+            for r in [r for r in rows if r["trial"] == row["trial"] and r["angle"] in named]:
+                name, sign = named[r["angle"]]
+                lo, hi = (r["lo95_deg"], r["hi95_deg"]) if sign > 0 else (-r["hi95_deg"], -r["lo95_deg"])
+                out.append({**r, "angle": name, "lo95_deg": lo, "hi95_deg": hi})
+        out.append(row)
+    return out
 
 
 def _mean_pose(joint, R_net) -> np.ndarray:

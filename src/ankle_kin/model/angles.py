@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..geometry.rotations import mat2axangle, mat2rpy
+from .defaults import DEFAULTS
 
 
 def R_V_B_from_poses(R_A_V: np.ndarray, R_G_A: np.ndarray, R_G_B: np.ndarray) -> np.ndarray:
@@ -91,7 +92,7 @@ EULER_COLUMNS = ("angle1_deg", "angle2_deg", "angle3_deg")  # Euler sequences: f
 SCREW_COLUMNS = ("axis_px_mm", "axis_py_mm", "axis_pz_mm", "axis_shift_mm", "tx_mm", "ty_mm", "tz_mm")
 
 
-def angle_columns(seq: str = "xyz") -> list[str]:
+def angle_columns(seq: str = DEFAULTS.decomposition) -> list[str]:
     """The angle columns of a decomposition: alpha/beta/gamma (about V's x, y, z) for a Cardan sequence,
     angle1/2/3 (in the order of the sequence) for an Euler sequence."""
     from ..geometry.euler import is_euler
@@ -99,7 +100,7 @@ def angle_columns(seq: str = "xyz") -> list[str]:
     return list(EULER_COLUMNS) if is_euler(seq) else list(CARDAN_COLUMNS.values())
 
 
-def decompose_sequence(R_net_V: np.ndarray, seq: str = "xyz") -> dict[str, np.ndarray]:
+def decompose_sequence(R_net_V: np.ndarray, seq: str = DEFAULTS.decomposition) -> dict[str, np.ndarray]:
     """The angles of ``R_net_V`` (..., 3, 3) in sequence ``seq``, radians, keyed by :func:`angle_columns`
     (without the ``_deg``): ``xyz`` is eq. 12 (:func:`decompose`)."""
     R_net_V = np.asarray(R_net_V, dtype=float)
@@ -121,9 +122,34 @@ def _sequence_angles(get, seq: str, rpy) -> dict[str, np.ndarray]:
     return {CARDAN_COLUMNS[axis.lower()][:-4]: a for axis, a in zip(seq, angles)}
 
 
+def named_columns(angles: list[str], names: dict[str, str]) -> dict[str, tuple[str, float]]:
+    """Angle column -> (its anatomical column, sign), from ``names`` (keys x/y/z, or 1/2/3 for an Euler
+    sequence, as in the session's ``names``).
+
+    The sign rule: ``{"z": "eversion"}`` gives ``eversion_deg = gamma_deg``; a name written with a leading
+    minus, ``{"z": "-inversion"}``, gives ``inversion_deg = -gamma_deg`` (the angle positive the other way
+    round). ``angles`` are the decomposition's :func:`angle_columns`.
+    """
+    keys = ("x", "y", "z") if angles[0] == CARDAN_COLUMNS["x"] else ("1", "2", "3")
+    out = {}
+    for key, col in zip(keys, angles):
+        name = names.get(key)
+        if name is not None:
+            negative = name.startswith("-")
+            out[col] = (f"{name[1:] if negative else name}_deg", -1.0 if negative else 1.0)
+    return out
+
+
+def named_values(columns: dict, named: dict[str, tuple[str, float]]) -> dict:
+    """The named angles' values (:func:`named_columns`) from the angle columns' ``columns``: sign x angle."""
+    return {name: sign * columns[col] for col, (name, sign) in named.items()}
+
+
 def angles_from_poses(R_G_A: np.ndarray, R_G_B: np.ndarray, R_A_V: np.ndarray, R_A_B0: np.ndarray,
-                      seq: str = "xyz") -> dict:
-    """The output's angle columns from poses computed elsewhere (eqs. 9-12), B relative to A.
+                      seq: str = DEFAULTS.decomposition, *, side: str = DEFAULTS.side,
+                      names: dict[str, str] | None = None, axis_min_deg: float = DEFAULTS.axis_min_deg) -> dict:
+    """The output's angle columns from poses computed elsewhere (eqs. 9-12), B relative to A, as a joint's
+    table has them.
 
     ``R_net_V = R_A_V^T (R_G_A^T R_G_B) (R_A_V^T R_A_B0)^T``, decomposed in sequence ``seq`` (default: eq. 12).
 
@@ -137,26 +163,38 @@ def angles_from_poses(R_G_A: np.ndarray, R_G_B: np.ndarray, R_A_V: np.ndarray, R
         B's axes in A at neutral.
     seq : str
         A rotation sequence (see :mod:`ankle_kin.geometry.euler`).
+    side : str
+        ``right``, or ``left``: reported in V with z reversed (as a joint's ``side``).
+    names : dict of str to str, optional
+        Anatomical names of the angles, with the sign rule of :func:`named_columns`: extra ``<name>_deg``.
+    axis_min_deg : float
+        Below this net rotation the helical axis is NaN (as in a joint's table).
 
     Returns
     -------
     dict of ndarray, shape (F,)
-        The angle columns (:func:`angle_columns`), ``theta_deg``, ``axis_x``, ``axis_y``, ``axis_z`` (the
-        helical axis in V); NaN in every column where a pose is missing.
+        In the table's column order: the angle columns (:func:`angle_columns`), the named ones,
+        ``theta_deg``, ``axis_x``, ``axis_y``, ``axis_z`` (the helical axis in V); NaN in every column where
+        a pose is missing.
     """
     from ..geometry.euler import parse_sequence
 
+    if side not in ("right", "left"):
+        raise ValueError(f"Expected `side` to be 'right' or 'left', got {side!r}.")
+    seq = parse_sequence(seq)
     R_G_A, R_G_B = np.asarray(R_G_A, dtype=float), np.asarray(R_G_B, dtype=float)
     R_A_V = np.asarray(R_A_V, dtype=float)
     valid = np.isfinite(R_G_A).all(axis=(1, 2)) & np.isfinite(R_G_B).all(axis=(1, 2))
     columns, _, _ = net_motion(R_G_A, R_G_B, R_A_V, R_A_V.T @ np.asarray(R_A_B0, dtype=float), valid,
-                                seq=parse_sequence(seq))
-    return columns
+                                seq=seq, mirror=side == "left", axis_min_deg=axis_min_deg)
+    angles = angle_columns(seq)
+    return {**{c: columns[c] for c in angles}, **named_values(columns, named_columns(angles, names or {})),
+            **{c: columns[c] for c in ANGLE_COLUMNS[3:]}}
 
 
 def net_motion(R_G_A: np.ndarray, R_G_B: np.ndarray, R_L: np.ndarray, R_V_B0: np.ndarray, valid: np.ndarray, *,
-                seq: str = "xyz", mirror: bool = False, t_V_B: np.ndarray | None = None,
-                t_V_B0: np.ndarray | None = None, axis_min: float = 0.0):
+                seq: str = DEFAULTS.decomposition, mirror: bool = False, t_V_B: np.ndarray | None = None,
+                t_V_B0: np.ndarray | None = None, axis_min_deg: float = DEFAULTS.axis_min_deg):
     """The fast path behind :func:`angles_from_poses` and :meth:`~ankle_kin.model.joint.Joint.angles`: the net
     rotation ``R_net_V = R_L^T (R_G_A^T R_G_B) R_V_B0^T``, its angles, helical axis and, with translations,
     the screw columns; computed frames-last by the kernels.
@@ -166,7 +204,7 @@ def net_motion(R_G_A: np.ndarray, R_G_B: np.ndarray, R_L: np.ndarray, R_V_B0: np
     reversed, ``R* = D R D``, ``d* = D d`` with ``D = diag(1, 1, -1)`` (a left limb). ``t_V_B`` (F, 3) and
     ``t_V_B0`` (3,): B's origin in V per frame and at neutral, mm; the net motion carries a point p of B
     (in V at neutral) to ``R_net_V p + d``, ``d = t_V_B - R_net_V t_V_B0``. Axis columns are empty where
-    theta < ``axis_min`` (radians).
+    theta < ``axis_min_deg``.
 
     Returns
     -------
@@ -194,7 +232,7 @@ def net_motion(R_G_A: np.ndarray, R_G_B: np.ndarray, R_L: np.ndarray, R_V_B0: np
     valid = valid & np.isfinite(theta)
     angles = _sequence_angles(lambda i, j: R[i][j], seq, (alpha, beta, gamma))
     with np.errstate(invalid="ignore"):
-        has_axis = valid & (theta >= axis_min)
+        has_axis = valid & (theta >= np.radians(axis_min_deg))
     columns = {f"{k}_deg": np.where(valid, np.degrees(v), np.nan) for k, v in angles.items()}
     columns["theta_deg"] = np.where(valid, np.degrees(theta), np.nan)
     for k, name in enumerate(("axis_x", "axis_y", "axis_z")):

@@ -8,6 +8,7 @@ import numpy as np
 
 from ..geometry.frames import GEOMETRY_MAX_FRAMES, EvenSample, fit_eq1, fit_rigid, reference_geometry
 from ..trial import Trial
+from .defaults import DEFAULTS
 from .pose import Pose
 
 
@@ -68,7 +69,7 @@ class RigidBody:
         """The trial's columns of this body's markers, in the body's order."""
         return [trial.marker_index(m) for m in self.markers]
 
-    def fit(self, xyz_G: np.ndarray, method: str = "svd") -> Pose:
+    def fit(self, xyz_G: np.ndarray, method: str = DEFAULTS.fit) -> Pose:
         """Pose from the markers' positions ``xyz_G`` (F, M, 3) in the body's marker order.
 
         ``method``: ``svd`` (least squares on the visible markers) or ``eq1`` (the paper's frame from the
@@ -89,6 +90,6 @@ class RigidBody:
                 err = np.fmax(err, np.abs(np.sqrt((d * d).sum(axis=1)) - float(np.linalg.norm(g[i] - g[j]))))
         return err
 
-    def pose(self, trial: Trial, method: str = "svd") -> Pose:
+    def pose(self, trial: Trial, method: str = DEFAULTS.fit) -> Pose:
         """Pose in every frame of ``trial``."""
         return self.fit(trial.markers(self.markers), method)

@@ -14,8 +14,10 @@ from ..errors import AnkleKinWarning, DegenerateGeometryError
 from ..geometry.rotations import polar_rotation
 from ..table import Categorical, Table
 from ..trial import Trial
-from .angles import CARDAN_COLUMNS, SCREW_COLUMNS, net_motion, angle_columns, decompose, decompose_sequence
+from .angles import (CARDAN_COLUMNS, SCREW_COLUMNS, angle_columns, decompose, decompose_sequence, named_columns,
+                     named_values, net_motion)
 from .body import RigidBody
+from .defaults import DEFAULTS
 from .neutral import Neutral, frame_not_in_trial, neutral_in_chunk, neutral_in_trial
 from .points import VirtualPoint
 from .pose import Pose, status_text
@@ -29,16 +31,10 @@ QUALITY_COLUMNS = ["reference_rms_mm", "moving_rms_mm", "reference_markers", "mo
 NeutralRule = Union[Neutral, str, int]  # a fixed Neutral, "first", or a source frame number
 
 
-def named_columns(angles: list[str], names: dict[str, str]) -> dict[str, str]:
-    """Angle column -> its anatomical name (keys x/y/z or 1/2/3, as in the session's ``names``)."""
-    keys = ("x", "y", "z") if angles[0] == "alpha_deg" else ("1", "2", "3")
-    return {col: names[k] for k, col in zip(keys, angles) if k in names}
-
-
-def table_columns(decomposition: str = "xyz", names: dict[str, str] | None = None) -> list[str]:
+def table_columns(decomposition: str = DEFAULTS.decomposition, names: dict[str, str] | None = None) -> list[str]:
     """The columns of a joint's per-frame table, in order."""
     angles = angle_columns(decomposition)
-    named = [f"{n}_deg" for n in named_columns(angles, names or {}).values()]
+    named = [n for n, _ in named_columns(angles, names or {}).values()]
     return (["frame", "time_s", *angles, *named, "theta_deg", "axis_x", "axis_y", "axis_z", *SCREW_COLUMNS]
             + QUALITY_COLUMNS)
 
@@ -98,7 +94,9 @@ class Joint:
         ``right``, or ``left``: everything is reported in V with z reversed, so that a mirror-image motion of
         a left limb gives the numbers of the right one (angles about x and y change sign, about z not).
     names : dict of str to str
-        Anatomical names of the angles (keys x, y, z; Euler sequences 1, 2, 3): extra ``<name>_deg`` columns.
+        Anatomical names of the angles (keys x, y, z; Euler sequences 1, 2, 3): extra ``<name>_deg`` columns;
+        ``-name`` reverses the sign (``{"z": "-inversion"}``: ``inversion_deg = -gamma_deg``; see
+        :func:`~ankle_kin.model.angles.named_columns`).
     axis_min_deg : float
         Below this net rotation the helical axis columns are empty.
     max_residual_mm : float
@@ -110,21 +108,22 @@ class Joint:
     points: dict[str, VirtualPoint]
     O_A: np.ndarray
     R_A_V: np.ndarray
-    neutral: NeutralRule = "first"
-    fit: str = "svd"
-    net_rotation: str = "relative"
-    warn_residual_mm: float = 1.0
+    neutral: NeutralRule = DEFAULTS.neutral
+    fit: str = DEFAULTS.fit
+    net_rotation: str = DEFAULTS.net_rotation
+    warn_residual_mm: float = DEFAULTS.warn_residual_mm
     probe: RigidBody | None = None
     name: str = "joint"
-    decomposition: str = "xyz"
-    side: str = "right"
+    decomposition: str = DEFAULTS.decomposition
+    side: str = DEFAULTS.side
     names: dict[str, str] = field(default_factory=dict)
-    axis_min_deg: float = 1.0
-    max_residual_mm: float = np.inf
+    axis_min_deg: float = DEFAULTS.axis_min_deg
+    max_residual_mm: float = DEFAULTS.max_residual_mm
 
     @classmethod
     def build(cls, reference: RigidBody, moving: RigidBody, points: dict[str, VirtualPoint],
-              neutral: NeutralRule = "first", *, label: str = "specimen", warn_origin_outside: bool = True,
+              neutral: NeutralRule = DEFAULTS.neutral, *, label: str = "specimen",
+              warn_origin_outside: bool = DEFAULTS.warn_origin_outside,
               **options: Any) -> "Joint":
         """V from the points (eqs. 2-5), with the checks; ``label`` starts the messages; ``options`` are the
         other attributes (``fit``, ``decomposition``, ``side``, ...).
@@ -136,7 +135,7 @@ class Joint:
         """
         from ..geometry.euler import parse_sequence
 
-        options["decomposition"] = parse_sequence(options.get("decomposition", "xyz"))
+        options["decomposition"] = parse_sequence(options.get("decomposition", DEFAULTS.decomposition))
         P, Q, R = (points[k].xyz_A_mm for k in "PQR")
         try:
             O_A, R_A_V = virtual_frame(P, Q, R)
@@ -161,12 +160,17 @@ class Joint:
         return table_columns(self.decomposition, self.names)
 
     @property
+    def named(self) -> dict[str, tuple[str, float]]:
+        """Angle column -> (its anatomical column, sign), from :attr:`names` (the sign rule of names)."""
+        return named_columns(angle_columns(self.decomposition), self.names)
+
+    @property
     def motion_columns(self) -> list[tuple[str, str]]:
-        """(table column, exported label) of an OpenSim motion file: time, the angles (under their anatomical
-        names where the joint has them), theta."""
-        angles = angle_columns(self.decomposition)
-        named = named_columns(angles, self.names)
-        return [("time_s", "time")] + [(c, named[c] if c in named else c[:-4]) for c in angles] + [("theta_deg", "theta")]
+        """(table column, exported label) of an OpenSim motion file, a C3D's angle point and a figure: time, the
+        three angles (their anatomical columns, sign applied, where the joint names them), theta."""
+        named = self.named
+        return ([("time_s", "time")] + [(named[c][0], named[c][0][:-4]) if c in named else (c, c[:-4])
+                                        for c in angle_columns(self.decomposition)] + [("theta_deg", "theta")])
 
     def poses(self, trial: Trial):
         """The reference's and the moving body's :class:`~ankle_kin.model.pose.Pose` in every frame."""
@@ -209,7 +213,7 @@ class Joint:
         else:
             fill_A = fill_B = np.zeros(F, np.int16)
         if neutral is not None:
-            options = {"seq": self.decomposition, "mirror": self.side == "left", "axis_min": np.radians(self.axis_min_deg)}
+            options = {"seq": self.decomposition, "mirror": self.side == "left", "axis_min_deg": self.axis_min_deg}
             R_V_B0 = self.R_A_V.T @ neutral.R_A_B
             if paper:  # R_V_B0 (R_G_B0^T R_G_B) R_V_B0^T: the paper's global form, rotation only
                 columns, R_chunk, n = net_motion(neutral.R_G_B, B.R, R_V_B0.T, R_V_B0, B.trusted(limit), **options)
@@ -224,7 +228,7 @@ class Joint:
         if paper:
             code_A = np.zeros_like(code_A)  # the paper's form does not need the reference body in each frame
         status = self._status(code_A, code_B, len(self.reference.markers), len(self.moving.markers), neutral is not None)
-        named = {f"{n}_deg": out[col] for col, n in named_columns(angle_cols, self.names).items()}
+        named = named_values(out, self.named)
         piece = Table({
             "frame": chunk.frames.astype(np.int64), "time_s": chunk.time_since(acc.first_frame),
             **{c: out[c] for c in angle_cols}, **named, **{c: out[c] for c in motion_cols[3:]},
@@ -287,10 +291,14 @@ class Joint:
         R_mean = polar_rotation(res.R_net_sum / n)[None] if n else None
         mean = {**decompose_sequence(R_mean, self.decomposition), "theta": decompose(R_mean)["theta"]} if n else {}
         angles = [c[:-4] for c in angle_columns(self.decomposition)] + ["theta"]
-        for k in angles:
-            row[f"{k}_deg"] = float(np.degrees(mean[k][0])) if n else np.nan
-        for k in angles:
-            row[f"{k}_sd_deg"] = acc.sd(f"{k}_deg")
+        values = {f"{k}_deg": float(np.degrees(mean[k][0])) if n else np.nan for k in angles}
+        sds = {f"{k}_deg": acc.sd(f"{k}_deg") for k in angles}
+        cols, named = angle_columns(self.decomposition), self.named
+        for suffix, of in (("_deg", values), ("_sd_deg", sds)):  # the angles, their anatomical names, theta
+            shown = {c: of[c] for c in cols}
+            shown.update({k: v if suffix == "_deg" else abs(v) for k, v in named_values(of, named).items()})
+            shown["theta_deg"] = of["theta_deg"]
+            row.update({f"{c[:-4]}{suffix}": v for c, v in shown.items()})
         for k in ("reference_rms_mm", "moving_rms_mm"):
             row[k] = acc.mean(k)
         for p in "PQR":

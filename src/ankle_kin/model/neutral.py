@@ -11,6 +11,7 @@ from ..errors import AnkleKinError
 from ..geometry.rotations import mean_rotation
 from ..trial import CHUNK_FRAMES, Trial
 from .body import RigidBody
+from .defaults import DEFAULTS
 from .pose import Pose
 
 
@@ -54,8 +55,8 @@ class Neutral:
         return {**head, "R_A_B": self.R_A_B, "R_V_B": R_A_V.T @ self.R_A_B, "R_G_B": self.R_G_B, "t_A_B_mm": self.t_A_B}
 
 
-def static_neutral(trial: Trial, reference: RigidBody, moving: RigidBody, fit: str = "svd",
-                   max_residual_mm: float = np.inf) -> Neutral:
+def static_neutral(trial: Trial, reference: RigidBody, moving: RigidBody, fit: str = DEFAULTS.fit,
+                   max_residual_mm: float = DEFAULTS.max_residual_mm) -> Neutral:
     """The chordal mean of ``R_A_B`` over the frames of a static trial where both bodies are fitted (with a
     residual of at most ``max_residual_mm``).
 
@@ -79,8 +80,8 @@ def static_neutral(trial: Trial, reference: RigidBody, moving: RigidBody, fit: s
 FIRST_WINDOWS = (0, 64, 4096)  # `first`: frames searched in windows of growing length, then chunks
 
 
-def neutral_in_trial(trial: Trial, reference: RigidBody, moving: RigidBody, rule: str | int = "first",
-                     fit: str = "svd", max_residual_mm: float = np.inf) -> Neutral | None:
+def neutral_in_trial(trial: Trial, reference: RigidBody, moving: RigidBody, rule: str | int = DEFAULTS.neutral,
+                     fit: str = DEFAULTS.fit, max_residual_mm: float = DEFAULTS.max_residual_mm) -> Neutral | None:
     """The neutral of one trial: ``rule`` ``"first"`` (the first frame where both bodies are fitted; None when
     there is none) or a source frame number.
 
@@ -99,7 +100,8 @@ def neutral_in_trial(trial: Trial, reference: RigidBody, moving: RigidBody, rule
         for start, stop in zip(starts, starts[1:] + [trial.n_frames]):
             if start >= trial.n_frames:
                 return None
-            found = neutral_in_chunk(trial.frames[start:stop], *fit_rows(slice(start, stop)), rule, start)
+            found = neutral_in_chunk(trial.frames[start:stop], *fit_rows(slice(start, stop)), rule, start,
+                                     max_residual_mm)
             if found is not None:
                 return found
         return None
@@ -112,7 +114,7 @@ def neutral_in_trial(trial: Trial, reference: RigidBody, moving: RigidBody, rule
 
 
 def neutral_in_chunk(frames: np.ndarray, A: Pose, B: Pose, rule: str | int, row0: int = 0,
-                     max_residual_mm: float = np.inf, source=None) -> Neutral | None:
+                     max_residual_mm: float = DEFAULTS.max_residual_mm, source=None) -> Neutral | None:
     """The neutral by ``rule`` (``"first"`` or a source frame number) among consecutive rows of a trial:
     ``frames`` (n,) and the two bodies' poses there, the first row being row ``row0`` of the trial; None when
     these rows do not hold it.
@@ -132,13 +134,13 @@ def neutral_in_chunk(frames: np.ndarray, A: Pose, B: Pose, rule: str | int, row0
     return neutral_at(A, B, j, "frame", int(rule), row0 + j, max_residual_mm, source)
 
 
-def first_trusted(A: Pose, B: Pose, max_residual_mm: float = np.inf) -> int | None:
+def first_trusted(A: Pose, B: Pose, max_residual_mm: float = DEFAULTS.max_residual_mm) -> int | None:
     """The first row where both poses are trusted, or None."""
     ok = np.flatnonzero(A.trusted(max_residual_mm) & B.trusted(max_residual_mm))
     return int(ok[0]) if len(ok) else None
 
 
-def neutral_at(A: Pose, B: Pose, j: int, kind: str, frame: int, index: int, max_residual_mm: float = np.inf,
+def neutral_at(A: Pose, B: Pose, j: int, kind: str, frame: int, index: int, max_residual_mm: float = DEFAULTS.max_residual_mm,
                source=None) -> Neutral:
     """The neutral of row ``j`` of the poses (source frame ``frame``, row ``index`` of its trial).
 

@@ -11,6 +11,7 @@ import numpy as np
 from ..errors import AnkleKinError, AnkleKinWarning
 from ..trial import Trial
 from .body import RigidBody
+from .defaults import DEFAULTS
 
 MIN_SWEEP_DEG = 10.0  # below this the tip's position along the probe is poorly determined
 MAX_TIP_SD_MM = 0.5
@@ -46,7 +47,7 @@ class PivotResult:
                 "tip_sd_mm": self.tip_sd_mm, "frames_used": self.frames_used, "pivot_G_mm": self.pivot_G_mm}
 
 
-def pivot_calibration(trial: Trial, probe: RigidBody, fit: str = "svd") -> PivotResult:
+def pivot_calibration(trial: Trial, probe: RigidBody, fit: str = DEFAULTS.fit) -> PivotResult:
     """Least-squares pivot calibration over the frames of ``trial`` where the probe is fitted.
 
     Warns (AnkleKinWarning) when the sweep is under 10 deg or the tip's standard error over 0.5 mm.

@@ -12,6 +12,7 @@ from ..errors import AnkleKinError, AnkleKinWarning
 from ..geometry.frames import geometric_median
 from ..trial import Trial
 from .body import RigidBody
+from .defaults import DEFAULTS
 from .pose import Pose
 
 
@@ -63,8 +64,8 @@ def fixed_point(xyz_A_mm) -> VirtualPoint:
     return VirtualPoint(np.asarray(xyz_A_mm, dtype=float))
 
 
-def digitize(name: str, trial: Trial, reference: RigidBody, probe: RigidBody, tip_mm, fit: str = "svd",
-             warn_spread_mm: float = 1.0) -> VirtualPoint:
+def digitize(name: str, trial: Trial, reference: RigidBody, probe: RigidBody, tip_mm, fit: str = DEFAULTS.fit,
+             warn_spread_mm: float = DEFAULTS.warn_tip_spread_mm) -> VirtualPoint:
     """The probe tip (``tip_mm`` in the probe's eq. 1 frame) over a digitization trial, taken into A.
 
     Raises
@@ -78,8 +79,8 @@ def digitize(name: str, trial: Trial, reference: RigidBody, probe: RigidBody, ti
     return _reduce(name, "digitize", trial, None, to_body_frame(pose_A, tip_G), what, warn_spread_mm)
 
 
-def marker_point(name: str, trial: Trial, reference: RigidBody, marker: str, fit: str = "svd",
-                 warn_spread_mm: float = 1.0) -> VirtualPoint:
+def marker_point(name: str, trial: Trial, reference: RigidBody, marker: str, fit: str = DEFAULTS.fit,
+                 warn_spread_mm: float = DEFAULTS.warn_tip_spread_mm) -> VirtualPoint:
     """A marker of a calibration trial (e.g. on the medial malleolus), taken into A."""
     pose_A = reference.pose(trial, fit)
     p_G = trial.markers([marker])[:, 0, :]

@@ -7,6 +7,8 @@ from functools import cached_property
 
 import numpy as np
 
+from .defaults import DEFAULTS
+
 # Status codes of one body in one frame; a row's status joins the reference's and the moving body's.
 OK, FEW0, FEW1, FEW2, COLLINEAR, FAILED, MISFIT = range(7)
 
@@ -47,7 +49,7 @@ class Pose:
         """(F,) bool: the frame has a pose (fit_rigid NaNs whole failed frames)."""
         return np.isfinite(self.rms_mm) & np.isfinite(self.R[:, 0, 0])
 
-    def trusted(self, max_residual_mm: float = np.inf) -> np.ndarray:
+    def trusted(self, max_residual_mm: float = DEFAULTS.max_residual_mm) -> np.ndarray:
         """(F,) bool: the frame has a pose whose fit residual is at most ``max_residual_mm`` (beyond it the
         cluster no longer matches its geometry: stuck, swapped or loose markers)."""
         with np.errstate(invalid="ignore"):
@@ -60,7 +62,7 @@ class Pose:
                 bad |= self.distance_mm > limit
         return bad
 
-    def codes(self, max_residual_mm: float = np.inf) -> np.ndarray:
+    def codes(self, max_residual_mm: float = DEFAULTS.max_residual_mm) -> np.ndarray:
         """Why each frame has no trusted pose: OK, FEW0..FEW2 (0-2 markers visible), COLLINEAR, FAILED or MISFIT
         (residual above ``max_residual_mm``); (F,) int8."""
         code = np.where(self.ok, OK, FAILED).astype(np.int8)
@@ -71,7 +73,7 @@ class Pose:
         return code
 
 
-def status_text(role: str, code: int, n_markers: int, fit: str, max_residual_mm: float = np.inf) -> str:
+def status_text(role: str, code: int, n_markers: int, fit: str, max_residual_mm: float = DEFAULTS.max_residual_mm) -> str:
     """The words for one body's status code; ``""`` when the body is fitted."""
     if code == OK:
         return ""

@@ -1,0 +1,59 @@
+"""Each default of the method, declared once.
+
+The library (:class:`~ankle_kin.model.joint.Joint`, :func:`~ankle_kin.model.neutral.static_neutral`,
+:func:`~ankle_kin.model.angles.angles_from_poses`, the virtual points, the poses' checks) and the session schema
+(``config.SCHEMA``) both read them from :data:`DEFAULTS`, so a joint put together by hand checks what a session
+checks. Imports nothing (``config`` reads it at import time; ``model/`` imports neither ``config`` nor ``io``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class Defaults:
+    """The method's defaults (a session key of the same name overrides each).
+
+    Attributes
+    ----------
+    fit : str
+        Body fit: ``svd`` (least squares) or ``eq1`` (the paper's 3-marker frame).
+    net_rotation : str
+        ``relative`` (B relative to A) or ``paper`` (the paper's global form).
+    decomposition : str
+        Rotation sequence of the angles (``xyz``: the paper's eq. 12).
+    side : str
+        ``right`` or ``left``.
+    neutral : str
+        ``first``: each trial zeroed at its first frame with both bodies fitted.
+    max_residual_mm : float
+        A frame whose body fit residual (or an inter-marker distance) is off by more than this has no pose.
+    axis_min_deg : float
+        Below this net rotation the helical axis is not reported (NaN).
+    warn_residual_mm : float
+        A body fit residual above this gets a warning.
+    warn_tip_spread_mm : float
+        A digitized point wandering more than this (RMS) over its trial gets a warning.
+    warn_origin_outside : bool
+        Warn when V's origin O lies outside segment PQ.
+    """
+
+    fit: str = "svd"
+    net_rotation: str = "relative"
+    decomposition: str = "xyz"
+    side: str = "right"
+    neutral: str = "first"
+    max_residual_mm: float = 10.0
+    axis_min_deg: float = 1.0
+    warn_residual_mm: float = 1.0
+    warn_tip_spread_mm: float = 1.0
+    warn_origin_outside: bool = True
+
+    def __post_init__(self) -> None:
+        for name in ("max_residual_mm", "axis_min_deg", "warn_residual_mm", "warn_tip_spread_mm"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"Defaults.{name} must be positive, got {getattr(self, name)!r}")
+
+
+DEFAULTS = Defaults()
