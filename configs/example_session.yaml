@@ -41,9 +41,10 @@ output: out/S01           # default output folder; `ankle-kin process --out DIR`
 
 # How the net rotation is reported (see the README, "Joints, sequences, sides"):
 # decomposition: xyz     # the paper's eq. 12, about V's fixed axes; `jcs` (= XZY): flexion, floating axis,
-#                        # moving body's long axis (ISB / Grood & Suntay); any of scipy's 12 + 12 sequences
+#                        # moving body's long axis (Grood & Suntay's order); any of scipy's 12 + 12 sequences
 # side: right            # `left`: reported in V with z reversed, so that left and right share clinical signs
-# names: {x: dorsiflexion, y: internal_rotation, z: eversion}   # adds <name>_deg columns (right leg, V as here)
+# names: {x: dorsiflexion, y: internal_rotation, z: -inversion}   # adds <name>_deg columns; `-`: sign reversed
+#                        # (with jcs: ISB's signs, either side)
 # joint_name: joint      # the name of this one joint (exports, the library face)
 # axis_min_deg: 1.0      # helical axis columns are empty below this net rotation
 # warn_origin_outside: true   # warn when O lies outside segment PQ

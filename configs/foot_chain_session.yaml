@@ -23,7 +23,7 @@ joints:
     reference: tibia
     moving: talus
     virtual_points: {P: digitize_lat_mall.c3d, Q: digitize_med_mall.c3d, R: digitize_tibia.c3d}
-    names: {x: dorsiflexion, y: internal_rotation, z: eversion}
+    names: {x: dorsiflexion, y: internal_rotation, z: -inversion}   # ISB's signs (with jcs, either side)
   subtalar:
     reference: talus
     moving: calcaneus

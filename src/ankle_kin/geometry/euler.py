@@ -22,7 +22,7 @@ from .rotations import GIMBAL_EPS, rot_x, rot_y, rot_z
 # Sequence presets: only those whose meaning is unambiguous.
 PRESETS = {
     "paper": "xyz",  # the paper's eq. 12: roll, pitch, yaw about V's fixed axes
-    "jcs": "XZY",  # Grood & Suntay / ISB (Wu et al. 2002): flexion (x), floating (z), moving body's long axis (y)
+    "jcs": "XZY",  # Grood & Suntay's order: flexion (x), floating (z), moving body's long axis (y)
 }
 _AXES = {"x": 0, "y": 1, "z": 2}
 
