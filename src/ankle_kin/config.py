@@ -41,7 +41,6 @@ RESERVED_JOINTS = ("report",)  # the report's figures folder
 MAX_SESSION_BYTES = 1 << 20  # a session file is a page of YAML; this bounds what parsing it can cost
 MAX_DEPTH = 64
 MAX_NODES = 100_000  # YAML nodes after expanding aliases (a "billion laughs" file stops here)
-RESERVED_NAMES = ("alpha", "beta", "gamma", "theta", "angle1", "angle2", "angle3")
 JOINT_KEYS = ("reference", "moving", "virtual_points", "decomposition", "side", "names", "neutral")
 
 
@@ -401,29 +400,17 @@ def _side(c: _Checker, value: Any, key: str) -> str:
 
 
 def _names(c: _Checker, value: Any, key: str, decomposition: str | None = None) -> dict[str, str]:
-    from .geometry.euler import is_euler
+    from .model.angles import names_problem
 
     if value is None:
         return {}
     seq = decomposition if decomposition is not None else c.parsed["decomposition"]
-    axes = ("1", "2", "3") if is_euler(seq) else ("x", "y", "z")
-    names = c.mapping(value, key)
     out = {}
-    for axis, name in names.items():
-        if str(axis) not in axes:
-            what = "the first, second and third angle (Euler sequence)" if axes[0] == "1" else "the angles about V's axes"
-            raise c.fail(f"{key}.{axis}", f"expected one of {', '.join(axes)} ({what})")
-        text = c.string(name, f"{key}.{axis}")
-        bare = text[1:] if text.startswith("-") else text  # `-inversion`: the angle with its sign reversed
-        if not bare or not bare.replace("_", "a").isalnum() or not bare[0].isalpha():
-            raise c.fail(f"{key}.{axis}", f"{text!r} cannot name a column; use letters, digits and _ (e.g. "
-                                          "dorsiflexion), with a leading - to reverse the sign (e.g. -inversion)")
-        if bare in RESERVED_NAMES:
-            raise c.fail(f"{key}.{axis}", f"{text!r} would give a column the table already has ({bare}_deg); "
-                                          "choose an anatomical name (e.g. dorsiflexion)")
-        out[str(axis)] = text
-    if len({n.lstrip("-") for n in out.values()}) != len(out):
-        raise c.fail(key, "two angles share a name; give each its own")
+    for axis, name in c.mapping(value, key).items():
+        out[str(axis)] = c.string(name, f"{key}.{axis}") if str(axis) in ("x", "y", "z", "1", "2", "3") else name
+    problem = names_problem(out, seq)
+    if problem is not None:
+        raise c.fail(f"{key}.{problem[0]}" if problem[0] else key, problem[1])
     return out
 
 

@@ -140,6 +140,32 @@ def named_columns(angles: list[str], names: dict[str, str]) -> dict[str, tuple[s
     return out
 
 
+RESERVED_NAMES = ("alpha", "beta", "gamma", "theta", "angle1", "angle2", "angle3")  # columns a table has
+
+
+def names_problem(names: dict[str, str], seq: str) -> tuple[str | None, str] | None:
+    """What is wrong with ``names`` for sequence ``seq``: (the key, or None for the whole mapping; the words),
+    or None. The keys are x, y, z (1, 2, 3 for an Euler sequence); a name is letters, digits and _, after an
+    optional leading ``-`` (the sign rule of :func:`named_columns`)."""
+    from ..geometry.euler import is_euler
+
+    axes = ("1", "2", "3") if is_euler(seq) else ("x", "y", "z")
+    for axis, text in names.items():
+        if str(axis) not in axes:
+            what = "the first, second and third angle (Euler sequence)" if axes[0] == "1" else "the angles about V's axes"
+            return str(axis), f"expected one of {', '.join(axes)} ({what})"
+        bare = text[1:] if isinstance(text, str) and text.startswith("-") else text
+        if not isinstance(bare, str) or not bare or not bare.replace("_", "a").isalnum() or not bare[0].isalpha():
+            return str(axis), (f"{text!r} cannot name a column; use letters, digits and _ (e.g. dorsiflexion), with "
+                               "a leading - to reverse the sign (e.g. -inversion)")
+        if bare in RESERVED_NAMES:
+            return str(axis), (f"{text!r} would give a column the table already has ({bare}_deg); choose an "
+                               "anatomical name (e.g. dorsiflexion)")
+    if len({n.lstrip("-") for n in names.values()}) != len(names):
+        return None, "two angles share a name; give each its own"
+    return None
+
+
 def named_values(columns: dict, named: dict[str, tuple[str, float]]) -> dict:
     """The named angles' values (:func:`named_columns`) from the angle columns' ``columns``: sign x angle."""
     return {name: sign * columns[col] for col, (name, sign) in named.items()}

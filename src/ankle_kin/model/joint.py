@@ -10,12 +10,12 @@ from typing import Any, Callable, Iterable, Union
 
 import numpy as np
 
-from ..errors import AnkleKinWarning, DegenerateGeometryError
+from ..errors import AnkleKinError, AnkleKinWarning, DegenerateGeometryError
 from ..geometry.rotations import polar_rotation
 from ..table import Categorical, Table
 from ..trial import Trial
 from .angles import (CARDAN_COLUMNS, SCREW_COLUMNS, angle_columns, decompose, decompose_sequence, named_columns,
-                     named_values, net_motion)
+                     named_values, names_problem, net_motion)
 from .body import RigidBody
 from .defaults import DEFAULTS
 from .neutral import Neutral, frame_not_in_trial, neutral_in_chunk, neutral_in_trial
@@ -132,10 +132,15 @@ class Joint:
         ------
         DegenerateGeometryError
             P = Q, or R on line PQ.
+        AnkleKinError
+            ``names`` that cannot name columns (see :func:`~ankle_kin.model.angles.names_problem`).
         """
         from ..geometry.euler import parse_sequence
 
         options["decomposition"] = parse_sequence(options.get("decomposition", DEFAULTS.decomposition))
+        problem = names_problem(options.get("names") or {}, options["decomposition"])
+        if problem is not None:
+            raise AnkleKinError(f"{label}: names{'' if problem[0] is None else f'.{problem[0]}'}: {problem[1]}")
         P, Q, R = (points[k].xyz_A_mm for k in "PQR")
         try:
             O_A, R_A_V = virtual_frame(P, Q, R)
