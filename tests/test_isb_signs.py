@@ -171,3 +171,7 @@ def test_a_joint_built_by_hand_checks_its_names_as_a_session_does():
         ak.Joint.build(A, B, points, ak.Neutral(np.eye(3)), names={"z": "-"})
     with pytest.raises(ak.AnkleKinError, match=r"names.x: expected one of 1, 2, 3"):
         ak.Joint.build(A, B, points, ak.Neutral(np.eye(3)), decomposition="ZXZ", names={"x": "flexion"})
+    with pytest.raises(ValueError, match=r"`names`\['z'\]: '-2' cannot name a column"):
+        ak.angles_from_poses(np.eye(3)[None], np.eye(3)[None], np.eye(3), np.eye(3), names={"z": "-2"})
+    with pytest.raises(ValueError, match="Expected `side` to be 'right' or 'left', got 'up'"):
+        ak.angles_from_poses(np.eye(3)[None], np.eye(3)[None], np.eye(3), np.eye(3), side="up")

@@ -611,7 +611,8 @@ SCHEMA: tuple[Key, ...] = (
         "digitization), `{trial: FILE, marker: LABEL}`, or `[x, y, z]` in A (mm); `P: FILE` is short for "
         "`{trial: FILE}`", default=REQUIRED, default_doc="required without `joints`"),
     Key("neutral", _neutral, "`{trial: FILE}` (mean pose of a static trial), `first` (first valid frame of each "
-        "trial; a warning says so when the key is absent), or `{frame: N}`", default=DEFAULTS.neutral, setting="neutral",
+        "trial; a warning says so when the key is absent), or `{frame: N}`", default=DEFAULTS.neutral,
+        setting="neutral",
         record=lambda n: n.kind),
     Key("decomposition", _decomposition, "rotation sequence of the angles, scipy's notation: `xyz` (fixed axes, "
         "the paper's eq. 12), `XZY` (rotating axes), any of the 12 Cardan/Euler orders; presets `jcs` (= `XZY`) "

@@ -152,7 +152,8 @@ def names_problem(names: dict[str, str], seq: str) -> tuple[str | None, str] | N
     axes = ("1", "2", "3") if is_euler(seq) else ("x", "y", "z")
     for axis, text in names.items():
         if str(axis) not in axes:
-            what = "the first, second and third angle (Euler sequence)" if axes[0] == "1" else "the angles about V's axes"
+            what = ("the first, second and third angle (Euler sequence)" if axes[0] == "1"
+                    else "the angles about V's axes")
             return str(axis), f"expected one of {', '.join(axes)} ({what})"
         bare = text[1:] if isinstance(text, str) and text.startswith("-") else text
         if not isinstance(bare, str) or not bare or not bare.replace("_", "a").isalnum() or not bare[0].isalpha():
@@ -208,6 +209,9 @@ def angles_from_poses(R_G_A: np.ndarray, R_G_B: np.ndarray, R_A_V: np.ndarray, R
     if side not in ("right", "left"):
         raise ValueError(f"Expected `side` to be 'right' or 'left', got {side!r}.")
     seq = parse_sequence(seq)
+    problem = names_problem(names or {}, seq)
+    if problem is not None:
+        raise ValueError(f"`names`{'' if problem[0] is None else f'[{problem[0]!r}]'}: {problem[1]}")
     R_G_A, R_G_B = np.asarray(R_G_A, dtype=float), np.asarray(R_G_B, dtype=float)
     R_A_V = np.asarray(R_A_V, dtype=float)
     valid = np.isfinite(R_G_A).all(axis=(1, 2)) & np.isfinite(R_G_B).all(axis=(1, 2))

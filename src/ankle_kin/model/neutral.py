@@ -140,8 +140,8 @@ def first_trusted(A: Pose, B: Pose, max_residual_mm: float = DEFAULTS.max_residu
     return int(ok[0]) if len(ok) else None
 
 
-def neutral_at(A: Pose, B: Pose, j: int, kind: str, frame: int, index: int, max_residual_mm: float = DEFAULTS.max_residual_mm,
-               source=None) -> Neutral:
+def neutral_at(A: Pose, B: Pose, j: int, kind: str, frame: int, index: int,
+               max_residual_mm: float = DEFAULTS.max_residual_mm, source=None) -> Neutral:
     """The neutral of row ``j`` of the poses (source frame ``frame``, row ``index`` of its trial).
 
     Raises

@@ -73,7 +73,8 @@ class Pose:
         return code
 
 
-def status_text(role: str, code: int, n_markers: int, fit: str, max_residual_mm: float = DEFAULTS.max_residual_mm) -> str:
+def status_text(role: str, code: int, n_markers: int, fit: str,
+                max_residual_mm: float = DEFAULTS.max_residual_mm) -> str:
     """The words for one body's status code; ``""`` when the body is fitted."""
     if code == OK:
         return ""
