@@ -46,9 +46,16 @@ def _motion(joint, R_A_V, R_G_A, R_G_B, neutral):
         R_net = net_rotation_relative(R_V_A @ np.swapaxes(R_G_A, -1, -2) @ R_G_B, R_V_B0)
     if joint.side == "left":
         R_net = mirrored(R_net)
-    d = decompose_sequence(R_net, joint.decomposition)
     axis, theta = mat2axangle(R_net)
-    return np.degrees(np.stack([*d.values(), theta], -1)), axis, R_net
+    return _degrees(R_net, joint.decomposition, theta), axis, R_net
+
+
+def _degrees(R_net, seq: str, theta) -> np.ndarray:
+    """Degrees (..., n_angles + 1) of rotations ``R_net`` (..., 3, 3): the angles in the table's column order
+    (:func:`~ankle_kin.model.angles.angle_columns`: alpha about V's x, ... whatever the sequence's order),
+    then ``theta`` (...) in radians."""
+    d = decompose_sequence(R_net, seq)
+    return np.degrees(np.stack([d[c[:-4]] for c in angle_columns(seq)] + [theta], -1))
 
 
 def _wrap(err: np.ndarray) -> np.ndarray:
@@ -166,5 +173,4 @@ def _joint_rows(result, name, joint, noise_mm, tip_error_mm, draws, max_frames, 
 def _mean_pose(joint, R_net) -> np.ndarray:
     """Degrees (D, k) of the mean pose of each draw: angles then theta."""
     R_mean = polar_rotation(R_net.mean(axis=-3))
-    d = decompose_sequence(R_mean, joint.decomposition)
-    return np.degrees(np.stack([*d.values(), mat2axangle(R_mean)[1]], -1))
+    return _degrees(R_mean, joint.decomposition, mat2axangle(R_mean)[1])

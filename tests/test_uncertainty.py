@@ -1,0 +1,141 @@
+"""`ankle-kin uncertainty` (ankle_kin.uncertainty) against a physical Monte Carlo: the markers themselves are
+perturbed, the real computation is re-run (the library's joint on the noisy trials), and the spread of what
+it reports is measured. Decompositions of the re-run's net rotations are scipy's, named by the axis each
+angle turns about (x -> alpha, y -> beta, z -> gamma), not the library's.
+
+The specimen is built so that the three angles have clearly different spreads (the shank's markers lie
+along V's y, the foot's along V's x), so a row carrying another angle's numbers cannot pass."""
+
+from __future__ import annotations
+
+import dataclasses
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from scipy.spatial.transform import Rotation
+
+from ankle_kin.config import load_session
+from ankle_kin.io.ndi_text import format_ndi_text
+from ankle_kin.model.neutral import static_neutral
+from ankle_kin.pipeline import process
+from ankle_kin.uncertainty import monte_carlo
+
+# In V at neutral (mm). The shank is long along y and thin across (its rotation about y is poorly
+# determined), the foot long along x (about x poorly determined): the three angles' spreads differ.
+SHANK_V = np.array([[14.0, 90.0, 12.0], [-12.0, 150.0, -10.0], [10.0, 210.0, -14.0], [-13.0, 270.0, 11.0]])
+FOOT_V = np.array([[70.0, -44.0, 5.0], [-60.0, -50.0, -4.0], [20.0, -41.0, -6.0], [-25.0, -53.0, 5.0]])
+LANDMARKS_V = {"LM": [38.0, 0.0, 0.0], "MM": [-34.0, 0.0, 0.0], "AT": [0.0, 115.0, 0.0]}  # P, Q, R
+LABELS = ["S1", "S2", "S3", "S4", "F1", "F2", "F3", "F4"]
+R_G_V = Rotation.from_rotvec([0.3, -0.5, 0.9]).as_matrix()
+T_G_V = np.array([300.0, -200.0, 900.0])
+CARDAN = ["xyz", "xzy", "yxz", "yzx", "zxy", "zyx", "XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"]
+COLUMN = {"x": "alpha_deg", "y": "beta_deg", "z": "gamma_deg"}  # the angle about V's x, y, z
+
+
+def markers(R_net_V: np.ndarray) -> np.ndarray:
+    """Shank and foot markers in the lab (F, 8, 3): the shank still, the foot turned by R_net_V (F, 3, 3)."""
+    F = len(R_net_V)
+    shank = np.broadcast_to(SHANK_V @ R_G_V.T + T_G_V, (F, 4, 3))
+    foot = np.einsum("ij,fjk,mk->fmi", R_G_V, R_net_V, FOOT_V) + T_G_V
+    return np.concatenate([shank, foot], axis=1)
+
+
+def write_specimen(folder: Path, static_frames: int = 100, trial_frames: int = 30, neutral=None,
+                   shank_order=(0, 1, 2, 3)) -> Path:
+    """static.csv (neutral pose and the landmarks LM, MM, AT as markers), move.csv (30 deg-ish of motion),
+    session.yaml; noise-free, so the library's rebuilt markers are the recorded ones."""
+    folder.mkdir(parents=True, exist_ok=True)
+    lm = np.broadcast_to(np.array(list(LANDMARKS_V.values())) @ R_G_V.T + T_G_V, (static_frames, 3, 3))
+    static = np.concatenate([markers(np.broadcast_to(np.eye(3), (static_frames, 3, 3))), lm], axis=1)
+    (folder / "static.csv").write_text(format_ndi_text(LABELS + list(LANDMARKS_V), static, 100.0))
+    s = np.linspace(0.0, 1.0, trial_frames)
+    rotvec = np.stack([np.radians(25.0) * np.sin(3 * s), np.radians(15.0) * s, np.radians(-20.0) * s ** 2], -1)
+    (folder / "move.csv").write_text(format_ndi_text(LABELS, markers(Rotation.from_rotvec(rotvec).as_matrix()), 100.0))
+    session = {"specimen": "MC", "units": "mm", "rate_hz": 100.0,
+               "rigid_bodies": {"shank": [LABELS[i] for i in shank_order], "foot": LABELS[4:]},
+               "reference": "shank", "moving": "foot",
+               "virtual_points": {k: {"trial": "static.csv", "marker": m} for k, m in zip("PQR", LANDMARKS_V)},
+               "neutral": neutral or {"trial": "static.csv"}, "trials": ["move.csv"], "output": "out"}
+    (folder / "session.yaml").write_text(yaml.safe_dump(session, sort_keys=False))
+    return folder / "session.yaml"
+
+
+def run(path: Path):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return process(load_session(path))
+
+
+def with_joint(result, **changes):
+    """The result with its joint's attributes changed (decomposition, side, ...)."""
+    joint = dataclasses.replace(result.specimen.joints["joint"], **changes)
+    return dataclasses.replace(result, specimen=dataclasses.replace(result.specimen, joints={"joint": joint}))
+
+
+def xyz_matrix(table) -> np.ndarray:
+    """R_net_V (F, 3, 3) from a table's eq. 12 angles: R = Rz(gamma) Ry(beta) Rx(alpha) (scipy)."""
+    return Rotation.from_euler("xyz", np.stack([table["alpha_deg"], table["beta_deg"], table["gamma_deg"]], -1),
+                               degrees=True).as_matrix()
+
+
+def physical(result, side: str, draws: int, noise_mm: float = 0.1, seed: int = 1):
+    """The noise-free and the noisy draws' net rotations (F, 3, 3), (D, F, 3, 3), and their mean poses (3, 3),
+    (D, 3, 3), as the library reports them (eq. 12 columns of the table and the summary): every marker of the
+    trial and of the static trial gets noise, the static neutral is recomputed from all its frames."""
+    rng = np.random.default_rng(seed)
+    joint = dataclasses.replace(result.specimen.joints["joint"], side=side, decomposition="xyz")
+    trial = result.inputs.get(result.session.trials[0].path)
+    static = result.inputs.get(Path(joint.neutral.trial))
+
+    def once(trial_xyz, static_xyz):
+        neutral = static_neutral(dataclasses.replace(static, xyz=static_xyz), joint.reference, joint.moving,
+                                 joint.fit, joint.max_residual_mm)
+        j = dataclasses.replace(joint, neutral=neutral)
+        res = j.angles(dataclasses.replace(trial, xyz=trial_xyz))
+        row = j.summary_row(res)
+        mean = Rotation.from_euler("xyz", [row["alpha_deg"], row["beta_deg"], row["gamma_deg"]], degrees=True)
+        return xyz_matrix(res.table), mean.as_matrix()
+
+    ideal, ideal_mean = once(trial.xyz, static.xyz)
+    got = [once(trial.xyz + rng.normal(0.0, noise_mm, trial.xyz.shape),
+                static.xyz + rng.normal(0.0, noise_mm, static.xyz.shape)) for _ in range(draws)]
+    return ideal, np.stack([g[0] for g in got]), ideal_mean, np.stack([g[1] for g in got])
+
+
+def named_errors(ideal: np.ndarray, got: np.ndarray, seq: str) -> dict[str, np.ndarray]:
+    """Per named column, the errors (deg) of ``got`` (..., 3, 3) against ``ideal`` in sequence ``seq``
+    (scipy's decomposition, each angle named by its axis)."""
+    a0 = Rotation.from_matrix(ideal.reshape(-1, 3, 3)).as_euler(seq, degrees=True).reshape(ideal.shape[:-2] + (3,))
+    a = Rotation.from_matrix(got.reshape(-1, 3, 3)).as_euler(seq, degrees=True).reshape(got.shape[:-2] + (3,))
+    err = (a - a0 + 180.0) % 360.0 - 180.0
+    return {COLUMN[axis.lower()]: err[..., k] for k, axis in enumerate(seq)}
+
+
+@pytest.fixture(scope="module")
+def base(tmp_path_factory):
+    return run(write_specimen(tmp_path_factory.mktemp("mc")))
+
+
+@pytest.fixture(scope="module")
+def truth(base):
+    """The physical Monte Carlo of `base`, both sides (300 draws)."""
+    return {side: physical(base, side, draws=300) for side in ("right", "left")}
+
+
+@pytest.mark.parametrize("side", ["right", "left"])
+@pytest.mark.parametrize("seq", CARDAN + ["jcs"])
+def test_each_row_is_the_angle_it_names(base, truth, seq, side):
+    """The SD of each named row matches the physical spread of that angle (0.1 mm marker noise; 300 draws of
+    each: the two SD estimates each carry ~3 % Monte Carlo error), for every Cardan order and both sides.
+    The three angles' true spreads differ by a factor of 1.5 to 3 here."""
+    ideal, got, _, _ = truth[side]
+    errors = named_errors(ideal, got, "XZY" if seq == "jcs" else seq)
+    table = monte_carlo(with_joint(base, decomposition="XZY" if seq == "jcs" else seq, side=side), noise_mm=0.1,
+                        tip_error_mm=0.0, draws=300, seed=2).to_pandas().set_index("angle")
+    spread = {c: float(np.std(e)) for c, e in errors.items()}
+    assert max(spread.values()) > 1.4 * min(spread.values())  # the check can tell the angles apart
+    for column, sd in spread.items():
+        assert table.loc[column, "sd_deg"] == pytest.approx(sd, rel=0.12), (column, spread)
