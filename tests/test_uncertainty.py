@@ -44,7 +44,7 @@ def markers(R_net_V: np.ndarray) -> np.ndarray:
 
 
 def write_specimen(folder: Path, static_frames: int = 100, trial_frames: int = 30, neutral=None,
-                   shank_order=(0, 1, 2, 3)) -> Path:
+                   shank_order=(0, 1, 2, 3), trials=("move.csv",)) -> Path:
     """static.csv (neutral pose and the landmarks LM, MM, AT as markers), move.csv (30 deg-ish of motion),
     session.yaml; noise-free, so the library's rebuilt markers are the recorded ones."""
     folder.mkdir(parents=True, exist_ok=True)
@@ -58,7 +58,7 @@ def write_specimen(folder: Path, static_frames: int = 100, trial_frames: int = 3
                "rigid_bodies": {"shank": [LABELS[i] for i in shank_order], "foot": LABELS[4:]},
                "reference": "shank", "moving": "foot",
                "virtual_points": {k: {"trial": "static.csv", "marker": m} for k, m in zip("PQR", LANDMARKS_V)},
-               "neutral": neutral or {"trial": "static.csv"}, "trials": ["move.csv"], "output": "out"}
+               "neutral": neutral or {"trial": "static.csv"}, "trials": list(trials), "output": "out"}
     (folder / "session.yaml").write_text(yaml.safe_dump(session, sort_keys=False))
     return folder / "session.yaml"
 
@@ -81,13 +81,14 @@ def xyz_matrix(table) -> np.ndarray:
                                degrees=True).as_matrix()
 
 
-def physical(result, side: str, draws: int, noise_mm: float = 0.1, seed: int = 1):
+def physical(result, side: str = "right", draws: int = 300, noise_mm: float = 0.1, seed: int = 1, trial: int = 0):
     """The noise-free and the noisy draws' net rotations (F, 3, 3), (D, F, 3, 3), and their mean poses (3, 3),
     (D, 3, 3), as the library reports them (eq. 12 columns of the table and the summary): every marker of the
-    trial and of the static trial gets noise, the static neutral is recomputed from all its frames."""
+    trial and of the static trial gets noise (the same when the trial is the static one), the static neutral
+    is recomputed from all its frames."""
     rng = np.random.default_rng(seed)
     joint = dataclasses.replace(result.specimen.joints["joint"], side=side, decomposition="xyz")
-    trial = result.inputs.get(result.session.trials[0].path)
+    trial = result.inputs.get(result.session.trials[trial].path)
     static = result.inputs.get(Path(joint.neutral.trial))
 
     def once(trial_xyz, static_xyz):
@@ -99,9 +100,13 @@ def physical(result, side: str, draws: int, noise_mm: float = 0.1, seed: int = 1
         mean = Rotation.from_euler("xyz", [row["alpha_deg"], row["beta_deg"], row["gamma_deg"]], degrees=True)
         return xyz_matrix(res.table), mean.as_matrix()
 
+    def draw():
+        trial_xyz = trial.xyz + rng.normal(0.0, noise_mm, trial.xyz.shape)
+        same = trial.source == static.source  # the static trial itself: the same recording, the same noise
+        return once(trial_xyz, trial_xyz if same else static.xyz + rng.normal(0.0, noise_mm, static.xyz.shape))
+
     ideal, ideal_mean = once(trial.xyz, static.xyz)
-    got = [once(trial.xyz + rng.normal(0.0, noise_mm, trial.xyz.shape),
-                static.xyz + rng.normal(0.0, noise_mm, static.xyz.shape)) for _ in range(draws)]
+    got = [draw() for _ in range(draws)]
     return ideal, np.stack([g[0] for g in got]), ideal_mean, np.stack([g[1] for g in got])
 
 
@@ -131,11 +136,96 @@ def test_each_row_is_the_angle_it_names(base, truth, seq, side):
     """The SD of each named row matches the physical spread of that angle (0.1 mm marker noise; 300 draws of
     each: the two SD estimates each carry ~3 % Monte Carlo error), for every Cardan order and both sides.
     The three angles' true spreads differ by a factor of 1.5 to 3 here."""
-    ideal, got, _, _ = truth[side]
+    ideal, got, ideal_mean, got_mean = truth[side]
     errors = named_errors(ideal, got, "XZY" if seq == "jcs" else seq)
+    mean_errors = named_errors(ideal_mean, got_mean, "XZY" if seq == "jcs" else seq)
     table = monte_carlo(with_joint(base, decomposition="XZY" if seq == "jcs" else seq, side=side), noise_mm=0.1,
                         tip_error_mm=0.0, draws=300, seed=2).to_pandas().set_index("angle")
     spread = {c: float(np.std(e)) for c, e in errors.items()}
     assert max(spread.values()) > 1.4 * min(spread.values())  # the check can tell the angles apart
     for column, sd in spread.items():
         assert table.loc[column, "sd_deg"] == pytest.approx(sd, rel=0.12), (column, spread)
+        mean_sd = float(np.std(mean_errors[column]))
+        assert table.loc[column, "mean_pose_sd_deg"] == pytest.approx(mean_sd, rel=0.15), column
+
+
+def theta_error(ideal: np.ndarray, got: np.ndarray) -> np.ndarray:
+    """The error (deg) of the net rotation angle theta of ``got`` (..., 3, 3)."""
+    angle = lambda R: np.degrees(Rotation.from_matrix(R.reshape(-1, 3, 3)).magnitude()).reshape(R.shape[:-2])
+    return angle(got) - angle(ideal)
+
+
+@pytest.mark.parametrize("static_frames", [1000, 100])
+def test_mean_pose_sd_models_a_neutral_averaged_over_all_its_frames(tmp_path, static_frames):
+    """The neutral averages all frames of the static trial, the mean pose all 400 frames of the trial, while
+    the Monte Carlo puts noise on at most 200 sampled frames of each: the mean-pose SD still matches the
+    physical spread of the summary's mean pose (1000 and 100 static frames; 300 draws of each)."""
+    result = run(write_specimen(tmp_path, static_frames=static_frames, trial_frames=400))
+    _, _, ideal_mean, got_mean = physical(result)
+    table = monte_carlo(result, noise_mm=0.1, tip_error_mm=0.0, draws=300, seed=3).to_pandas().set_index("angle")
+    assert (table["frames_used"] == 200).all()
+    expected = {**{c: float(np.std(e)) for c, e in named_errors(ideal_mean, got_mean, "xyz").items()},
+                "theta_deg": float(np.std(theta_error(ideal_mean, got_mean)))}
+    for column, sd in expected.items():
+        assert table.loc[column, "mean_pose_sd_deg"] == pytest.approx(sd, rel=0.15), (column, expected)
+
+
+def test_the_neutral_trial_listed_as_a_trial_has_no_mean_pose_error(tmp_path):
+    """Its mean pose is the neutral itself (the same frames, the same noise): 0 in every physical draw, so
+    its mean-pose SD is 0; its frames still scatter about their mean."""
+    result = run(write_specimen(tmp_path, static_frames=300, trials=("move.csv", "static.csv")))
+    ideal, got, ideal_mean, got_mean = physical(result, draws=5, trial=1)
+    assert np.abs(theta_error(np.eye(3), got_mean)).max() < 1e-9  # the physical fact
+    assert np.std(named_errors(ideal, got, "xyz")["alpha_deg"]) > 0.01
+    table = monte_carlo(result, noise_mm=0.1, tip_error_mm=0.0, draws=50).to_pandas().set_index(["trial", "angle"])
+    angles = ["alpha_deg", "beta_deg", "gamma_deg", "theta_deg"]
+    assert (table.loc[[("static", a) for a in angles], "mean_pose_sd_deg"] == 0).all()
+    assert (table.loc[[("static", a) for a in angles], "sd_deg"] > 0.01).all()
+    assert (table.loc[[("move", a) for a in angles], "mean_pose_sd_deg"] > 0.01).all()
+
+
+SENS = [f"sens_{p}_{a}_deg_per_mm" for p in "PQR" for a in "xyz"] + [f"sens_{p}_deg_per_mm" for p in "PQR"]
+
+
+def test_sensitivities_do_not_depend_on_how_the_shank_markers_are_listed(tmp_path):
+    """A's eq. 1 axes follow the first three shank markers; the sensitivities are along V's axes, so listing
+    the markers in another order leaves them unchanged (the angles themselves are unchanged too)."""
+    tables = []
+    for k, order in enumerate([(0, 1, 2, 3), (2, 0, 3, 1)]):
+        result = run(write_specimen(tmp_path / str(k), shank_order=order))
+        tables.append(monte_carlo(with_joint(result, decomposition="XZY"), noise_mm=0.1, tip_error_mm=1.0,
+                                  draws=10).to_pandas().set_index("angle"))
+    angles = ["alpha_deg", "beta_deg", "gamma_deg", "theta_deg"]
+    assert (tables[0].loc[angles, SENS].to_numpy() > 0).any()
+    np.testing.assert_allclose(tables[1].loc[angles, SENS].to_numpy(), tables[0].loc[angles, SENS].to_numpy(),
+                               rtol=1e-6, atol=1e-9)
+
+
+@pytest.mark.parametrize("seq, side", [("xyz", "right"), ("XZY", "left")])
+def test_sensitivity_is_a_1_mm_move_along_V_axes(base, seq, side):
+    """Each sens_<point>_<axis> is the largest change over the frames of the library's own angles when that
+    point moves 1 mm along V's axis, V computed here from P, Q, R: x from Q to P (medial -> lateral), y from
+    the foot of the perpendicular towards R, z = x cross y; the joint is rebuilt with the moved point."""
+    from ankle_kin.model.joint import Joint
+    from ankle_kin.model.points import fixed_point
+
+    result = with_joint(base, decomposition=seq, side=side)
+    joint = result.specimen.joints["joint"]
+    trial = result.inputs.get(result.session.trials[0].path)
+    P, Q, R = (np.asarray(joint.points[k].xyz_A_mm, float) for k in "PQR")
+    x = (P - Q) / np.linalg.norm(P - Q)
+    O = Q + np.dot(R - Q, x) * x
+    y = (R - O) / np.linalg.norm(R - O)
+    V = {"x": x, "y": y, "z": np.cross(x, y)}
+    table = monte_carlo(result, noise_mm=0.1, tip_error_mm=1.0, draws=5).to_pandas().set_index("angle")
+    before = joint.angles(trial).table
+    angles = ["alpha_deg", "beta_deg", "gamma_deg", "theta_deg"]
+    for point in "PQR":
+        for axis, direction in V.items():
+            points = {k: fixed_point(v + (direction if k == point else 0.0)) for k, v in zip("PQR", (P, Q, R))}
+            moved = Joint.build(joint.reference, joint.moving, points, joint.neutral, decomposition=seq, side=side,
+                                fit=joint.fit, max_residual_mm=joint.max_residual_mm).angles(trial).table
+            change = [np.nanmax(np.abs(moved[c] - before[c])) for c in angles]
+            got = table.loc[angles, f"sens_{point}_{axis}_deg_per_mm"].to_numpy()
+            np.testing.assert_allclose(got, change, rtol=1e-6, atol=1e-9, err_msg=f"{point} along V's {axis}")
+    assert (table.loc[angles[:3], "sens_P_z_deg_per_mm"] > 0.01).any()  # a move that matters

@@ -4,11 +4,29 @@ The specimen's own geometry is reused: each body's reference geometry, its fitte
 (sampled) frame, the virtual points and the neutral. Markers are rebuilt noise-free from those poses,
 then every draw adds marker noise (SD ``noise_mm`` per coordinate, every marker, every frame, the
 neutral trial's too) and misplaces each landmark P, Q, R (SD ``tip_error_mm`` per coordinate), and the
-angles are recomputed. Everything is vectorized over draws x frames.
+angles are recomputed. Everything is vectorized over draws x frames; each trial's rows are about at most
+``max_frames`` evenly spaced frames where both bodies are trusted.
 
-Reported per trial and angle: the SD and 95 % range of the per-frame error, the SD of the error of the
-trial's mean pose (what a static-position experiment reports), and the sensitivity: the largest change
-of the angle when P, Q or R moves by 1 mm (in the worst of A's three directions).
+The neutral and the mean pose, as the real computation forms them:
+
+- a static trial's neutral is the mean pose over all its N trusted frames. The mean over N frames of
+  independent noise of SD s is modelled by the mean over the n sampled frames of noise of SD
+  ``s sqrt(n / N)``: the same distribution to first order (exactly so for a still pose), so its error
+  shrinks as ``1 / sqrt(N)`` however long the trial is;
+- a trial's mean pose averages all its N reported frames: modelled the same way (a second set of draws
+  with noise ``s sqrt(n / N)``; the per-frame draws themselves when every reported frame is sampled);
+- a neutral trial that is also listed as a trial: its mean pose is the neutral itself (the same frames,
+  the same noise), so its mean-pose error is 0 in every draw;
+- ``neutral: first`` or a frame number: the neutral frame's noise is that frame's draw (a sampled frame
+  has error 0 there, as in the tables).
+
+Reported per trial and angle (each row is the angle it names, in any rotation order: alpha about V's x,
+beta about y, gamma about z, as the tables' columns): the SD and 95 % range of the per-frame error, the SD
+of the error of the trial's mean pose (what a static-position experiment reports), and the sensitivities
+``sens_<point>_<axis>_deg_per_mm``: the largest change over the frames of the angle when P, Q or R moves
+by 1 mm along V's x (from Q to P: medial -> lateral), y (towards R) or z (x cross y: posterior on a right
+leg, anterior on a left one: V as built, before ``side: left`` reverses z), the noise-free V's; ``sens_<point>_deg_per_mm`` is the largest of the three.
+They do not depend on how A's markers are listed.
 """
 
 from __future__ import annotations
@@ -84,8 +102,11 @@ def monte_carlo(result, noise_mm: float = 0.1, tip_error_mm: float = 1.0, draws:
     return Table.from_rows(rows)
 
 
+SENS_AXES = ("x", "y", "z")  # V's axes, along which P, Q and R are moved (see :func:`_sensitivities`)
+
+
 def _joint_rows(result, name, joint, noise_mm, tip_error_mm, draws, max_frames, rng) -> list[dict]:
-    fit = joint.fit
+    fit, limit = joint.fit, joint.max_residual_mm
     p_A, p_B = joint.reference.geometry_mm, joint.moving.geometry_mm
     pts = np.stack([np.asarray(joint.points[k].xyz_A_mm, float) for k in "PQR"])  # (3, 3)
     pts_d = pts[None] + rng.normal(0.0, tip_error_mm, (draws, 3, 3))
@@ -94,17 +115,25 @@ def _joint_rows(result, name, joint, noise_mm, tip_error_mm, draws, max_frames, 
     labels = [c[:-4] for c in angle_columns(joint.decomposition)] + ["theta"]
     axis_min = joint.axis_min_deg
 
-    def relative(trial):
+    def poses(trial):
+        """Both poses, the frames both are trusted in (those sampled) and the frames the tables report
+        (with the paper's form, B alone decides)."""
         A, B = joint.poses(trial)
-        return A, B, A.ok & B.ok
+        both = A.trusted(limit) & B.trusted(limit)
+        return A, B, both, (B.trusted(limit) if joint.net_rotation == "paper" else both)
 
-    neutral_d = None
+    def noisy(A, B, idx, sd):
+        return (_noisy_poses(p_A, A.R[idx], A.t[idx], sd, draws, rng, fit),
+                _noisy_poses(p_B, B.R[idx], B.t[idx], sd, draws, rng, fit))
+
+    neutral_d = static_ok = None
     static = joint.neutral if isinstance(joint.neutral, Neutral) else None
-    if static is not None and static.trial is not None:  # a static trial: its (sampled) frames, with noise
-        A, B, ok = relative(result.inputs.get(Path(static.trial)))
-        idx = evenly_spaced(ok, max_frames)
-        RA = _noisy_poses(p_A, A.R[idx], A.t[idx], noise_mm, draws, rng, fit)
-        RB = _noisy_poses(p_B, B.R[idx], B.t[idx], noise_mm, draws, rng, fit)
+    if static is not None and static.trial is not None:  # a static trial's mean pose
+        A, B, static_ok, _ = poses(result.inputs.get(Path(static.trial)))
+        idx = evenly_spaced(static_ok, max_frames)
+        # the mean over its N frames of independent noise is modelled by the mean over the n sampled frames of
+        # noise sqrt(n / N) as large: the same distribution to first order (exactly so for a still pose)
+        RA, RB = noisy(A, B, idx, noise_mm * np.sqrt(len(idx) / (static.frames_used or len(idx))))
         # the ideal neutral is the one the tables use; each draw's is it, moved by the error the noise causes in
         # the mean over the sampled frames
         sample_ideal = (polar_rotation((np.swapaxes(A.R[idx], -1, -2) @ B.R[idx]).mean(axis=0)),
@@ -116,58 +145,81 @@ def _joint_rows(result, name, joint, noise_mm, tip_error_mm, draws, max_frames, 
     rows = []
     for spec in result.session.trials:
         trial = result.inputs.get(spec.path)
-        A, B, ok = relative(trial)
-        if neutral_d is None:  # one neutral frame per trial: it gets noise of its own
-            used = joint.neutral_for(trial)
-            if used is None:
-                continue
-            i0 = used.index
-            RA0 = _noisy_poses(p_A, A.R[[i0]], A.t[[i0]], noise_mm, draws, rng, fit)[:, 0]
-            RB0 = _noisy_poses(p_B, B.R[[i0]], B.t[[i0]], noise_mm, draws, rng, fit)[:, 0]
-            N_d, N_ideal = (np.swapaxes(RA0, -1, -2) @ RB0, RB0), (A.R[i0].T @ B.R[i0], B.R[i0])
-        else:
-            N_d, N_ideal = neutral_d, neutral_ideal
+        A, B, ok, valid = poses(trial)
         idx = evenly_spaced(ok, max_frames)
         if not len(idx):
             continue
+        RA, RB = noisy(A, B, idx, noise_mm)
+        if neutral_d is None:  # one neutral frame of this trial: its noise is that frame's
+            used = joint.neutral_for(trial)
+            if used is None:
+                continue
+            N_ideal, N_d = _frame_neutral(used, A, B, idx, RA, RB, lambda i: noisy(A, B, [i], noise_mm), draws)
+        else:
+            N_ideal, N_d = neutral_ideal, neutral_d
+        N_d = tuple(None if N is None else N[:, None] for N in N_d)
         ideal, axis_ideal, R_net_ideal = _motion(joint, R_A_V, A.R[idx], B.R[idx], N_ideal)  # (F, k)
-        RA = _noisy_poses(p_A, A.R[idx], A.t[idx], noise_mm, draws, rng, fit)
-        RB = _noisy_poses(p_B, B.R[idx], B.t[idx], noise_mm, draws, rng, fit)
-        got, axis_got, R_net = _motion(joint, R_A_V_d[:, None], RA, RB, (N_d[0][:, None], N_d[1][:, None]))
+        got, axis_got, R_net = _motion(joint, R_A_V_d[:, None], RA, RB, N_d)
         err = _wrap(got - ideal[None])
         with np.errstate(invalid="ignore"):
             turned = ideal[:, -1] >= axis_min  # frames whose axis is reported
         axis_err = _axis_error(axis_got[:, turned], axis_ideal[turned][None])
-        mean_ideal = _mean_pose(joint, R_net_ideal[None])[0]
-        mean_got = _mean_pose(joint, R_net)
-        sens = {}
-        for k, point in enumerate("PQR"):
-            worst = np.zeros(len(labels) + 1)
-            for axis in range(3):
-                moved = pts.copy()
-                moved[k, axis] += 1.0
-                _, R_A_V_m = virtual_axes(moved[0], moved[1], moved[2])
-                shifted, axis_m, _ = _motion(joint, R_A_V_m, A.R[idx], B.R[idx], N_ideal)
-                change = np.abs(_wrap(shifted - ideal)).max(axis=0)
-                axis_change = _axis_error(axis_m[turned], axis_ideal[turned]).max() if turned.any() else np.nan
-                worst = np.fmax(worst, np.append(change, axis_change))
-            sens[point] = worst
+        # the mean pose averages all N reported frames: modelled, like the static trial's, by the n sampled
+        # frames with noise sqrt(n / N) as large (the per-frame draws when every reported frame is sampled)
+        n_valid = int(valid.sum())
+        if n_valid > len(idx):
+            R_net = _motion(joint, R_A_V_d[:, None], *noisy(A, B, idx, noise_mm * np.sqrt(len(idx) / n_valid)), N_d)[2]
+        if static_ok is not None and str(trial.source) == static.trial and np.array_equal(valid, static_ok):
+            m_errs = np.zeros((draws, len(labels)))  # the neutral trial itself: its mean pose is the neutral
+        else:
+            m_errs = _wrap(_mean_pose(joint, R_net) - _mean_pose(joint, R_net_ideal[None])[0])
+        sens = _sensitivities(joint, pts, A.R[idx], B.R[idx], N_ideal, ideal, axis_ideal, turned)
         for j, label in enumerate(labels + ["axis"]):
-            if label == "axis":
-                e, m_err = axis_err.ravel(), None
-            else:
-                e = err[..., j].ravel()
-                m_err = _wrap(mean_got[:, j] - mean_ideal[j])
-            rows.append({
+            e = axis_err.ravel() if label == "axis" else err[..., j].ravel()
+            row = {
                 "joint": name, "trial": spec.name, "angle": f"{label}_deg", "frames_used": len(idx), "draws": draws,
                 "sd_deg": float(np.std(e)) if len(e) else np.nan,
                 "lo95_deg": float(np.percentile(e, 2.5)) if len(e) else np.nan,
                 "hi95_deg": float(np.percentile(e, 97.5)) if len(e) else np.nan,
-                "mean_pose_sd_deg": float(np.std(m_err)) if m_err is not None else np.nan,
-                "sens_P_deg_per_mm": float(sens["P"][j]), "sens_Q_deg_per_mm": float(sens["Q"][j]),
-                "sens_R_deg_per_mm": float(sens["R"][j]),
-            })
+                "mean_pose_sd_deg": float(np.std(m_errs[:, j])) if label != "axis" else np.nan,
+            }
+            for k, point in enumerate("PQR"):
+                row[f"sens_{point}_deg_per_mm"] = float(sens[k, :, j].max())
+            for k, point in enumerate("PQR"):
+                for a, axis in enumerate(SENS_AXES):
+                    row[f"sens_{point}_{axis}_deg_per_mm"] = float(sens[k, a, j])
+            rows.append(row)
     return rows
+
+
+def _frame_neutral(used: Neutral, A, B, idx, RA, RB, draw, draws: int):
+    """The neutral of a trial's own frame, ideal (R_A_B0, R_G_B0) and per draw (each (D, 3, 3)): the noisy
+    poses ``RA``, ``RB`` (D, n, 3, 3) of that frame when it is among the sampled rows ``idx`` (the real
+    computation takes both from the same recorded frame), else a draw of its own (``draw(row)``); a neutral
+    given as numbers (no frame) has no noise."""
+    if used.index is None:
+        N_ideal = (used.R_A_B, used.R_G_B)
+        return N_ideal, tuple(None if N is None else np.broadcast_to(N, (draws, 3, 3)) for N in N_ideal)
+    i0 = used.index
+    at = np.flatnonzero(idx == i0)
+    RA0, RB0 = (RA[:, at[0]], RB[:, at[0]]) if len(at) else (R[:, 0] for R in draw(i0))
+    return (A.R[i0].T @ B.R[i0], B.R[i0]), (np.swapaxes(RA0, -1, -2) @ RB0, RB0)
+
+
+def _sensitivities(joint, pts, R_G_A, R_G_B, neutral, ideal, axis_ideal, turned) -> np.ndarray:
+    """(3 points, 3 axes, n_angles + 2): the largest change (deg) over the frames of each angle, theta and the
+    helical axis when P, Q or R (``pts`` (3, 3), in A) moves 1 mm along V's x, y or z (the noise-free V's:
+    x from Q to P, y towards R, z = x cross y), so that they do not depend on how A's markers are labelled."""
+    out = np.zeros((3, 3, ideal.shape[1] + 1))
+    for k in range(3):
+        for a in range(3):
+            moved = pts.copy()
+            moved[k] += joint.R_A_V[:, a]
+            _, R_A_V_m = virtual_axes(moved[0], moved[1], moved[2])
+            shifted, axis_m, _ = _motion(joint, R_A_V_m, R_G_A, R_G_B, neutral)
+            axis_change = _axis_error(axis_m[turned], axis_ideal[turned]).max() if turned.any() else np.nan
+            out[k, a] = np.append(np.abs(_wrap(shifted - ideal)).max(axis=0), axis_change)
+    return out
 
 
 def _mean_pose(joint, R_net) -> np.ndarray:
