@@ -25,8 +25,8 @@ beta about y, gamma about z, as the tables' columns): the SD and 95 % range of t
 of the error of the trial's mean pose (what a static-position experiment reports), and the sensitivities
 ``sens_<point>_<axis>_deg_per_mm``: the largest change over the frames of the angle when P, Q or R moves
 by 1 mm along V's x (from Q to P: medial -> lateral), y (towards R) or z (x cross y: posterior on a right
-leg, anterior on a left one: V as built, before ``side: left`` reverses z), the noise-free V's; ``sens_<point>_deg_per_mm`` is the largest of the three.
-They do not depend on how A's markers are listed.
+leg, anterior on a left one: V as built, before ``side: left`` reverses z), the noise-free V's;
+``sens_<point>_deg_per_mm`` is the largest of the three. They do not depend on how A's markers are listed.
 """
 
 from __future__ import annotations
