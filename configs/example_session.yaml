@@ -59,6 +59,7 @@ output: out/S01           # default output folder; `ankle-kin process --out DIR`
 # warn_tip_spread_mm: 1.0     # warn when a digitized point wanders more than this (RMS) over its trial
 # warn_residual_mm: 1.0       # warn when a body fit's RMS residual exceeds this
 # max_residual_mm: 10.0       # a frame whose fit residual or a marker distance is off by more gets no angles
+# max_jump_deg: 30.0          # a frame whose body turns away from both neighbouring frames by more gets no angles
 # marker_names: [...]          # names of the items of NDI binary (.n3d) trials, in order
 # zeros_are_missing: false     # true: exact (0, 0, 0) C3D samples are gaps
 # processing:                  # off by default

@@ -155,7 +155,7 @@ def test_settings_come_from_the_schema(specimen):
     s = ak.load_session(edit_session(specimen, fit="eq1", processing={"lowpass_hz": 6}))
     assert settings(s) == {"units": "mm", "rate_hz": 100.0, "probe_tip_mm": [27.7, 136.1, 7.9], "neutral": "trial",
                            "decomposition": "xyz", "side": "right", "joints": {"joint": ["shank", "foot", "xyz", "right"]},
-                           "fit": "eq1", "net_rotation": "relative", "max_residual_mm": 10.0, "axis_min_deg": 1.0,
+                           "fit": "eq1", "net_rotation": "relative", "max_residual_mm": 10.0, "max_jump_deg": 30.0, "axis_min_deg": 1.0,
                            "processing": {"gap_fill_max_frames": None, "lowpass_hz": 6.0}}
 
 

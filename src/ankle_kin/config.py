@@ -153,6 +153,7 @@ class Session:
     geometry_trial: Path | None = None
     axis_min_deg: float = 1.0
     max_residual_mm: float = 10.0
+    max_jump_deg: float = 30.0  # = model.pose.MAX_JUMP_DEG (a test keeps them equal; config imports no numpy)
     warn_tip_spread_mm: float = 1.0
     warn_residual_mm: float = 1.0
     warn_origin_outside: bool = True
@@ -667,6 +668,10 @@ SCHEMA: tuple[Key, ...] = (
     Key("max_residual_mm", _positive, "a frame whose body fit residual, or any inter-marker distance, is off by "
         "more than this gets no angles and a status saying so (stuck, swapped or mislabelled markers; skin "
         "markers deform by a few mm)", default=10.0, setting="max_residual_mm"),
+    Key("max_jump_deg", _positive, "a frame whose body rotation jumps away from both neighbouring frames, and "
+        "from the rotation midway between them, by more than this gets no angles and a status saying so (a "
+        "marker that jumps for one frame, two swapped markers); real motion that moves steadily is not a jump, "
+        "however fast (see \"Errors and warnings\")", default=30.0, setting="max_jump_deg"),
     Key("warn_origin_outside", _flag, "warn when V's origin O lies outside segment PQ (`false`: e.g. an elbow "
         "whose P is on the acromion)", default=True),
     Key("axis_min_deg", _positive, "below this net rotation the helical axis columns are empty (with 0.1 mm "

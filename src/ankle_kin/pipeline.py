@@ -252,9 +252,11 @@ def specimen_from_session(session: Session, inputs: TrialSource) -> Specimen:
         joint = Joint.build(A, B, points, rule, label=s.label, warn_origin_outside=s.warn_origin_outside,
                             fit=s.fit, net_rotation=s.net_rotation, warn_residual_mm=s.warn_residual_mm, probe=probe,
                             name=spec.name, decomposition=spec.decomposition, side=spec.side, names=spec.names,
-                            axis_min_deg=s.axis_min_deg, max_residual_mm=s.max_residual_mm)
+                            axis_min_deg=s.axis_min_deg, max_residual_mm=s.max_residual_mm,
+                            max_jump_deg=s.max_jump_deg)
         if spec.neutral.kind == "trial":
-            joint.neutral = static_neutral(inputs.get(spec.neutral.trial), A, B, s.fit, s.max_residual_mm)
+            joint.neutral = static_neutral(inputs.get(spec.neutral.trial), A, B, s.fit, s.max_residual_mm,
+                                           s.max_jump_deg)
         joints[spec.name] = joint
     return Specimen(joints, probe, probe_tip)
 

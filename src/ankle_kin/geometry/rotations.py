@@ -200,3 +200,47 @@ def is_rotation(R: np.ndarray, atol: float = 1e-9) -> np.ndarray:
     R = np.asarray(R, dtype=float)
     eye = np.swapaxes(R, -1, -2) @ R
     return (np.abs(eye - np.eye(3)).max(axis=(-1, -2)) < atol) & (np.abs(np.linalg.det(R) - 1.0) < atol)
+
+
+def rotation_jump(R: np.ndarray, frames: np.ndarray | None = None) -> np.ndarray:
+    """How far each frame's rotation jumps away from both its neighbours: the smallest of its angle to the
+    frame before, to the frame after, and to the rotation midway between them (the geodesic midpoint).
+
+    A frame that moves steadily with its neighbours, however fast, is near the midpoint (second order in the
+    step); a frame that turns away and back (a one-frame glitch) is far from all three. Judged only where both
+    neighbours exist and are equally far in frame numbers; NaN elsewhere (the first and last rows, a missing
+    neighbour, a step in ``frames``).
+
+    Parameters
+    ----------
+    R : array_like, shape (F, 3, 3)
+        ``R_G_body`` per frame (NaN where there is no pose).
+    frames : array_like of int, shape (F,), optional
+        Frame numbers (default: consecutive).
+
+    Returns
+    -------
+    ndarray, shape (F,)
+        Radians, in [0, pi].
+    """
+    R = np.asarray(R, dtype=float)
+    out = np.full(len(R), np.nan)
+    if len(R) < 3:
+        return out
+    q = mat2quat(R)
+    before, here, after = q[:-2], q[1:-1], q[2:]
+
+    def angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:  # 4 atan2(|a - b|, |a + b|): exact near 0 too
+        b = np.where((a * b).sum(axis=-1, keepdims=True) < 0, -b, b)
+        return 4.0 * np.arctan2(np.linalg.norm(a - b, axis=-1), np.linalg.norm(a + b, axis=-1))
+
+    sign = np.where((before * after).sum(axis=-1) < 0, -1.0, 1.0)  # q and -q are one rotation
+    mid = before + sign[:, None] * after
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mid = mid / np.linalg.norm(mid, axis=-1, keepdims=True)
+    jump = np.minimum(np.minimum(angle(before, here), angle(here, after)), angle(mid, here))
+    if frames is not None:
+        step = np.diff(np.asarray(frames, dtype=np.int64))
+        jump = np.where(step[:-1] == step[1:], jump, np.nan)
+    out[1:-1] = jump
+    return out

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..geometry.frames import GEOMETRY_MAX_FRAMES, EvenSample, fit_eq1, fit_rigid, reference_geometry
+from ..geometry.rotations import rotation_jump
 from ..trial import Trial
 from .pose import Pose
 
@@ -68,15 +69,33 @@ class RigidBody:
         """The trial's columns of this body's markers, in the body's order."""
         return [trial.marker_index(m) for m in self.markers]
 
-    def fit(self, xyz_G: np.ndarray, method: str = "svd") -> Pose:
+    def fit(self, xyz_G: np.ndarray, method: str = "svd", frames: np.ndarray | None = None,
+            before: tuple[int, np.ndarray] | None = None, after: tuple[int, np.ndarray] | None = None) -> Pose:
         """Pose from the markers' positions ``xyz_G`` (F, M, 3) in the body's marker order.
 
         ``method``: ``svd`` (least squares on the visible markers) or ``eq1`` (the paper's frame from the
-        first three markers).
+        first three markers). ``frames`` (F,): the rows' frame numbers, for the jump check (default:
+        consecutive); ``before``, ``after``: (frame number, markers (M, 3)) of the rows just before and after
+        these in the trial (a chunk's neighbours), so that the first and last rows are judged too.
         """
         fit = fit_eq1 if method == "eq1" else fit_rigid
-        R, t, rms, n, degenerate = fit(self.geometry_mm, xyz_G)
-        return Pose(R, t, rms, n, degenerate, xyz_G.shape[1], self.distance_error(xyz_G))
+        F = len(xyz_G)
+        if frames is None:
+            frames = np.arange(F)
+        parts_x, parts_f = [xyz_G], [np.asarray(frames, dtype=np.int64)]
+        if before is not None:
+            parts_x.insert(0, np.asarray(before[1], float)[None])
+            parts_f.insert(0, np.array([before[0]], np.int64))
+        if after is not None:
+            parts_x.append(np.asarray(after[1], float)[None])
+            parts_f.append(np.array([after[0]], np.int64))
+        lo = 0 if before is None else 1
+        rows = slice(lo, lo + F)
+        xyz_all = np.concatenate(parts_x) if len(parts_x) > 1 else xyz_G
+        R, t, rms, n, degenerate = fit(self.geometry_mm, xyz_all)
+        jump = np.degrees(rotation_jump(R, np.concatenate(parts_f)))
+        return Pose(R[rows], t[rows], rms[rows], n[rows], degenerate[rows], xyz_G.shape[1],
+                    self.distance_error(xyz_G), jump[rows])
 
     def distance_error(self, xyz_G: np.ndarray) -> np.ndarray:
         """The largest |observed - reference| inter-marker distance per frame over the visible pairs, mm
@@ -91,4 +110,4 @@ class RigidBody:
 
     def pose(self, trial: Trial, method: str = "svd") -> Pose:
         """Pose in every frame of ``trial``."""
-        return self.fit(trial.markers(self.markers), method)
+        return self.fit(trial.markers(self.markers), method, trial.frames)

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterable, Union
+from typing import Any, Callable, Iterable, Iterator, Union
 
 import numpy as np
 
@@ -18,7 +18,7 @@ from .angles import CARDAN_COLUMNS, SCREW_COLUMNS, net_motion, angle_columns, de
 from .body import RigidBody
 from .neutral import Neutral, frame_not_in_trial, neutral_in_chunk, neutral_in_trial
 from .points import VirtualPoint
-from .pose import Pose, status_text
+from .pose import MAX_JUMP_DEG, Pose, status_text
 from .virtual import origin_fraction, virtual_frame
 
 GIMBAL_WARN_DEG = 5.0
@@ -103,6 +103,9 @@ class Joint:
         Below this net rotation the helical axis columns are empty.
     max_residual_mm : float
         A frame whose body fit residual is above this has no angles (status ``... fit residual above ...``).
+    max_jump_deg : float
+        A frame whose body rotation jumps away from both neighbouring frames (and from the midway between
+        them) by more than this has no angles (status ``... pose jumps away from both neighbouring frames ...``).
     """
 
     reference: RigidBody
@@ -121,6 +124,7 @@ class Joint:
     names: dict[str, str] = field(default_factory=dict)
     axis_min_deg: float = 1.0
     max_residual_mm: float = np.inf
+    max_jump_deg: float = MAX_JUMP_DEG
 
     @classmethod
     def build(cls, reference: RigidBody, moving: RigidBody, points: dict[str, VirtualPoint],
@@ -176,7 +180,8 @@ class Joint:
         """The neutral that :meth:`angles` uses for ``trial`` (None: no frame qualifies)."""
         if isinstance(self.neutral, Neutral):
             return self.neutral
-        used = neutral_in_trial(trial, self.reference, self.moving, self.neutral, self.fit, self.max_residual_mm)
+        used = neutral_in_trial(trial, self.reference, self.moving, self.neutral, self.fit, self.max_residual_mm,
+                                self.max_jump_deg)
         if used is not None and self.neutral == "first" and used.index > 0:
             warnings.warn(AnkleKinWarning(
                 f"{trial.source}: {_joint_words(self.name)}the first frame with both bodies fitted is frame {used.frame} "
@@ -201,8 +206,8 @@ class Joint:
         angle_cols = angle_columns(self.decomposition)
         motion_cols = angle_cols + ["theta_deg", "axis_x", "axis_y", "axis_z", *SCREW_COLUMNS]
         out = {c: np.full(F, np.nan) for c in motion_cols}
-        limit, paper = self.max_residual_mm, self.net_rotation == "paper"
-        code_A, code_B = A.codes(limit), B.codes(limit)
+        limit, jump, paper = self.max_residual_mm, self.max_jump_deg, self.net_rotation == "paper"
+        code_A, code_B = A.codes(limit, jump), B.codes(limit, jump)
         if chunk.filled is not None:
             cols_A, cols_B = self.reference.columns(chunk), self.moving.columns(chunk)
             fill_A, fill_B = chunk.filled[:, cols_A].sum(axis=1), chunk.filled[:, cols_B].sum(axis=1)
@@ -212,11 +217,11 @@ class Joint:
             options = {"seq": self.decomposition, "mirror": self.side == "left", "axis_min": np.radians(self.axis_min_deg)}
             R_V_B0 = self.R_A_V.T @ neutral.R_A_B
             if paper:  # R_V_B0 (R_G_B0^T R_G_B) R_V_B0^T: the paper's global form, rotation only
-                columns, R_chunk, n = net_motion(neutral.R_G_B, B.R, R_V_B0.T, R_V_B0, B.trusted(limit), **options)
+                columns, R_chunk, n = net_motion(neutral.R_G_B, B.R, R_V_B0.T, R_V_B0, B.trusted(limit, jump), **options)
             else:  # R_A_V^T (R_G_A^T R_G_B) R_V_B0^T, and B's origin in V: R_A_V^T (R_G_A^T (t_G_B - t_G_A) - O_A)
                 t_V_B0 = None if neutral.t_A_B is None else (neutral.t_A_B - self.O_A) @ self.R_A_V
                 t_V_B = (np.einsum("fji,fj->fi", A.R, B.t - A.t) - self.O_A) @ self.R_A_V
-                columns, R_chunk, n = net_motion(A.R, B.R, self.R_A_V, R_V_B0, A.trusted(limit) & B.trusted(limit),
+                columns, R_chunk, n = net_motion(A.R, B.R, self.R_A_V, R_V_B0, A.trusted(limit, jump) & B.trusted(limit, jump),
                                                  t_V_B=t_V_B, t_V_B0=t_V_B0, **options)
             out.update(columns)
             acc.R_sum += R_chunk
@@ -241,8 +246,8 @@ class Joint:
         uniq, inverse = np.unique(combined, return_inverse=True)
         texts = []
         for u in uniq:  # a loop over the few distinct statuses, not over frames
-            parts = [status_text("reference", int(u) // 8, n_A, self.fit, self.max_residual_mm),
-                     status_text("moving", int(u) % 8, n_B, self.fit, self.max_residual_mm)]
+            parts = [status_text("reference", int(u) // 8, n_A, self.fit, self.max_residual_mm, self.max_jump_deg),
+                     status_text("moving", int(u) % 8, n_B, self.fit, self.max_residual_mm, self.max_jump_deg)]
             texts.append("; ".join(p for p in parts if p) or "ok")
         if not has_neutral:
             texts = [NO_NEUTRAL for _ in texts]
@@ -377,7 +382,7 @@ class JointRun:
         if self.neutral is None:
             joint = self.joint
             self.neutral = neutral_in_chunk(chunk.frames, A, B, joint.neutral, self.rows, joint.max_residual_mm,
-                                            self.source)
+                                            self.source, joint.max_jump_deg)
             if self.neutral is not None and self.neutral.kind == "first" and self.neutral.index > 0:
                 warnings.warn(AnkleKinWarning(
                     f"{self.source}: {_joint_words(joint.name)}the first frame with both bodies fitted is frame "
@@ -411,19 +416,24 @@ def run_trial(joints: dict[str, Joint], chunks: Callable[[], Iterable[Trial]], e
 
     A neutral that is a frame of the trial (``first``, a frame number) is looked for in the chunks as they come,
     which are held meanwhile; if it is not in the first ``HOLD_CHUNKS + 1``, the rest of the trial is only
-    searched (nothing held), and the trial is then read again for its rows.
+    searched (nothing held), and the trial is then read again for its rows. Each chunk is fitted with its
+    neighbouring rows (the previous chunk's last, the next chunk's first: read one chunk ahead), so the jump
+    check judges a chunk's first and last frames as it would in one piece.
 
     Returns joint name -> :class:`TrialAngles` (without tables).
     """
     runs = {name: JointRun(joint, source) for name, joint in joints.items()}
 
-    def poses_of(chunk: Trial) -> dict[str, tuple[Pose, Pose]]:
+    def poses_of(chunk: Trial, before: Trial | None, after: Trial | None) -> dict[str, tuple[Pose, Pose]]:
         fitted: dict[tuple[str, str], Pose] = {}
         out = {}
         for name, joint in joints.items():
             for body in (joint.reference, joint.moving):
                 if (body.name, joint.fit) not in fitted:
-                    fitted[body.name, joint.fit] = body.fit(chunk.xyz[:, body.columns(chunk)], joint.fit)
+                    cols = body.columns(chunk)
+                    edges = [None if c is None else (int(c.frames[i]), c.xyz[i, cols])
+                             for c, i in ((before, -1), (after, 0))]
+                    fitted[body.name, joint.fit] = body.fit(chunk.xyz[:, cols], joint.fit, chunk.frames, *edges)
             out[name] = (fitted[joint.reference.name, joint.fit], fitted[joint.moving.name, joint.fit])
         return out
 
@@ -433,9 +443,9 @@ def run_trial(joints: dict[str, Joint], chunks: Callable[[], Iterable[Trial]], e
 
     held: list[tuple[Trial, dict]] = []
     again = False
-    reading = iter(chunks())
-    for chunk in reading:
-        poses = poses_of(chunk)
+    reading = _with_neighbours(chunks())
+    for chunk, before, after in reading:
+        poses = poses_of(chunk, before, after)
         if again:  # only searching: the rows come from the second reading
             for name, run in runs.items():
                 if run.searching:
@@ -455,8 +465,23 @@ def run_trial(joints: dict[str, Joint], chunks: Callable[[], Iterable[Trial]], e
     if hasattr(reading, "close"):
         reading.close()  # a reading stopped early is finished now (its checks run, and their errors are raised)
     if again:
-        for chunk in chunks():
-            rows(chunk, poses_of(chunk))
+        for chunk, before, after in _with_neighbours(chunks()):
+            rows(chunk, poses_of(chunk, before, after))
     for c, p in held:  # a neutral that no frame gives: the rows say so
         rows(c, p)
     return {name: run.finish() for name, run in runs.items()}
+
+
+def _with_neighbours(chunks: Iterable[Trial]) -> Iterator[tuple[Trial, Trial | None, Trial | None]]:
+    """(chunk, the chunk before, the chunk after) for each non-empty chunk, reading one chunk ahead; closing
+    this closes the reading."""
+    reading = iter(chunks)
+    try:
+        before, here = None, next((c for c in reading if c.n_frames), None)
+        while here is not None:
+            after = next((c for c in reading if c.n_frames), None)
+            yield here, before, after
+            before, here = here, after
+    finally:
+        if hasattr(reading, "close"):
+            reading.close()

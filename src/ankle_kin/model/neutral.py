@@ -55,9 +55,10 @@ class Neutral:
 
 
 def static_neutral(trial: Trial, reference: RigidBody, moving: RigidBody, fit: str = "svd",
-                   max_residual_mm: float = np.inf) -> Neutral:
+                   max_residual_mm: float = np.inf, max_jump_deg: float = np.inf) -> Neutral:
     """The chordal mean of ``R_A_B`` over the frames of a static trial where both bodies are fitted (with a
-    residual of at most ``max_residual_mm``).
+    residual of at most ``max_residual_mm``, not jumping away from their neighbours by more than
+    ``max_jump_deg``).
 
     Raises
     ------
@@ -65,7 +66,7 @@ def static_neutral(trial: Trial, reference: RigidBody, moving: RigidBody, fit: s
         No frame has both bodies.
     """
     A, B = reference.pose(trial, fit), moving.pose(trial, fit)
-    ok = A.trusted(max_residual_mm) & B.trusted(max_residual_mm)
+    ok = A.trusted(max_residual_mm, max_jump_deg) & B.trusted(max_residual_mm, max_jump_deg)
     if not ok.any():
         raise AnkleKinError(
             f"{trial.source}: the neutral trial has no frame where both {reference.name!r} and {moving.name!r} "
@@ -80,7 +81,7 @@ FIRST_WINDOWS = (0, 64, 4096)  # `first`: frames searched in windows of growing 
 
 
 def neutral_in_trial(trial: Trial, reference: RigidBody, moving: RigidBody, rule: str | int = "first",
-                     fit: str = "svd", max_residual_mm: float = np.inf) -> Neutral | None:
+                     fit: str = "svd", max_residual_mm: float = np.inf, max_jump_deg: float = np.inf) -> Neutral | None:
     """The neutral of one trial: ``rule`` ``"first"`` (the first frame where both bodies are fitted; None when
     there is none) or a source frame number.
 
@@ -92,14 +93,19 @@ def neutral_in_trial(trial: Trial, reference: RigidBody, moving: RigidBody, rule
     cols_A, cols_B = reference.columns(trial), moving.columns(trial)
 
     def fit_rows(sl: slice):
-        return reference.fit(trial.xyz[sl][:, cols_A], fit), moving.fit(trial.xyz[sl][:, cols_B], fit)
+        start, stop, _ = sl.indices(trial.n_frames)
+        edges = [(int(trial.frames[i]), trial.xyz[i]) if 0 <= i < trial.n_frames else None for i in (start - 1, stop)]
+        return tuple(body.fit(trial.xyz[sl][:, cols], fit, trial.frames[sl],
+                              *[None if e is None else (e[0], e[1][cols]) for e in edges])
+                     for body, cols in ((reference, cols_A), (moving, cols_B)))
 
     if rule == "first":  # windows of growing length: usually the first few frames settle it
         starts = list(FIRST_WINDOWS[:2]) + list(range(FIRST_WINDOWS[2], max(trial.n_frames, FIRST_WINDOWS[2]), CHUNK_FRAMES))
         for start, stop in zip(starts, starts[1:] + [trial.n_frames]):
             if start >= trial.n_frames:
                 return None
-            found = neutral_in_chunk(trial.frames[start:stop], *fit_rows(slice(start, stop)), rule, start)
+            found = neutral_in_chunk(trial.frames[start:stop], *fit_rows(slice(start, stop)), rule, start,
+                                     max_residual_mm, trial.source, max_jump_deg)
             if found is not None:
                 return found
         return None
@@ -108,11 +114,12 @@ def neutral_in_trial(trial: Trial, reference: RigidBody, moving: RigidBody, rule
         raise frame_not_in_trial(trial.source, rule, trial.frames[0] if trial.n_frames else None,
                                  trial.frames[-1] if trial.n_frames else None)
     i = int(hits[0])
-    return neutral_in_chunk(trial.frames[i : i + 1], *fit_rows(slice(i, i + 1)), rule, i, max_residual_mm, trial.source)
+    return neutral_in_chunk(trial.frames[i : i + 1], *fit_rows(slice(i, i + 1)), rule, i, max_residual_mm, trial.source,
+                            max_jump_deg)
 
 
 def neutral_in_chunk(frames: np.ndarray, A: Pose, B: Pose, rule: str | int, row0: int = 0,
-                     max_residual_mm: float = np.inf, source=None) -> Neutral | None:
+                     max_residual_mm: float = np.inf, source=None, max_jump_deg: float = np.inf) -> Neutral | None:
     """The neutral by ``rule`` (``"first"`` or a source frame number) among consecutive rows of a trial:
     ``frames`` (n,) and the two bodies' poses there, the first row being row ``row0`` of the trial; None when
     these rows do not hold it.
@@ -123,23 +130,23 @@ def neutral_in_chunk(frames: np.ndarray, A: Pose, B: Pose, rule: str | int, row0
         The frame number is here, but a body cannot be fitted there.
     """
     if rule == "first":
-        j = first_trusted(A, B, max_residual_mm)
+        j = first_trusted(A, B, max_residual_mm, max_jump_deg)
         return None if j is None else neutral_at(A, B, j, "first", int(frames[j]), row0 + j)
     hits = np.flatnonzero(frames == rule)
     if not len(hits):
         return None
     j = int(hits[0])
-    return neutral_at(A, B, j, "frame", int(rule), row0 + j, max_residual_mm, source)
+    return neutral_at(A, B, j, "frame", int(rule), row0 + j, max_residual_mm, source, max_jump_deg)
 
 
-def first_trusted(A: Pose, B: Pose, max_residual_mm: float = np.inf) -> int | None:
+def first_trusted(A: Pose, B: Pose, max_residual_mm: float = np.inf, max_jump_deg: float = np.inf) -> int | None:
     """The first row where both poses are trusted, or None."""
-    ok = np.flatnonzero(A.trusted(max_residual_mm) & B.trusted(max_residual_mm))
+    ok = np.flatnonzero(A.trusted(max_residual_mm, max_jump_deg) & B.trusted(max_residual_mm, max_jump_deg))
     return int(ok[0]) if len(ok) else None
 
 
 def neutral_at(A: Pose, B: Pose, j: int, kind: str, frame: int, index: int, max_residual_mm: float = np.inf,
-               source=None) -> Neutral:
+               source=None, max_jump_deg: float = np.inf) -> Neutral:
     """The neutral of row ``j`` of the poses (source frame ``frame``, row ``index`` of its trial).
 
     Raises
@@ -147,7 +154,7 @@ def neutral_at(A: Pose, B: Pose, j: int, kind: str, frame: int, index: int, max_
     AnkleKinError
         ``kind`` ``frame`` and a body cannot be fitted there.
     """
-    if kind == "frame" and not (A.trusted(max_residual_mm)[j] and B.trusted(max_residual_mm)[j]):
+    if kind == "frame" and not (A.trusted(max_residual_mm, max_jump_deg)[j] and B.trusted(max_residual_mm, max_jump_deg)[j]):
         raise AnkleKinError(
             f"{source}: at the neutral frame {frame} a body cannot be fitted; choose a frame where "
             "both bodies are visible"

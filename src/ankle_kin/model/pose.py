@@ -8,7 +8,8 @@ from functools import cached_property
 import numpy as np
 
 # Status codes of one body in one frame; a row's status joins the reference's and the moving body's.
-OK, FEW0, FEW1, FEW2, COLLINEAR, FAILED, MISFIT = range(7)
+OK, FEW0, FEW1, FEW2, COLLINEAR, FAILED, MISFIT, JUMP = range(8)
+MAX_JUMP_DEG = 30.0  # the default of ``max_jump_deg`` (the session key and :class:`~ankle_kin.model.joint.Joint`)
 
 
 @dataclass
@@ -32,6 +33,10 @@ class Pose:
     distance_mm : ndarray, shape (F,) or None
         The largest difference between an observed inter-marker distance and the body's (visible pairs):
         a swapped or stuck marker shows here even when a flipped fit keeps the residual small.
+    jump_deg : ndarray, shape (F,) or None
+        How far the frame's rotation jumps away from both neighbouring frames, degrees
+        (:func:`~ankle_kin.geometry.rotations.rotation_jump`; NaN where not judged): a one-frame glitch (a
+        marker that jumps, two markers swapped) shows here even when the geometry still fits.
     """
 
     R: np.ndarray
@@ -41,17 +46,19 @@ class Pose:
     degenerate: np.ndarray
     n_markers: int
     distance_mm: np.ndarray | None = None
+    jump_deg: np.ndarray | None = None
 
     @cached_property
     def ok(self) -> np.ndarray:
         """(F,) bool: the frame has a pose (fit_rigid NaNs whole failed frames)."""
         return np.isfinite(self.rms_mm) & np.isfinite(self.R[:, 0, 0])
 
-    def trusted(self, max_residual_mm: float = np.inf) -> np.ndarray:
+    def trusted(self, max_residual_mm: float = np.inf, max_jump_deg: float = np.inf) -> np.ndarray:
         """(F,) bool: the frame has a pose whose fit residual is at most ``max_residual_mm`` (beyond it the
-        cluster no longer matches its geometry: stuck, swapped or loose markers)."""
+        cluster no longer matches its geometry: stuck, swapped or loose markers) and that does not jump away
+        from both its neighbours by more than ``max_jump_deg``."""
         with np.errstate(invalid="ignore"):
-            return self.ok & ~self._misfit(max_residual_mm)
+            return self.ok & ~self._misfit(max_residual_mm) & ~self._jumps(max_jump_deg)
 
     def _misfit(self, limit: float) -> np.ndarray:
         with np.errstate(invalid="ignore"):
@@ -60,10 +67,18 @@ class Pose:
                 bad |= self.distance_mm > limit
         return bad
 
-    def codes(self, max_residual_mm: float = np.inf) -> np.ndarray:
-        """Why each frame has no trusted pose: OK, FEW0..FEW2 (0-2 markers visible), COLLINEAR, FAILED or MISFIT
-        (residual above ``max_residual_mm``); (F,) int8."""
+    def _jumps(self, limit: float) -> np.ndarray:
+        if self.jump_deg is None:
+            return np.zeros(len(self.rms_mm), dtype=bool)
+        with np.errstate(invalid="ignore"):
+            return self.jump_deg > limit
+
+    def codes(self, max_residual_mm: float = np.inf, max_jump_deg: float = np.inf) -> np.ndarray:
+        """Why each frame has no trusted pose: OK, FEW0..FEW2 (0-2 markers visible), COLLINEAR, FAILED, MISFIT
+        (residual above ``max_residual_mm``) or JUMP (away from both neighbours by more than ``max_jump_deg``);
+        (F,) int8."""
         code = np.where(self.ok, OK, FAILED).astype(np.int8)
+        code[self.ok & self._jumps(max_jump_deg)] = JUMP
         code[self.ok & self._misfit(max_residual_mm)] = MISFIT
         few = self.n_visible < 3
         code[few] = FEW0 + self.n_visible[few]
@@ -71,10 +86,14 @@ class Pose:
         return code
 
 
-def status_text(role: str, code: int, n_markers: int, fit: str, max_residual_mm: float = np.inf) -> str:
+def status_text(role: str, code: int, n_markers: int, fit: str, max_residual_mm: float = np.inf,
+                max_jump_deg: float = np.inf) -> str:
     """The words for one body's status code; ``""`` when the body is fitted."""
     if code == OK:
         return ""
+    if code == JUMP:
+        return (f"{role}: pose jumps away from both neighbouring frames (by more than {max_jump_deg:g} deg; a "
+                "marker that jumps for one frame, or swapped markers)")
     if code == MISFIT:
         return (f"{role}: markers do not match the body's geometry (fit residual or a marker distance off by more "
                 f"than {max_residual_mm:g} mm)")
