@@ -187,6 +187,22 @@ def test_pivot_warns_when_the_sweep_is_small(tmp_path, cli):
     assert rc == 1 and "a probe needs 3 or more markers" in err
 
 
+def test_a_pivot_its_own_checks_do_not_trust_is_an_error_for_tip_from_and_a_warning_for_pivot(specimen, cli):
+    """A probe that never moves (sweep 0 deg): `tip_from` gave warnings only and every row `ok` with errors up
+    to 20 deg; now one line naming the pivot file, exit 1, nothing written. `pivot` still only warns."""
+    pivot_trial(specimen / "pivot.c3d", cone_deg=0, noise_mm=0.1)
+    rc, _, err = cli("pivot", specimen / "pivot.c3d", "--markers", "PR1,PR2,PR3")
+    assert rc == 0 and "Warning:" in err and "pivot sweep too small to trust the tip (the probe tilts" in err
+    path = edit_session(specimen, probe={"body": "probe", "tip_from": "pivot.c3d"})
+    rc, out, err = cli("process", path, "--out", specimen / "o")
+    errors = [line for line in err.splitlines() if line.startswith("Error:")]
+    assert rc == 1 and len(errors) == 1 and "Traceback" not in err, err
+    assert errors[0].startswith(f"Error: {specimen / 'pivot.c3d'}: pivot sweep too small to trust the tip")
+    assert "probe.tip_from cannot be used" in errors[0] and not (specimen / "o").exists()
+    with pytest.raises(ak.AnkleKinError, match="pivot sweep too small"):
+        ak.process(path)
+
+
 def test_session_probe_tip_from_a_pivot_trial(specimen, tmp_path):
     """tip_from: the same tables as the given tip, within what float32 C3D storage allows."""
     probe = ak.RigidBody.from_trials("probe", ["PR1", "PR2", "PR3"], [ak.read_trial(specimen / "digitize_P.c3d")])

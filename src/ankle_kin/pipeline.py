@@ -233,7 +233,7 @@ def specimen_from_session(session: Session, inputs: TrialSource) -> Specimen:
         if s.probe.tip_from is not None:
             from .model.pivot import pivot_calibration
 
-            pivot = pivot_calibration(inputs.get(s.probe.tip_from), probe, s.fit)
+            pivot = pivot_calibration(inputs.get(s.probe.tip_from), probe, s.fit, strict=True)
             tip, probe_tip = pivot.tip_mm, {"tip_from": str(s.probe.tip_from), **pivot.as_record()}
         else:
             tip, probe_tip = np.asarray(s.probe.tip, float), {"tip_mm": list(s.probe.tip)}

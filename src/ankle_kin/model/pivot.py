@@ -41,20 +41,32 @@ class PivotResult:
     tip_sd_mm: np.ndarray
     frames_used: int
 
+    @property
+    def doubt(self) -> str | None:
+        """Why the fit's own checks do not trust the tip (a sweep under ``MIN_SWEEP_DEG``, a standard error over
+        ``MAX_TIP_SD_MM``), or None."""
+        worst = float(np.max(self.tip_sd_mm))
+        if self.sweep_deg >= MIN_SWEEP_DEG and worst <= MAX_TIP_SD_MM:  # (NaN fails both)
+            return None
+        return (f"pivot sweep too small to trust the tip (the probe tilts {self.sweep_deg:.1f} deg, tip standard "
+                f"error up to {worst:.2f} mm; want >= {MIN_SWEEP_DEG:g} deg and <= {MAX_TIP_SD_MM:g} mm)")
+
     def as_record(self) -> dict:
         return {"tip_mm": self.tip_mm, "rms_mm": self.rms_mm, "sweep_deg": self.sweep_deg,
                 "tip_sd_mm": self.tip_sd_mm, "frames_used": self.frames_used, "pivot_G_mm": self.pivot_G_mm}
 
 
-def pivot_calibration(trial: Trial, probe: RigidBody, fit: str = "svd") -> PivotResult:
+def pivot_calibration(trial: Trial, probe: RigidBody, fit: str = "svd", strict: bool = False) -> PivotResult:
     """Least-squares pivot calibration over the frames of ``trial`` where the probe is fitted.
 
-    Warns (AnkleKinWarning) when the sweep is under 10 deg or the tip's standard error over 0.5 mm.
+    A tip its own checks do not trust (:attr:`PivotResult.doubt`: the sweep under 10 deg or the tip's standard
+    error over 0.5 mm) is a warning (AnkleKinWarning), or with ``strict`` an error (a session's ``tip_from``,
+    whose tip every digitized point and so every angle depends on).
 
     Raises
     ------
     AnkleKinError
-        Fewer than 3 frames with the probe fitted.
+        Fewer than 3 frames with the probe fitted; with ``strict``, a tip that is not trusted.
     """
     pose = probe.pose(trial, fit)
     R, t = pose.R[pose.ok], pose.t[pose.ok]
@@ -84,9 +96,11 @@ def pivot_calibration(trial: Trial, probe: RigidBody, fit: str = "svd") -> Pivot
     tilt = np.arccos(np.clip(u @ mean_u, -1.0, 1.0))
     sweep = float(np.degrees(np.percentile(tilt, 95)))
     result = PivotResult(tip, pivot, rms, sweep, tip_sd, F)
-    if sweep < MIN_SWEEP_DEG or tip_sd.max() > MAX_TIP_SD_MM:
-        warnings.warn(AnkleKinWarning(
-            f"{trial.source}: pivot sweep too small to trust the tip (the probe tilts {sweep:.1f} deg, tip standard "
-            f"error up to {tip_sd.max():.2f} mm; want >= {MIN_SWEEP_DEG:g} deg and <= {MAX_TIP_SD_MM:g} mm); record "
-            "the pivot again, sweeping a wider cone"), stacklevel=2)
+    doubt = result.doubt
+    if doubt is not None and strict:
+        raise AnkleKinError(f"{trial.source}: {doubt}, so the session's probe.tip_from cannot be used; record the "
+                            "pivot again sweeping a wider cone, or give the tip as probe: {body: ..., tip: [x, y, z]}")
+    if doubt is not None:
+        warnings.warn(AnkleKinWarning(f"{trial.source}: {doubt}; record the pivot again, sweeping a wider cone"),
+                      stacklevel=2)
     return result
