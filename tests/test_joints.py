@@ -220,6 +220,54 @@ def test_session_probe_tip_from_a_pivot_trial(specimen, tmp_path):
     assert any(i["file"] == "pivot.c3d" for i in pivoted.record["inputs"])
 
 
+def _tip_frame_definition(specimen, tip, seed=3, scale=1.0):
+    """The probe's markers in a frame whose origin is the tip (another orientation, as a manufacturer's
+    tool file would give them), built with scipy from the measured geometry and the tip in the eq. 1 frame."""
+    probe = ak.RigidBody.from_trials("probe", ["PR1", "PR2", "PR3"],
+                                     [ak.read_trial(specimen / f"digitize_{k}.c3d") for k in "PQR"])
+    R_T_E = Rotation.random(random_state=seed)
+    p_T = R_T_E.apply(probe.geometry_mm - tip) * scale
+    return {m: [float(v) for v in p] for m, p in zip(probe.markers, p_T)}
+
+
+def test_probe_tip_from_markers_in_the_tip_frame_gives_the_angles_of_the_explicit_tip(specimen):
+    """Known answer: the same tip, so the same tables as `tip: [27.7, 136.1, 7.9]`."""
+    tip = np.array([27.7, 136.1, 7.9])
+    given = ak.process(specimen / "session.yaml")
+    markers_T = _tip_frame_definition(specimen, tip)
+    defined = ak.process(edit_session(specimen, probe={"body": "probe", "markers_in_tip_frame": markers_T}))
+    assert np.linalg.norm(np.asarray(defined.record["probe"]["tip_mm"]) - tip) < 1e-9
+    for name in ("walk_01", "walk_02"):
+        for col in ("alpha_deg", "beta_deg", "gamma_deg", "theta_deg"):
+            np.testing.assert_allclose(defined.tables[name][col], given.tables[name][col], atol=1e-9)
+    # and a tip elsewhere moves the angles: the definition is used, not ignored
+    with pytest.warns(ak.AnkleKinWarning, match="unsteady"):  # a wrong tip wanders as the probe turns
+        other = ak.process(edit_session(specimen, probe={"body": "probe", "markers_in_tip_frame":
+                                                         _tip_frame_definition(specimen, tip + [0.0, 0.0, 15.0])}))
+    assert np.nanmax(np.abs(other.tables["walk_01"]["beta_deg"] - given.tables["walk_01"]["beta_deg"])) > 0.1
+
+
+@pytest.mark.parametrize("definition,expected", [
+    ({"PR1": [0, 0, 0], "PRX": [1, 0, 0], "PR3": [0, 1, 0]},
+     "at key probe.markers_in_tip_frame.PRX: 'PRX' is not a marker of the rigid body 'probe' (PR1, PR2, PR3)"),
+    ({"PR1": [0, 0, 0], "PR2": [1, 0, 0]}, "at key probe.markers_in_tip_frame: give 3 or more of the markers"),
+    ({"PR1": [0, 0, 0], "PR2": [1, 0], "PR3": [0, 1, 0]}, "at key probe.markers_in_tip_frame.PR2: expected three numbers"),
+])
+def test_a_bad_tool_definition_is_one_line(specimen, cli, definition, expected):
+    rc, _, err = cli("process", edit_session(specimen, probe={"body": "probe", "markers_in_tip_frame": definition}))
+    assert rc == 1 and expected in err and "Traceback" not in err, err
+
+
+def test_a_tool_definition_that_does_not_match_the_probe_is_an_error(specimen, cli):
+    """In metres instead of mm (scaled 1/1000): no rigid motion fits it onto the measured probe."""
+    wrong = _tip_frame_definition(specimen, np.array([27.7, 136.1, 7.9]), scale=0.001)
+    rc, _, err = cli("process", edit_session(specimen, probe={"body": "probe", "markers_in_tip_frame": wrong}),
+                     "--out", specimen / "o")
+    errors = [line for line in err.splitlines() if line.startswith("Error:")]
+    assert rc == 1 and len(errors) == 1 and "probe.markers_in_tip_frame: the tool definition does not match" in errors[0]
+    assert not (specimen / "o").exists()
+
+
 def test_neutral_rules(specimen, tmp_path):
     with pytest.warns(ak.AnkleKinWarning, match="no `neutral` key: each trial is zeroed at its own first valid frame"):
         result = ak.process(ak.load_session(edit_session(specimen, neutral=None)))

@@ -58,12 +58,14 @@ class Body:
 
 @dataclass(frozen=True)
 class Probe:
-    """The digitizing probe: its rigid body and the tip in the probe's eq. 1 frame, mm, given (``tip``) or
-    from a pivot calibration trial (``tip_from``)."""
+    """The digitizing probe: its rigid body and the tip in the probe's eq. 1 frame, mm, given (``tip``), from a
+    pivot calibration trial (``tip_from``), or from a tool definition (``markers_in_tip_frame``: marker label ->
+    its coordinates in a frame whose origin is the tip, mm)."""
 
     body: str
     tip: tuple[float, float, float] | None
     tip_from: Path | None = None
+    markers_in_tip_frame: dict[str, tuple[float, float, float]] | None = None
 
 
 @dataclass(frozen=True)
@@ -355,16 +357,38 @@ def _rigid_bodies(c: _Checker, value: Any, key: str) -> dict[str, Body]:
     return bodies
 
 
+def _probe_record(p: Probe | None) -> Any:
+    if p is None:
+        return None
+    if p.tip is not None:
+        return list(p.tip)
+    if p.tip_from is not None:
+        return {"tip_from": p.tip_from.name}
+    return {"markers_in_tip_frame": {k: list(v) for k, v in p.markers_in_tip_frame.items()}}
+
+
 def _probe(c: _Checker, value: Any, key: str) -> Probe | None:
     if value is None:
         return None
-    probe = c.mapping(value, key, {"body", "tip", "tip_from"})
-    if "body" not in probe or ("tip" in probe) == ("tip_from" in probe):
-        raise c.fail(key, "needs `body` (a rigid body name) and either `tip` ([x, y, z] in mm) or `tip_from` "
-                          "(a pivot calibration trial)")
+    probe = c.mapping(value, key, {"body", "tip", "tip_from", "markers_in_tip_frame"})
+    if "body" not in probe or sum(k in probe for k in ("tip", "tip_from", "markers_in_tip_frame")) != 1:
+        raise c.fail(key, "needs `body` (a rigid body name) and one of `tip` ([x, y, z] in mm), `tip_from` "
+                          "(a pivot calibration trial) or `markers_in_tip_frame` (the tool definition)")
     body = c.body_name(probe["body"], f"{key}.body", hint_bodies=False)
     if "tip_from" in probe:
         return Probe(body, None, c.resolve(c.string(probe["tip_from"], f"{key}.tip_from")))
+    if "markers_in_tip_frame" in probe:
+        here = f"{key}.markers_in_tip_frame"
+        given = c.mapping(probe["markers_in_tip_frame"], here)
+        markers = c.parsed["rigid_bodies"][body].markers
+        for label in given:
+            if str(label) not in markers:
+                hint = close_matches(str(label), markers)
+                raise c.fail(f"{here}.{label}", f"{str(label)!r} is not a marker of the rigid body {body!r} "
+                                                f"({', '.join(markers)}){'; ' + hint if hint else ''}")
+        if len(given) < 3:
+            raise c.fail(here, f"give 3 or more of the markers of {body!r} ({', '.join(markers)}), got {len(given)}")
+        return Probe(body, None, markers_in_tip_frame={str(k): c.vec3(v, f"{here}.{k}") for k, v in given.items()})
     return Probe(body, c.vec3(probe["tip"], f"{key}.tip"))
 
 
@@ -615,9 +639,10 @@ SCHEMA: tuple[Key, ...] = (
     Key("moving", _top_joint_key(_moving), "segment B (its rotation relative to A is reported)",
         default=REQUIRED, default_doc="required without `joints`"),
     Key("probe", _probe, "`{body: NAME, tip: [x, y, z]}`: the probe's tip in its eq. 1 frame, mm (paper: 27.7, "
-        "136.1, 7.9); or `{body: NAME, tip_from: FILE}`: the tip from a pivot calibration trial (`ankle-kin pivot`)",
-        setting="probe_tip_mm",
-        record=lambda p: None if p is None else (list(p.tip) if p.tip is not None else {"tip_from": p.tip_from.name})),
+        "136.1, 7.9); or `{body: NAME, tip_from: FILE}`: the tip from a pivot calibration trial (`ankle-kin pivot`); "
+        "or `{body: NAME, markers_in_tip_frame: {PR1: [x, y, z], ...}}`: the tool definition, the markers in a "
+        "frame whose origin is the tip (as manufacturers give them), mm",
+        setting="probe_tip_mm", record=_probe_record),
     Key("virtual_points", _top_joint_key(_virtual_points), "`P`, `Q`, `R`, each `{trial: FILE}` (probe "
         "digitization), `{trial: FILE, marker: LABEL}`, or `[x, y, z]` in A (mm); `P: FILE` is short for "
         "`{trial: FILE}`", default=REQUIRED, default_doc="required without `joints`"),

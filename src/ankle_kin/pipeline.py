@@ -16,7 +16,7 @@ from typing import Any, Iterator
 import numpy as np
 
 from .config import Session
-from .errors import AnkleKinError, AnkleKinWarning, ConfigError, TrialReadError
+from .errors import AnkleKinError, AnkleKinWarning, ConfigError, DegenerateGeometryError, TrialReadError
 from .io.stream import join_uninterrupted
 from .model.body import RigidBody
 from .model.neutral import static_neutral
@@ -217,6 +217,26 @@ def body_from_session(session: Session, inputs: TrialSource, name: str) -> Rigid
     return RigidBody.from_chunks(name, body.markers, trials, [str(p) for p in paths])
 
 
+def tip_from_definition(session: Session, probe: RigidBody) -> np.ndarray:
+    """The probe's tip in its eq. 1 frame from the session's tool definition (``probe.markers_in_tip_frame``),
+    fitted onto the probe's measured geometry: an error when they disagree by more than ``max_residual_mm``
+    (another tool, another unit, mislabelled markers), a warning above ``warn_residual_mm``."""
+    where = f"{session.label}: probe.markers_in_tip_frame"
+    try:
+        tip, rms = probe.point_from_definition(session.probe.markers_in_tip_frame)
+    except DegenerateGeometryError as err:
+        raise DegenerateGeometryError(f"{where}: {err}") from err
+    measured = f"the geometry measured in {', '.join(probe.sources)}" if probe.sources else "the measured geometry"
+    if rms > session.max_residual_mm:
+        raise AnkleKinError(f"{where}: the tool definition does not match {measured} (RMS {rms:.1f} mm after the best "
+                            f"fit; more than max_residual_mm {session.max_residual_mm:g}); check the labels, the unit "
+                            "(mm) and that it is this probe's definition")
+    if rms > session.warn_residual_mm:
+        warnings.warn(AnkleKinWarning(f"{where}: the tool definition differs from {measured} by {rms:.2f} mm RMS "
+                                      f"(above {session.warn_residual_mm:g} mm)"), stacklevel=3)
+    return tip
+
+
 def specimen_from_session(session: Session, inputs: TrialSource) -> Specimen:
     """The session's bodies, probe, and joints (virtual points, V, neutral), every check done before any
     trial is computed."""
@@ -235,6 +255,10 @@ def specimen_from_session(session: Session, inputs: TrialSource) -> Specimen:
 
             pivot = pivot_calibration(inputs.get(s.probe.tip_from), probe, s.fit, strict=True)
             tip, probe_tip = pivot.tip_mm, {"tip_from": str(s.probe.tip_from), **pivot.as_record()}
+        elif s.probe.markers_in_tip_frame is not None:
+            tip = tip_from_definition(s, probe)
+            probe_tip = {"markers_in_tip_frame": {k: list(v) for k, v in s.probe.markers_in_tip_frame.items()},
+                         "tip_mm": tip}
         else:
             tip, probe_tip = np.asarray(s.probe.tip, float), {"tip_mm": list(s.probe.tip)}
     joints = {}

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..geometry.frames import GEOMETRY_MAX_FRAMES, EvenSample, fit_eq1, fit_rigid, reference_geometry
+from ..errors import DegenerateGeometryError
 from ..geometry.rotations import rotation_jump
 from ..trial import Trial
 from .pose import Pose
@@ -64,6 +65,32 @@ class RigidBody:
         re-expressed in the body's eq. 1 frame."""
         p_mm = np.asarray(p_mm, dtype=float)
         return cls(name, list(markers), reference_geometry(p_mm[None], name, source), [source] if source else [])
+
+    def point_from_definition(self, markers_D: dict[str, np.ndarray], p_D=(0.0, 0.0, 0.0)) -> tuple[np.ndarray, float]:
+        """A point given in another frame D of the body (e.g. a probe's tip, the origin of a tool definition),
+        with some of the body's markers given in D: the point in the body's eq. 1 frame, and the RMS residual of
+        the least-squares fit of those markers onto the body's geometry (mm).
+
+        Parameters
+        ----------
+        markers_D : dict of str to array_like, shape (3,)
+            Marker label -> its coordinates in D, mm; 3 or more of the body's markers.
+        p_D : array_like, shape (3,)
+            The point in D (default: D's origin).
+
+        Raises
+        ------
+        DegenerateGeometryError
+            The given markers are collinear.
+        """
+        labels = list(markers_D)
+        D = np.array([markers_D[m] for m in labels], dtype=float)
+        observed = self.geometry_mm[[self.markers.index(m) for m in labels]]
+        R, t, rms, _, degenerate = fit_rigid(D, observed[None])  # R_E_D, t_E_D: D onto the eq. 1 frame E
+        if degenerate[0] or not np.isfinite(R).all():
+            raise DegenerateGeometryError(f"the markers given for {self.name!r} ({', '.join(labels)}) are collinear; "
+                                          "give 3 or more that span a plane")
+        return R[0] @ np.asarray(p_D, dtype=float) + t[0], float(rms[0])
 
     def columns(self, trial: Trial) -> list[int]:
         """The trial's columns of this body's markers, in the body's order."""
