@@ -7,6 +7,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..geometry.frames import GEOMETRY_MAX_FRAMES, EvenSample, fit_eq1, fit_rigid, reference_geometry
+from ..errors import DegenerateGeometryError
+from ..geometry.rotations import rotation_jump
 from ..trial import Trial
 from .defaults import DEFAULTS
 from .pose import Pose
@@ -65,19 +67,63 @@ class RigidBody:
         p_mm = np.asarray(p_mm, dtype=float)
         return cls(name, list(markers), reference_geometry(p_mm[None], name, source), [source] if source else [])
 
+    def point_from_definition(self, markers_D: dict[str, np.ndarray], p_D=(0.0, 0.0, 0.0)) -> tuple[np.ndarray, float]:
+        """A point given in another frame D of the body (e.g. a probe's tip, the origin of a tool definition),
+        with some of the body's markers given in D: the point in the body's eq. 1 frame, and the RMS residual of
+        the least-squares fit of those markers onto the body's geometry (mm).
+
+        Parameters
+        ----------
+        markers_D : dict of str to array_like, shape (3,)
+            Marker label -> its coordinates in D, mm; 3 or more of the body's markers.
+        p_D : array_like, shape (3,)
+            The point in D (default: D's origin).
+
+        Raises
+        ------
+        DegenerateGeometryError
+            The given markers are collinear.
+        """
+        labels = list(markers_D)
+        D = np.array([markers_D[m] for m in labels], dtype=float)
+        observed = self.geometry_mm[[self.markers.index(m) for m in labels]]
+        R, t, rms, _, degenerate = fit_rigid(D, observed[None])  # R_E_D, t_E_D: D onto the eq. 1 frame E
+        if degenerate[0] or not np.isfinite(R).all():
+            raise DegenerateGeometryError(f"the markers given for {self.name!r} ({', '.join(labels)}) are collinear; "
+                                          "give 3 or more that span a plane")
+        return R[0] @ np.asarray(p_D, dtype=float) + t[0], float(rms[0])
+
     def columns(self, trial: Trial) -> list[int]:
         """The trial's columns of this body's markers, in the body's order."""
         return [trial.marker_index(m) for m in self.markers]
 
-    def fit(self, xyz_G: np.ndarray, method: str = DEFAULTS.fit) -> Pose:
+    def fit(self, xyz_G: np.ndarray, method: str = DEFAULTS.fit, frames: np.ndarray | None = None,
+            before: tuple[int, np.ndarray] | None = None, after: tuple[int, np.ndarray] | None = None) -> Pose:
         """Pose from the markers' positions ``xyz_G`` (F, M, 3) in the body's marker order.
 
         ``method``: ``svd`` (least squares on the visible markers) or ``eq1`` (the paper's frame from the
-        first three markers).
+        first three markers). ``frames`` (F,): the rows' frame numbers, for the jump check (default:
+        consecutive); ``before``, ``after``: (frame number, markers (M, 3)) of the rows just before and after
+        these in the trial (a chunk's neighbours), so that the first and last rows are judged too.
         """
         fit = fit_eq1 if method == "eq1" else fit_rigid
-        R, t, rms, n, degenerate = fit(self.geometry_mm, xyz_G)
-        return Pose(R, t, rms, n, degenerate, xyz_G.shape[1], self.distance_error(xyz_G))
+        F = len(xyz_G)
+        if frames is None:
+            frames = np.arange(F)
+        parts_x, parts_f = [xyz_G], [np.asarray(frames, dtype=np.int64)]
+        if before is not None:
+            parts_x.insert(0, np.asarray(before[1], float)[None])
+            parts_f.insert(0, np.array([before[0]], np.int64))
+        if after is not None:
+            parts_x.append(np.asarray(after[1], float)[None])
+            parts_f.append(np.array([after[0]], np.int64))
+        lo = 0 if before is None else 1
+        rows = slice(lo, lo + F)
+        xyz_all = np.concatenate(parts_x) if len(parts_x) > 1 else xyz_G
+        R, t, rms, n, degenerate = fit(self.geometry_mm, xyz_all)
+        jump = np.degrees(rotation_jump(R, np.concatenate(parts_f)))
+        return Pose(R[rows], t[rows], rms[rows], n[rows], degenerate[rows], xyz_G.shape[1],
+                    self.distance_error(xyz_G), jump[rows])
 
     def distance_error(self, xyz_G: np.ndarray) -> np.ndarray:
         """The largest |observed - reference| inter-marker distance per frame over the visible pairs, mm
@@ -92,4 +138,4 @@ class RigidBody:
 
     def pose(self, trial: Trial, method: str = DEFAULTS.fit) -> Pose:
         """Pose in every frame of ``trial``."""
-        return self.fit(trial.markers(self.markers), method)
+        return self.fit(trial.markers(self.markers), method, trial.frames)

@@ -29,6 +29,9 @@ class Defaults:
         ``first``: each trial zeroed at its first frame with both bodies fitted.
     max_residual_mm : float
         A frame whose body fit residual (or an inter-marker distance) is off by more than this has no pose.
+    max_jump_deg : float
+        A frame whose body rotation jumps away from both neighbouring frames (and the rotation midway between
+        them) by more than this has no trusted pose.
     axis_min_deg : float
         Below this net rotation the helical axis is not reported (NaN).
     warn_residual_mm : float
@@ -45,13 +48,14 @@ class Defaults:
     side: str = "right"
     neutral: str = "first"
     max_residual_mm: float = 10.0
+    max_jump_deg: float = 30.0
     axis_min_deg: float = 1.0
     warn_residual_mm: float = 1.0
     warn_tip_spread_mm: float = 1.0
     warn_origin_outside: bool = True
 
     def __post_init__(self) -> None:
-        for name in ("max_residual_mm", "axis_min_deg", "warn_residual_mm", "warn_tip_spread_mm"):
+        for name in ("max_residual_mm", "max_jump_deg", "axis_min_deg", "warn_residual_mm", "warn_tip_spread_mm"):
             if not getattr(self, name) > 0:
                 raise ValueError(f"Defaults.{name} must be positive, got {getattr(self, name)!r}")
 
