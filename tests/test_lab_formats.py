@@ -251,3 +251,56 @@ def test_c3d_export_carries_the_markers_and_the_angles(tmp_path, cli):
         np.testing.assert_allclose(got, t[["alpha_deg", "beta_deg", "gamma_deg"]].to_numpy(), atol=1e-4,
                                    equal_nan=True)
     assert (tmp_path / "o" / "summary.csv").is_file()
+
+
+def test_inspect_describes_a_c3d_without_units_and_an_unnamed_n3d(cli, tmp_path):
+    """What process refuses to guess, inspect shows with a warning: empty POINT:UNITS (units 'unknown', the
+    stored numbers) and an NDI binary file's items without names (item_1, item_2, ...)."""
+    import json
+
+    from c3d_writer import write
+
+    from ankle_kin.io.ndi_binary import write_ndi_binary
+
+    rng = np.random.default_rng(3)
+    xyz = rng.uniform(-1, 1, (50, 2, 3))  # stored numbers in some unstated unit (metres, say)
+    write(tmp_path / "nounits.c3d", ["A", "B"], xyz, 100.0, units="")
+    rc, out, err = cli("inspect", tmp_path / "nounits.c3d", "--json")
+    info = json.loads(out)
+    assert rc == 0 and info["units"] == "unknown"
+    assert any("POINT:UNITS is empty: units unknown, showing the numbers as stored" in w for w in info["warnings"])
+    np.testing.assert_allclose(info["markers"]["B"]["mean_mm"], xyz[:, 1].mean(axis=0), atol=1e-3)
+    rc, out, _ = cli("inspect", tmp_path / "nounits.c3d")
+    assert rc == 0 and "units unknown" in out and "mean position (as stored)" in out
+    with pytest.raises(ak.AnkleKinError, match="POINT:UNITS is empty, so the marker units cannot be known"):
+        read_trial(tmp_path / "nounits.c3d")  # process keeps refusing
+
+    write_ndi_binary(tmp_path / "t.n3d", rng.uniform(-500, 500, (20, 3, 3)), 50.0)
+    rc, out, _ = cli("inspect", tmp_path / "t.n3d", "--json")
+    info = json.loads(out)
+    assert rc == 0 and info["labels"] == ["item_1", "item_2", "item_3"]
+    assert any("holds no marker names: its 3 items are shown as item_1" in w for w in info["warnings"])
+    with pytest.raises(ak.AnkleKinError, match="list its 3 items in order under `marker_names:`"):
+        read_trial(tmp_path / "t.n3d")
+
+
+def test_inspect_of_a_point_less_c3d_says_units_unknown(cli, tmp_path):
+    from c3d_writer import write
+
+    write(tmp_path / "empty.c3d", [], np.zeros((10, 0, 3)), 100.0, units="")
+    rc, out, _ = cli("inspect", tmp_path / "empty.c3d")
+    assert rc == 0 and "0 markers" in out and "units unknown" in out and "None" not in out
+
+
+def test_text_rows_read_text_closes_its_file(tmp_path):
+    import gc
+    import warnings
+
+    from ankle_kin.io.text_rows import read_text
+
+    (tmp_path / "t.trc").write_text("PathFileType\t4\n")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ResourceWarning)
+        assert read_text(tmp_path / "t.trc").startswith("PathFileType")
+        gc.collect()
+    assert not [w for w in caught if issubclass(w.category, ResourceWarning)]

@@ -1,5 +1,8 @@
 """Readers: NDI First Principles text exports and C3D, synthetic variants and the real files."""
 
+import re
+import warnings
+
 import numpy as np
 import pytest
 
@@ -202,3 +205,91 @@ def test_a_non_finite_point_rate_uses_the_headers(tmp_path):
     with pytest.warns(AnkleKinWarning, match="POINT:RATE is inf; using the header's rate 100 Hz"):
         trial = read_trial(tmp_path / "q.c3d")
     assert trial.rate_hz == 100.0 and trial.time_s[1] == pytest.approx(0.01)
+
+
+def _walker(n_markers=11, frames=400, seed=1):
+    """Smooth trajectories (F, M, 3) mm around a standing adult's marker cloud."""
+    rng = np.random.default_rng(seed)
+    base = rng.uniform([-200, -150, 50], [200, 150, 1700], (n_markers, 3))
+    return base + np.cumsum(rng.normal(0, 0.5, (frames, n_markers, 3)), axis=0)
+
+
+def test_point_used_disagreeing_with_the_header_takes_the_count_that_fills_the_data(tmp_path):
+    """POINT:USED 12 beside a header's 11, where only 11 points per frame fill the data section: the header's
+    count is read (the parameter's made every coordinate garbage), with a warning naming both."""
+    from c3d_writer import write
+
+    xyz = _walker(11)
+    write(tmp_path / "u.c3d", [f"M{i}" for i in range(11)], xyz, 100.0, param_used=12, pad=True)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        trial = read_trial(tmp_path / "u.c3d")
+    messages = [str(w.message) for w in caught if issubclass(w.category, AnkleKinWarning)]
+    assert trial.labels == [f"M{i}" for i in range(11)] and trial.n_frames == 400
+    np.testing.assert_allclose(trial.xyz, xyz, atol=1e-3)
+    assert any("POINT:USED says 12 points, the header 11" in m for m in messages)
+    assert not any("truncated" in m for m in messages)
+
+
+def test_disagreeing_integer_point_scales_default_to_the_headers(tmp_path):
+    """Integer data stored with the header's scale 0.1 beside a POINT:SCALE of 0.04: the header's by default
+    (BTK's rule), the parameter's with point_scale='parameter'; the warning gives both scales and the marker
+    cloud's size under each."""
+    from c3d_writer import write
+
+    xyz = _walker(6, 200)
+    write(tmp_path / "s.c3d", [f"M{i}" for i in range(6)], xyz, 100.0, int_scale=0.1, param_scale=0.04)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        header = read_trial(tmp_path / "s.c3d")
+    with pytest.warns(AnkleKinWarning, match="using POINT:SCALE's .* set `point_scale: header`"):
+        param = read_trial(tmp_path / "s.c3d", point_scale="parameter")
+    np.testing.assert_allclose(header.xyz, xyz, atol=0.051)  # int16 steps of 0.1 mm
+    np.testing.assert_allclose(param.xyz, header.xyz * 0.4, rtol=1e-6)
+    size = np.median(np.max(xyz.max(axis=1) - xyz.min(axis=1), axis=-1))  # numpy written out, from the truths
+    note = next(str(w.message) for w in caught if "disagree" in str(w.message))
+    assert "the header's point scale (0.1) and POINT:SCALE's (0.04) disagree" in note
+    spans = [float(v) for v in re.findall(r"spans (\d+) mm under it, (\d+) mm", note)[0]]
+    assert spans == pytest.approx([size, 0.4 * size], abs=1.0)
+
+
+def test_point_scale_is_a_session_key(tmp_path):
+    from ankle_kin.config import Session
+    from ankle_kin.errors import ConfigError
+
+    base = {"rigid_bodies": {"A": ["a", "b", "c"], "B": ["d", "e", "f"]}, "reference": "A", "moving": "B",
+            "virtual_points": {"P": [0, 0, 0], "Q": [0, 1, 0], "R": [1, 0, 0]}, "trials": ["t.c3d"],
+            "neutral": "first"}
+    assert Session.from_dict(base, tmp_path).point_scale == "header"
+    assert Session.from_dict({**base, "point_scale": "parameter"}, tmp_path).point_scale == "parameter"
+    with pytest.raises(ConfigError, match="point_scale.*expected one of header, parameter, got 'both'"):
+        Session.from_dict({**base, "point_scale": "both"}, tmp_path)
+
+
+@pytest.mark.parametrize("n_markers", [3, 8])  # padding of 256 bytes (5 frames' worth) / none at all
+def test_a_header_first_frame_of_zero_reads_what_the_file_holds(tmp_path, n_markers):
+    """Raw header frames 0..400 over 400 stored frames: 400 frames, as ezc3d reads them; the zeros padding the
+    last block are not a frame with every marker at (0, 0, 0), and no 'truncated' warning either."""
+    import ezc3d
+    from c3d_writer import write
+
+    xyz = _walker(n_markers)
+    write(tmp_path / "z.c3d", [f"M{i}" for i in range(n_markers)], xyz, 100.0, header_frames=(0, 400), pad=True)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        trial = read_trial(tmp_path / "z.c3d")
+    assert not [w for w in caught if issubclass(w.category, AnkleKinWarning)]
+    points = ezc3d.c3d(str(tmp_path / "z.c3d"))["data"]["points"]
+    assert trial.n_frames == points.shape[2] == 400
+    np.testing.assert_allclose(trial.xyz, xyz, atol=1e-3)
+    assert list(trial.frames[[0, -1]]) == [1, 400]
+
+
+def test_a_header_first_frame_of_zero_counting_from_zero_keeps_its_last_frame(tmp_path):
+    """Raw header frames 0..399 over 400 stored frames (a writer counting from 0): all 400 are read."""
+    from c3d_writer import write
+
+    xyz = _walker(3)
+    write(tmp_path / "z.c3d", ["A", "B", "C"], xyz, 100.0, header_frames=(0, 399), pad=True)
+    trial = read_trial(tmp_path / "z.c3d")
+    np.testing.assert_allclose(trial.xyz, xyz, atol=1e-3)

@@ -207,6 +207,23 @@ def test_reader_equals_ezc3d(rel):
     assert trial.frames[0] == c["header"]["points"]["first_frame"] + 1
 
 
-def test_disagreeing_point_scales_are_said():
-    _, notes, _ = read("c3dorg/sample_06/MACsample.c3d")
-    assert any("point scale (0.0551136) and POINT:SCALE (0.0215412) disagree" in n for n in notes)
+def _cloud_mm(xyz):
+    """Median over frames of a frame's largest extent along x, y or z (numpy written out)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return float(np.nanmedian(np.nanmax(np.nanmax(xyz, axis=1) - np.nanmin(xyz, axis=1), axis=-1)))
+
+
+def test_disagreeing_point_scales_default_to_the_headers():
+    """MACsample.c3d (Motion Analysis, SGI integer): the header's scale 0.0551136 makes an adult walker (as BTK
+    reads it), POINT:SCALE 0.0215412 a 0.56 m one; the header's is the default, the warning gives both."""
+    header, notes, _ = read("c3dorg/sample_06/MACsample.c3d")
+    param, notes_p, _ = read("c3dorg/sample_06/MACsample.c3d", point_scale="parameter")
+    np.testing.assert_allclose(header.xyz, param.xyz * (0.0551136 / 0.0215412), rtol=1e-5, equal_nan=True)
+    size_h, size_p = _cloud_mm(header.xyz), _cloud_mm(param.xyz)
+    assert 1300 < size_h < 2000 and 400 < size_p < 700  # an adult's height, and a 0.56 m person
+    note = next(n for n in notes if "disagree" in n)
+    assert "the header's point scale (0.0551136) and POINT:SCALE's (0.0215412) disagree" in note
+    assert f"spans {size_h:.0f} mm under it, {size_p:.0f} mm under the other" in note
+    assert "`point_scale: parameter`" in note
+    assert any(f"spans {size_p:.0f} mm under it, {size_h:.0f} mm under the other" in n for n in notes_p)

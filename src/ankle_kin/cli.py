@@ -30,6 +30,11 @@ class TableFormat(str, Enum):
     c3d = "c3d"
 
 
+class PointScale(str, Enum):  # io.c3d_format.POINT_SCALES (not imported here: --help stays fast)
+    header = "header"
+    parameter = "parameter"
+
+
 def _fail(message: str) -> None:
     typer.echo(f"Error: {' '.join(str(message).split())}", err=True)
     raise typer.Exit(code=1)
@@ -306,6 +311,9 @@ def inspect(
     rate_hz: Optional[float] = typer.Option(None, "--rate-hz", help="Rate of a file that does not state one."),
     marker_names: Optional[str] = typer.Option(None, "--marker-names", help="Names of an NDI binary file's items, "
                                                "comma-separated, in order."),
+    point_scale: PointScale = typer.Option(PointScale.header, "--point-scale", help="C3D integer data whose header "
+                                           "scale and POINT:SCALE disagree: use the header's (default) or the "
+                                           "parameter's."),
 ) -> None:
     """What is in a trial: format, frames (stored and claimed), rate, units, first frame, labels, and per marker
     the valid fraction, the longest gap and the mean position; every reader warning. The quickest way to see a
@@ -313,7 +321,8 @@ def inspect(
     from .io.inspect import describe
 
     names = [n.strip() for n in marker_names.split(",")] if marker_names else None
-    info = _guarded(lambda: describe(file, units=units, rate_hz=rate_hz, marker_names=names))
+    info = _guarded(lambda: describe(file, units=units, rate_hz=rate_hz, marker_names=names,
+                                     point_scale=point_scale.value))
     if as_json:
         import json
 
@@ -323,7 +332,8 @@ def inspect(
     typer.echo(f"{info['file']}: {info['format']}, {info['frames']} frames{claimed} at {info['rate_hz']:g} Hz, "
                f"units {info['units']}, first frame {info['first_frame']}, {len(info['labels'])} markers")
     width = max([len(label) for label in info["labels"]] + [6])
-    typer.echo(f"{'marker':<{width}}  {'valid':>6}  {'longest gap':>11}  mean position (mm)")
+    shown = "as stored" if info["units"] == "unknown" else "mm"
+    typer.echo(f"{'marker':<{width}}  {'valid':>6}  {'longest gap':>11}  mean position ({shown})")
     for label, m in info["markers"].items():
         mean = ", ".join("-" if v is None else f"{v:.1f}" for v in m["mean_mm"])
         typer.echo(f"{label:<{width}}  {m['valid_frac']:6.1%}  {m['longest_gap']:11d}  [{mean}]")

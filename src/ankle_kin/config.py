@@ -159,6 +159,7 @@ class Session:
     processing: Processing = field(default_factory=Processing)
     marker_names: list[str] | None = None
     zeros_are_missing: bool = False
+    point_scale: str = "header"
     raw: dict[str, Any] = field(default_factory=dict, repr=False, compare=False)
     joints_given: bool = False  # `joints:` was given: tables go to OUT/<joint>/<trial>
     warnings: list[str] = field(default_factory=list, compare=False)  # raised while validating
@@ -574,6 +575,12 @@ def _path(c: _Checker, value: Any, key: str) -> Path | None:
     return c.resolve(c.string(value, key)) if value else None
 
 
+def _point_scales() -> tuple[str, ...]:
+    from .io.c3d_format import POINT_SCALES  # the reader's own list (imported when a session gives the key)
+
+    return POINT_SCALES
+
+
 def _flag(c: _Checker, value: Any, key: str) -> bool:
     """true or false."""
     if not isinstance(value, bool):
@@ -659,6 +666,9 @@ SCHEMA: tuple[Key, ...] = (
         record=lambda p: {"gap_fill_max_frames": p.gap_fill_max_frames, "lowpass_hz": p.lowpass_hz}),
     Key("zeros_are_missing", _flag, "`true`: exact (0, 0, 0) C3D samples are gaps (some exporters write gaps "
         "that way)", default=False),
+    Key("point_scale", lambda c, v, k: c.one_of(v, k, _point_scales()), "C3D integer data whose header scale and "
+        "POINT:SCALE disagree: `header` (BTK's rule) or `parameter` (ezc3d's); a warning gives the marker cloud's "
+        "size under each (README, \"Input files\")", default="header", setting="point_scale"),
     Key("marker_names", _optional(lambda c, v, k: c.marker_names(v, k)), "names of the items of every NDI binary "
         "(`.n3d`) trial, in order; a trial entry `{file: x.n3d, marker_names: [...]}` may give its own"),
     Key("warn_tip_spread_mm", _positive, "warn when a digitized point wanders more than this (RMS) over its trial",

@@ -52,7 +52,8 @@ class TrialSource:
     def _options(self, path: Path, processed: bool = True) -> dict[str, Any]:
         s = self.session
         return dict(units=s.units, rate_hz=s.rate_hz, keep=self.keep if processed else None,
-                    marker_names=s.marker_names_for(path), zeros_are_missing=s.zeros_are_missing)
+                    marker_names=s.marker_names_for(path), zeros_are_missing=s.zeros_are_missing,
+                    point_scale=s.point_scale)
 
     @property
     def _processing(self) -> bool:

@@ -37,7 +37,8 @@ def open_trial(path: str | Path, **options) -> TrialStream:
 
 def _open_trial(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
                 keep: set[str] | None = None, marker_names: list[str] | None = None,
-                zeros_are_missing: bool = False) -> TrialStream:
+                zeros_are_missing: bool = False, point_scale: str = "header",
+                show_unstated: bool = False) -> TrialStream:
     """Open a C3D file or an NDI text export (First Principles) for reading in chunks; read any other trial
     file (the older NDI ASCII, NDI binary, TRC, Vicon Nexus CSV) whole.
 
@@ -54,6 +55,12 @@ def _open_trial(path: str | Path, *, units: str | None = None, rate_hz: float | 
         Names of an NDI binary (or old ASCII) file's items, in order.
     zeros_are_missing : bool
         C3D: treat exact (0, 0, 0) samples as missing.
+    point_scale : {'header', 'parameter'}
+        C3D integer data whose header scale and POINT:SCALE disagree: which one to use (README, "Input files").
+    show_unstated : bool
+        Describe what a file leaves unstated instead of refusing it (``inspect``): no units (and no ``units``)
+        -> the stored numbers, units ``'unknown'``; NDI binary items without ``marker_names`` -> ``item_1``,
+        ``item_2``, ...; each with a warning. ``process`` never sets it: it does not guess.
 
     Raises
     ------
@@ -78,7 +85,8 @@ def _open_trial(path: str | Path, *, units: str | None = None, rate_hz: float | 
     if suffix in C3D_SUFFIXES or (len(head) >= 2 and head[1] == 0x50 and suffix not in TEXT_SUFFIXES):
         from .c3d import open_c3d
 
-        return open_c3d(path, units=units, rate_hz=rate_hz, zeros_are_missing=zeros_are_missing, keep=keep)
+        return open_c3d(path, units=units, rate_hz=rate_hz, zeros_are_missing=zeros_are_missing, keep=keep,
+                        point_scale=point_scale, show_unstated=show_unstated)
     from .ndi_binary import is_old_ndi_ascii, looks_like_ndi_binary
     from .nexus import is_nexus_csv
     from .trc import is_trc
@@ -97,7 +105,8 @@ def _open_trial(path: str | Path, *, units: str | None = None, rate_hz: float | 
     if looks_like_ndi_binary(path, head):
         from .ndi_binary import read_ndi_binary
 
-        return _tagged(read_ndi_binary(path, marker_names=marker_names, rate_hz=rate_hz), "ndi-binary")
+        return _tagged(read_ndi_binary(path, marker_names=marker_names, rate_hz=rate_hz, show_unstated=show_unstated),
+                       "ndi-binary")
     if suffix in TEXT_SUFFIXES or head[:1].isalpha():
         text_head = head.decode("latin-1")
         if is_old_ndi_ascii(text_head) or (b"::START" in _more(path)):

@@ -17,11 +17,11 @@ from ..trial import Trial
 from ..trial import CHUNK_FRAMES
 from .c3d_format import C3DFormatError, parse, point_layout
 from .stream import TrialStream
-from .units import mm_per_unit, resolve_rate, resolve_units
+from .units import UNKNOWN, mm_per_unit, resolve_rate, resolve_units
 
 
 def read_c3d(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
-             zeros_are_missing: bool = False) -> Trial:
+             zeros_are_missing: bool = False, point_scale: str = "header") -> Trial:
     """Read the POINT data of a C3D file: :func:`open_c3d`, read whole.
 
     Returns
@@ -29,11 +29,13 @@ def read_c3d(path: str | Path, *, units: str | None = None, rate_hz: float | Non
     Trial
         xyz (F, M, 3) in mm; frames = the header's 1-based first frame + index.
     """
-    return open_c3d(path, units=units, rate_hz=rate_hz, zeros_are_missing=zeros_are_missing).read()
+    return open_c3d(path, units=units, rate_hz=rate_hz, zeros_are_missing=zeros_are_missing,
+                    point_scale=point_scale).read()
 
 
 def open_c3d(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
-             zeros_are_missing: bool = False, keep: set[str] | None = None) -> TrialStream:
+             zeros_are_missing: bool = False, keep: set[str] | None = None, point_scale: str = "header",
+             show_unstated: bool = False) -> TrialStream:
     """Open the POINT data of a C3D file: header and parameters now (their repairs warned once), the frames
     in blocks.
 
@@ -48,11 +50,16 @@ def open_c3d(path: str | Path, *, units: str | None = None, rate_hz: float | Non
         Treat exact (0, 0, 0) samples as missing (some exporters write gaps that way).
     keep : set of str, optional
         Load only the points with these labels (when every one of them is in the file, once).
+    point_scale : {'header', 'parameter'}
+        Integer data whose header scale and POINT:SCALE disagree: which to use (a warning gives both, and the
+        marker cloud's size under each).
+    show_unstated : bool
+        Empty POINT:UNITS and no ``units``: the stored numbers, units ``'unknown'``, a warning (``inspect``).
     """
     path = Path(path)
     try:
         info = parse(path)
-        layout, first, notes = point_layout(path, info)
+        layout, first, notes = point_layout(path, info, point_scale)
     except C3DFormatError as err:
         if "signature" in str(err):
             raise TrialReadError(f"{path}: not a C3D file ({err}); export the trial as C3D or NDI text") from err
@@ -74,7 +81,9 @@ def open_c3d(path: str | Path, *, units: str | None = None, rate_hz: float | Non
     unit_values = unit_param.strings() if unit_param is not None else []
     unit = unit_values[0] if unit_values else ""
     scale, unit = resolve_units(path, unit, units, unknown=f"unknown POINT:UNITS {unit!r}",
-                                missing="POINT:UNITS is empty", required=bool(n_markers))
+                                missing="POINT:UNITS is empty", required=bool(n_markers), show_unstated=show_unstated)
+    if layout.other_scale is not None:
+        notes.append(_scale_note(path, layout, scale, unit, point_scale))
 
     rate = info.number("POINT", "RATE", None)
     rate = float(rate) if rate is not None else info.header_rate
@@ -107,6 +116,29 @@ def open_c3d(path: str | Path, *, units: str | None = None, rate_hz: float | Non
             yield first + np.arange(start, start + len(xyz)), xyz
 
     return TrialStream(labels, rate, path, unit, blocks, layout.frames, "c3d", info.claimed_frames, notes)
+
+
+def _scale_note(path: Path, layout, mm_per: float, unit: str, point_scale: str) -> str:
+    """The warning for integer data scaled two ways: both scales, and the marker cloud's size under each (the
+    median over the first 1000 frames of a frame's largest extent along x, y or z, in mm)."""
+    try:
+        xyz = layout.read(path, 0, 1000) * mm_per
+    except (OSError, MemoryError, ValueError):
+        xyz = np.zeros((0, layout.used, 3))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # frames with no marker seen
+        extent = np.nanmax(np.nanmax(xyz, axis=1) - np.nanmin(xyz, axis=1), axis=-1) if len(xyz) else xyz[:, 0, 0]
+    size = float(np.nanmedian(extent)) if np.isfinite(extent).any() else float("nan")
+    other = size * layout.other_scale / layout.scale
+    other_choice = "parameter" if point_scale == "header" else "header"
+    shown = "mm" if unit != UNKNOWN else "stored units"
+    return (f"{_SCALE_NAMES[point_scale]} point scale ({layout.scale:.6g}) and {_SCALE_NAMES[other_choice]} "
+            f"({layout.other_scale:.6g}) disagree; using {_SCALE_NAMES[point_scale]} (point_scale: {point_scale}): "
+            f"the marker cloud spans {size:.0f} {shown} under it, {other:.0f} {shown} under the other; if that "
+            f"size is wrong for the subject, set `point_scale: {other_choice}` in the session")
+
+
+_SCALE_NAMES = {"header": "the header's", "parameter": "POINT:SCALE's"}
 
 
 def _unreadable(path: Path, err: OSError) -> TrialReadError:

@@ -12,9 +12,13 @@ from ..errors import AnkleKinWarning
 
 
 def describe(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
-             marker_names: list[str] | None = None) -> dict[str, Any]:
+             marker_names: list[str] | None = None, point_scale: str = "header") -> dict[str, Any]:
     """Format, frames (stored and claimed), rate, units, first frame, labels, every reader warning, and per
-    marker the valid fraction, the longest gap (frames) and the mean position (mm).
+    marker the valid fraction, the longest gap (frames) and the mean position (``mean_mm``: mm, or the stored
+    numbers where the units are ``'unknown'``).
+
+    What a file leaves unstated is shown, with a warning, where ``process`` refuses to guess: units (empty
+    POINT:UNITS) and the names of an NDI binary file's items (``item_1``, ...).
 
     Raises
     ------
@@ -24,7 +28,8 @@ def describe(path: str | Path, *, units: str | None = None, rate_hz: float | Non
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", AnkleKinWarning)
-        trial = read_trial(path, units=units, rate_hz=rate_hz, marker_names=marker_names)
+        trial = read_trial(path, units=units, rate_hz=rate_hz, marker_names=marker_names, point_scale=point_scale,
+                           show_unstated=True)
     seen = np.isfinite(trial.xyz).all(axis=-1)  # (F, M)
     markers = {}
     for m, label in enumerate(trial.labels):  # a loop over markers; per frame everything is vectorized

@@ -36,7 +36,16 @@ def looks_like_ndi_binary(path: Path, head: bytes) -> bool:
     return False
 
 
-def _names(path: Path, marker_names: list[str] | None, items: int) -> list[str]:
+def _names(path: Path, marker_names: list[str] | None, items: int, show_unstated: bool = False) -> list[str]:
+    if marker_names is None and show_unstated:
+        import warnings
+
+        from ..errors import AnkleKinWarning
+
+        warnings.warn(AnkleKinWarning(f"{path}: an NDI binary file holds no marker names: its {items} items are shown "
+                                      "as item_1, item_2, ...; to process the trial, list their names in order under "
+                                      "`marker_names:` in the session"), stacklevel=3)
+        return [f"item_{i + 1}" for i in range(items)]
     if marker_names is None:
         raise TrialReadError(
             f"{path}: an NDI binary file holds no marker names; list its {items} items in order under "
@@ -50,8 +59,10 @@ def _names(path: Path, marker_names: list[str] | None, items: int) -> list[str]:
     return [str(n) for n in marker_names]
 
 
-def read_ndi_binary(path: str | Path, *, marker_names: list[str] | None = None, rate_hz: float | None = None) -> Trial:
-    """Read an NDI binary 3D file; ``marker_names`` name its items in order."""
+def read_ndi_binary(path: str | Path, *, marker_names: list[str] | None = None, rate_hz: float | None = None,
+                    show_unstated: bool = False) -> Trial:
+    """Read an NDI binary 3D file; ``marker_names`` name its items in order (``show_unstated``: without them,
+    ``item_1``, ``item_2``, ... and a warning, for ``inspect``)."""
     path = Path(path)
     size = path.stat().st_size
     with open(path, "rb") as fh:
@@ -72,7 +83,7 @@ def read_ndi_binary(path: str | Path, *, marker_names: list[str] | None = None, 
         )
     if items <= 0 or frames < 0:
         raise TrialReadError(f"{path}: corrupt NDI header ({items} items, {frames} frames); re-export the trial")
-    names = _names(path, marker_names, items)
+    names = _names(path, marker_names, items, show_unstated)
     expected = HEADER + 4 * frames * items * 3
     available = (size - HEADER) // (4 * items * 3)
     notes = []

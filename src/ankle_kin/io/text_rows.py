@@ -7,7 +7,8 @@ from __future__ import annotations
 def read_text(path) -> str:
     """A text export's content: UTF-16 when it starts with a UTF-16 byte-order mark (Excel's "Unicode Text"),
     else UTF-8 (BOM or not) with undecodable bytes replaced."""
-    raw = open(path, "rb").read()
+    with open(path, "rb") as fh:
+        raw = fh.read()
     if raw[:2] in (b"\xff\xfe", b"\xfe\xff"):
         return raw.decode("utf-16", errors="replace")
     return raw.decode("utf-8-sig", errors="replace")

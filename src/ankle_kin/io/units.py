@@ -17,11 +17,17 @@ def mm_per_unit(unit: str | None) -> float | None:
     return _TO_MM.get(str(unit).strip().lower())
 
 
+UNKNOWN = "unknown"  # the units of a file that does not state them, shown as stored (``inspect``)
+
+
 def resolve_units(path, file_unit: str | None, session_unit: str | None, *, unknown: str, missing: str,
-                  required: bool = True) -> tuple[float, str]:
+                  required: bool = True, show_unstated: bool = False) -> tuple[float, str]:
     """Millimetres per unit, and the unit's name, from a file's own unit or else the session's ``units``.
 
     ``unknown`` and ``missing`` phrase the two failures for this format (e.g. "POINT:UNITS is empty").
+    ``show_unstated`` (``inspect``): a file that states no unit, with none given, is read as its stored
+    numbers with units ``'unknown'`` and a warning, instead of refused; ``required=False`` (no points): the
+    unit does not matter and is ``'unknown'`` unless given.
     Raises TrialReadError naming ``path``.
     """
     from ..errors import TrialReadError
@@ -32,10 +38,18 @@ def resolve_units(path, file_unit: str | None, session_unit: str | None, *, unkn
     if file_unit:
         raise TrialReadError(f"{path}: {unknown}; expected mm, cm or m")
     scale = mm_per_unit(session_unit)
+    if scale is None and required and show_unstated:
+        import warnings
+
+        from ..errors import AnkleKinWarning
+
+        warnings.warn(AnkleKinWarning(f"{path}: {missing}: units unknown, showing the numbers as stored (to process "
+                                      "the trial, set `units: mm` (or cm, m) in the session file)"), stacklevel=3)
+        return 1.0, UNKNOWN
     if scale is None and required:
         raise TrialReadError(f"{path}: {missing}, so the marker units cannot be known; "
                              "set `units: mm` (or cm, m) in the session file")
-    return scale or 1.0, str(session_unit)
+    return scale or 1.0, str(session_unit) if scale is not None else UNKNOWN
 
 
 def resolve_rate(path, rate: float | None, session_rate: float | None, *, missing: str) -> float:
