@@ -144,7 +144,7 @@ def test_decimal_commas_in_tab_files_and_rows_without_decimals(specimen):
 
 
 @pytest.mark.parametrize("case,expected", [
-    ("trc_names_misplaced", "names row puts 'D' in column 4, not at the start of an X/Y/Z triple"),
+    ("trc_names_misplaced", "the TRC header names 4 markers, NumMarkers says 3"),  # OpenSim: names in order
     ("trc_names_short", "the TRC header names 2 markers, NumMarkers says 3"),
     ("nexus_blank_label", "names row has no name over the triple in column 6"),
     ("nexus_sub_frames", "has sub frames"),
@@ -304,3 +304,41 @@ def test_text_rows_read_text_closes_its_file(tmp_path):
         assert read_text(tmp_path / "t.trc").startswith("PathFileType")
         gc.collect()
     assert not [w for w in caught if issubclass(w.category, ResourceWarning)]
+
+
+def _trc_lines(tmp_path, xyz, labels=("A", "B", "C")):
+    path = tmp_path / "t.trc"
+    write_trc(path, list(labels), xyz, 100.0)
+    return path, path.read_text().splitlines()
+
+
+def test_trc_header_rows_are_read_as_opensim_reads_them(tmp_path):
+    """OpenSim's TRCFileAdapter drops empty cells of the metadata rows (its own Rajagopal example data has
+    ``100.0\t\t100.0\t\t238...``) and of the names row (names with or without the empty cells after each)."""
+    xyz = np.arange(5 * 3 * 3, dtype=float).reshape(5, 3, 3) + 100
+    path, lines = _trc_lines(tmp_path, xyz)
+    lines[1] = lines[1].replace("\t", "\t\t")
+    lines[2] = lines[2].replace("\t", "\t\t")
+    lines[3] = "Frame#\tTime\tA\tB\tC"
+    path.write_text("\n".join(lines) + "\n")
+    trial = read_trial(path)
+    assert trial.labels == ["A", "B", "C"] and trial.rate_hz == 100.0 and trial.units == "mm"
+    np.testing.assert_array_equal(trial.xyz, xyz)
+
+
+def test_trc_with_fewer_rows_than_numframes_warns(tmp_path):
+    xyz = np.arange(5 * 3 * 3, dtype=float).reshape(5, 3, 3) + 100
+    path, lines = _trc_lines(tmp_path, xyz)
+    path.write_text("\n".join(lines[:-2]) + "\n")  # the last two data rows lost
+    with pytest.warns(ak.AnkleKinWarning, match="truncated: NumFrames says 5 frames but the file holds 3 data rows"):
+        trial = read_trial(path)
+    assert trial.n_frames == 3 and trial.claimed_frames == 5
+
+
+def test_a_comma_delimited_trc_says_so(tmp_path):
+    xyz = np.arange(5 * 3 * 3, dtype=float).reshape(5, 3, 3) + 100
+    path, lines = _trc_lines(tmp_path, xyz)
+    path.write_text("\n".join(line.replace("\t", ",") for line in lines) + "\n")
+    with pytest.raises(ak.AnkleKinError, match=r"t\.trc: the TRC file is comma-separated, but TRC columns are "
+                       "separated by tabs"):
+        read_trial(path)
