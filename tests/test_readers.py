@@ -153,17 +153,21 @@ def test_sgi_file_with_a_little_endian_record_offset_reads_as_the_intel_one():
 ])
 def test_text_unusual_missing_words_blank_lines_and_cr(tmp_path, text, expected):
     header = HEADER.replace("\n", "\r") if "\r" in text else HEADER
-    trial = read_trial(write(tmp_path, "odd.csv", header + text))
+    with warnings.catch_warnings():  # (a case with fewer rows than the header's 3 is also said to be truncated)
+        warnings.filterwarnings("ignore", ".*truncated: 'Number of frames: 3' but the file holds 2", AnkleKinWarning)
+        trial = read_trial(write(tmp_path, "odd.csv", header + text))
     np.testing.assert_array_equal(trial.xyz[:, 0], np.array(expected, dtype=float))
 
 
 def test_text_header_oddities(tmp_path):
-    huge = read_trial(write(tmp_path, "h.csv", "Number of frames: 99999999999999\nFrequency: 10\nUnits: mm\n\n"
-                            "Frame,A x,A y,A z\n1,1,2,3\n"))
+    with pytest.warns(AnkleKinWarning, match="Number of frames: 99999999999999' but the file holds 1 data rows"):
+        huge = read_trial(write(tmp_path, "h.csv", "Number of frames: 99999999999999\nFrequency: 10\nUnits: mm\n\n"
+                                "Frame,A x,A y,A z\n1,1,2,3\n"))
     assert huge.xyz.shape == (1, 1, 3)  # the header's frame count is a hint, never an allocation
     lead = read_trial(write(tmp_path, "l.csv", "  Frequency: 10\nUnits: mm\n\nFrame,A x,A y,A z\n1,1,2,3\n"))
     assert lead.labels == ["A"]  # a leading space is not an NDI binary header
-    dup = read_trial(write(tmp_path, "d.csv", HEADER + "Frame,A x,A y,A z,A x,A y,A z\n1,1,2,3,4,5,6\n"))
+    one = HEADER.replace("frames: 3", "frames: 1")
+    dup = read_trial(write(tmp_path, "d.csv", one + "Frame,A x,A y,A z,A x,A y,A z\n1,1,2,3,4,5,6\n"))
     with pytest.raises(MarkerNotFoundError, match="ambiguous: 2 points"):
         dup.marker_index("A")
 

@@ -99,3 +99,23 @@ def test_truncated_c3d_warns_with_both_numbers(specimen, cli):
     assert rc == 0
     assert any("walk_01.c3d: truncated: the header says 400 frames but the file holds 362; reading those" in w
                for w in warnings_of(err))  # 362: the last data block was partly kept
+
+
+def test_truncated_ndi_export_warns_in_process_run_json_and_inspect(specimen, cli):
+    """'Number of frames: 400' over 300 data rows: the same warning as a truncated C3D, in process's output,
+    run.json and inspect."""
+    import json
+
+    lines = (specimen / "walk_02.csv").read_text().splitlines()
+    header = next(i for i, line in enumerate(lines) if line.startswith("Frame"))
+    assert "Number of frames: 400" in lines[:header]
+    (specimen / "walk_02.csv").write_text("\n".join(lines[: header + 1 + 300]) + "\n")
+    expected = "walk_02.csv: truncated: 'Number of frames: 400' but the file holds 300 data rows; reading those"
+    rc, _, err = cli("process", specimen / "session.yaml", "--out", specimen / "out")
+    assert rc == 0 and sum(expected in w for w in warnings_of(err)) == 1
+    record = json.loads((specimen / "out" / "run.json").read_text())
+    assert any(expected in w for w in record["warnings"])
+    rc, out, _ = cli("inspect", specimen / "walk_02.csv", "--json")
+    info = json.loads(out)
+    assert rc == 0 and info["frames"] == 300 and info["frames_claimed"] == 400
+    assert any(expected in w for w in info["warnings"])

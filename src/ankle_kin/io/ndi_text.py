@@ -187,7 +187,27 @@ def open_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float 
     claimed = int(meta["number of frames"].split()[0]) if meta.get("number of frames", "").split()[:1] and \
         meta["number of frames"].split()[0].isdigit() else None
     layout = _Layout(path, offset, first_data, read_names, wanted, columns, delim, encoding, scale)
-    return TrialStream(labels, rate, path, unit, lambda: _blocks(layout), n_hint, claimed_frames=claimed)
+    notes: list[str] = []
+    return TrialStream(labels, rate, path, unit, lambda: _counted(layout, claimed, notes), n_hint,
+                       claimed_frames=claimed, notes=notes)
+
+
+def _counted(layout: _Layout, claimed: int | None, notes: list[str]):
+    """:func:`_blocks`, and at the end a warning (once, also kept in ``notes``) when the file holds fewer rows
+    than its ``Number of frames:`` line claims (a truncated export), as the C3D reader warns."""
+    held = 0
+    for frames, xyz in _blocks(layout):
+        held += len(frames)
+        yield frames, xyz
+    if claimed is not None and held < claimed:
+        note = f"truncated: 'Number of frames: {claimed}' but the file holds {held} data rows; reading those"
+        if note not in notes:
+            notes.append(note)
+            import warnings
+
+            from ..errors import AnkleKinWarning
+
+            warnings.warn(AnkleKinWarning(f"{layout.path}: {note}"), stacklevel=2)
 
 
 @dataclass
@@ -329,10 +349,21 @@ def _read_converted(path: Path, text: str, **options) -> Trial:
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
             fh.write(text)
-        try:
-            trial = read_ndi_text(tmp, **options)
-        except TrialReadError as err:
-            raise TrialReadError(str(err).replace(tmp, str(path))) from err
+        import warnings
+
+        from ..errors import AnkleKinWarning
+
+        with warnings.catch_warnings(record=True) as caught:  # its warnings name the file, not the temporary
+            warnings.simplefilter("always", AnkleKinWarning)
+            try:
+                trial = read_ndi_text(tmp, **options)
+            except TrialReadError as err:
+                raise TrialReadError(str(err).replace(tmp, str(path))) from err
+        for w in caught:
+            if issubclass(w.category, AnkleKinWarning):
+                warnings.warn(AnkleKinWarning(str(w.message).replace(tmp, str(path))), stacklevel=3)
+            else:
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     finally:
         os.unlink(tmp)
     trial.source = path
