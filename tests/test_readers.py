@@ -297,3 +297,37 @@ def test_a_header_first_frame_of_zero_counting_from_zero_keeps_its_last_frame(tm
     write(tmp_path / "z.c3d", ["A", "B", "C"], xyz, 100.0, header_frames=(0, 399), pad=True)
     trial = read_trial(tmp_path / "z.c3d")
     np.testing.assert_allclose(trial.xyz, xyz, atol=1e-3)
+
+
+from hypothesis import assume, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=25, deadline=None)
+@given(n_markers=st.integers(1, 12), frames=st.integers(1, 300), extra=st.integers(-2, 2), zero_first=st.booleans())
+def test_layout_from_the_data_section_whatever_the_padding(n_markers, frames, extra, zero_first):
+    """Any point count and frame count (so any padding of the last block), POINT:USED off by ``extra`` and the
+    header's frames 0..F or 1..F: the stored trajectories and F frames, wherever POINT:USED's layout cannot
+    fill the data section (where both fill it, nothing in the file tells them apart)."""
+    import tempfile
+    from pathlib import Path
+
+    from c3d_writer import write
+
+    used = max(n_markers + extra, 1)
+    data = -(-frames * n_markers * 16 // 512) * 512  # float frames of 4 words per point, padded to a block
+    counts = (frames + 1, frames) if zero_first else (frames,)
+    assume(used == n_markers or not any(0 <= data - n * used * 16 < 512 for n in counts))
+
+    xyz = _walker(n_markers, frames, seed=n_markers * 1000 + frames)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "p.c3d"
+        write(path, [f"M{i}" for i in range(n_markers)], xyz, 100.0, pad=True,
+              param_used=used, header_frames=(0, frames) if zero_first else None)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            trial = read_trial(path)
+    np.testing.assert_allclose(trial.xyz, xyz, atol=1e-3)
+    messages = [str(w.message) for w in caught if issubclass(w.category, AnkleKinWarning)]
+    assert not any("truncated" in m for m in messages)
+    assert any("POINT:USED says" in m for m in messages) == (used != n_markers)

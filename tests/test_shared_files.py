@@ -227,3 +227,23 @@ def test_disagreeing_point_scales_default_to_the_headers():
     assert f"spans {size_h:.0f} mm under it, {size_p:.0f} mm under the other" in note
     assert "`point_scale: parameter`" in note
     assert any(f"spans {size_p:.0f} mm under it, {size_h:.0f} mm under the other" in n for n in notes_p)
+
+
+def test_inspect_describes_what_process_refuses_to_guess():
+    """Empty POINT:UNITS (sample_28/dynamic.C3D: units 'unknown', the stored numbers, a warning) and the .n3d
+    without names (item_1 ... item_41); process still refuses both (test_units_empty_need_the_session,
+    test_n3d_needs_marker_names)."""
+    from ankle_kin.io.inspect import describe
+
+    rel = "c3dorg/sample_28/dynamic.C3D"
+    info = describe(shared(rel))
+    trial, _, _ = read(rel)  # read as mm by the session's `units: mm`: the same numbers
+    assert info["units"] == "unknown" and info["frames"] == trial.n_frames
+    assert any("POINT:UNITS is empty: units unknown" in w for w in info["warnings"])
+    m = next(i for i in range(len(trial.labels)) if trial.labels.count(trial.labels[i]) == 1
+             and np.isfinite(trial.xyz[:, i, 0]).any())
+    np.testing.assert_allclose(info["markers"][trial.labels[m]]["mean_mm"],
+                               np.nanmean(trial.xyz[:, m], axis=0), atol=1e-3)
+    info = describe(shared(N3D))
+    assert info["labels"] == [f"item_{i}" for i in range(1, 42)] and info["frames"] == 140
+    assert any("its 41 items are shown as item_1" in w for w in info["warnings"])
