@@ -61,6 +61,7 @@ output: out/S01           # default output folder; `ankle-kin process --out DIR`
 # max_residual_mm: 10.0       # a frame whose fit residual or a marker distance is off by more gets no angles
 # marker_names: [...]          # names of the items of NDI binary (.n3d) trials, in order
 # zeros_are_missing: false     # true: exact (0, 0, 0) C3D samples are gaps
+# point_scale: header          # C3D integer data whose header scale and POINT:SCALE disagree: header or parameter
 # processing:                  # off by default
 #   gap_fill_max_frames: 10    # cubic-spline fill of marker gaps up to 10 frames
 #   lowpass_hz: 6              # zero-lag 4th-order Butterworth on the marker trajectories

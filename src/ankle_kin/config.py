@@ -668,7 +668,7 @@ SCHEMA: tuple[Key, ...] = (
         "that way)", default=False),
     Key("point_scale", lambda c, v, k: c.one_of(v, k, _point_scales()), "C3D integer data whose header scale and "
         "POINT:SCALE disagree: `header` (BTK's rule) or `parameter` (ezc3d's); a warning gives the marker cloud's "
-        "size under each (README, \"Input files\")", default="header", setting="point_scale"),
+        "size under each (README, \"Input files\")", default="header"),
     Key("marker_names", _optional(lambda c, v, k: c.marker_names(v, k)), "names of the items of every NDI binary "
         "(`.n3d`) trial, in order; a trial entry `{file: x.n3d, marker_names: [...]}` may give its own"),
     Key("warn_tip_spread_mm", _positive, "warn when a digitized point wanders more than this (RMS) over its trial",
