@@ -331,3 +331,45 @@ def test_layout_from_the_data_section_whatever_the_padding(n_markers, frames, ex
     messages = [str(w.message) for w in caught if issubclass(w.category, AnkleKinWarning)]
     assert not any("truncated" in m for m in messages)
     assert any("POINT:USED says" in m for m in messages) == (used != n_markers)
+
+
+def test_inspect_point_scale_option(tmp_path, cli):
+    import json
+
+    from c3d_writer import write
+
+    xyz = _walker(4, 50)
+    write(tmp_path / "s.c3d", [f"M{i}" for i in range(4)], xyz, 100.0, int_scale=0.1, param_scale=0.05)
+    means = {}
+    for choice in ("header", "parameter"):
+        rc, out, _ = cli("inspect", tmp_path / "s.c3d", "--json", "--point-scale", choice)
+        info = json.loads(out)
+        assert rc == 0 and any(f"(point_scale: {choice})" in w for w in info["warnings"])
+        means[choice] = np.array(info["markers"]["M0"]["mean_mm"])
+    np.testing.assert_allclose(means["header"], xyz[:, 0].mean(axis=0), atol=0.06)
+    np.testing.assert_allclose(means["parameter"], means["header"] / 2, atol=1e-3)
+    rc, _, err = cli("inspect", tmp_path / "s.c3d", "--point-scale", "both")
+    assert rc != 0 and "both" in err
+
+
+def test_a_session_chooses_the_point_scale(specimen):
+    """walk_01.c3d rewritten as integers with the header's scale 0.1 beside a POINT:SCALE of 0.2: by default
+    every row is as with the float file; `point_scale: parameter` doubles the coordinates, so the clusters no
+    longer match their reference geometry and no row is ok."""
+    import ankle_kin as ak
+    from c3d_writer import write
+
+    from conftest import edit_session
+
+    walk = read_trial(specimen / "walk_01.c3d")
+    before = ak.process(specimen / "session.yaml").tables["walk_01"]
+    write(specimen / "walk_01.c3d", walk.labels, walk.xyz, walk.rate_hz, int_scale=0.1, param_scale=0.2)
+    with pytest.warns(AnkleKinWarning, match=r"walk_01.c3d: the header's point scale \(0.1\).*point_scale: header"):
+        header = ak.process(specimen / "session.yaml").tables["walk_01"]
+    assert list(header["status"]) == list(before["status"])
+    np.testing.assert_allclose(header["alpha_deg"], before["alpha_deg"], atol=0.3, equal_nan=True)  # 0.1 mm steps
+    with warnings.catch_warnings(record=True) as caught:  # (the fit residual warnings too)
+        warnings.simplefilter("always")
+        param = ak.process(edit_session(specimen, point_scale="parameter")).tables["walk_01"]
+    assert any("using POINT:SCALE's (point_scale: parameter)" in str(w.message) for w in caught)
+    assert (param["status"] != "ok").all()
