@@ -144,7 +144,7 @@ def test_decimal_commas_in_tab_files_and_rows_without_decimals(specimen):
 
 
 @pytest.mark.parametrize("case,expected", [
-    ("trc_names_misplaced", "names row puts 'D' in column 4, not at the start of an X/Y/Z triple"),
+    ("trc_names_misplaced", "the TRC header names 4 markers, NumMarkers says 3"),  # OpenSim: names in order
     ("trc_names_short", "the TRC header names 2 markers, NumMarkers says 3"),
     ("nexus_blank_label", "names row has no name over the triple in column 6"),
     ("nexus_sub_frames", "has sub frames"),
@@ -251,3 +251,94 @@ def test_c3d_export_carries_the_markers_and_the_angles(tmp_path, cli):
         np.testing.assert_allclose(got, t[["alpha_deg", "beta_deg", "gamma_deg"]].to_numpy(), atol=1e-4,
                                    equal_nan=True)
     assert (tmp_path / "o" / "summary.csv").is_file()
+
+
+def test_inspect_describes_a_c3d_without_units_and_an_unnamed_n3d(cli, tmp_path):
+    """What process refuses to guess, inspect shows with a warning: empty POINT:UNITS (units 'unknown', the
+    stored numbers) and an NDI binary file's items without names (item_1, item_2, ...)."""
+    import json
+
+    from c3d_writer import write
+
+    from ankle_kin.io.ndi_binary import write_ndi_binary
+
+    rng = np.random.default_rng(3)
+    xyz = rng.uniform(-1, 1, (50, 2, 3))  # stored numbers in some unstated unit (metres, say)
+    write(tmp_path / "nounits.c3d", ["A", "B"], xyz, 100.0, units="")
+    rc, out, err = cli("inspect", tmp_path / "nounits.c3d", "--json")
+    info = json.loads(out)
+    assert rc == 0 and info["units"] == "unknown"
+    assert any("POINT:UNITS is empty: units unknown, showing the numbers as stored" in w for w in info["warnings"])
+    np.testing.assert_allclose(info["markers"]["B"]["mean_mm"], xyz[:, 1].mean(axis=0), atol=1e-3)
+    rc, out, _ = cli("inspect", tmp_path / "nounits.c3d")
+    assert rc == 0 and "units unknown" in out and "mean position (as stored)" in out
+    with pytest.raises(ak.AnkleKinError, match="POINT:UNITS is empty, so the marker units cannot be known"):
+        read_trial(tmp_path / "nounits.c3d")  # process keeps refusing
+
+    write_ndi_binary(tmp_path / "t.n3d", rng.uniform(-500, 500, (20, 3, 3)), 50.0)
+    rc, out, _ = cli("inspect", tmp_path / "t.n3d", "--json")
+    info = json.loads(out)
+    assert rc == 0 and info["labels"] == ["item_1", "item_2", "item_3"]
+    assert any("holds no marker names: its 3 items are shown as item_1" in w for w in info["warnings"])
+    with pytest.raises(ak.AnkleKinError, match="list its 3 items in order under `marker_names:`"):
+        read_trial(tmp_path / "t.n3d")
+
+
+def test_inspect_of_a_point_less_c3d_says_units_unknown(cli, tmp_path):
+    from c3d_writer import write
+
+    write(tmp_path / "empty.c3d", [], np.zeros((10, 0, 3)), 100.0, units="")
+    rc, out, _ = cli("inspect", tmp_path / "empty.c3d")
+    assert rc == 0 and "0 markers" in out and "units unknown" in out and "None" not in out
+
+
+def test_text_rows_read_text_closes_its_file(tmp_path):
+    import gc
+    import warnings
+
+    from ankle_kin.io.text_rows import read_text
+
+    (tmp_path / "t.trc").write_text("PathFileType\t4\n")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ResourceWarning)
+        assert read_text(tmp_path / "t.trc").startswith("PathFileType")
+        gc.collect()
+    assert not [w for w in caught if issubclass(w.category, ResourceWarning)]
+
+
+def _trc_lines(tmp_path, xyz, labels=("A", "B", "C")):
+    path = tmp_path / "t.trc"
+    write_trc(path, list(labels), xyz, 100.0)
+    return path, path.read_text().splitlines()
+
+
+def test_trc_header_rows_are_read_as_opensim_reads_them(tmp_path):
+    """OpenSim's TRCFileAdapter drops empty cells of the metadata rows (its own Rajagopal example data has
+    ``100.0\t\t100.0\t\t238...``) and of the names row (names with or without the empty cells after each)."""
+    xyz = np.arange(5 * 3 * 3, dtype=float).reshape(5, 3, 3) + 100
+    path, lines = _trc_lines(tmp_path, xyz)
+    lines[1] = lines[1].replace("\t", "\t\t")
+    lines[2] = lines[2].replace("\t", "\t\t")
+    lines[3] = "Frame#\tTime\tA\tB\tC"
+    path.write_text("\n".join(lines) + "\n")
+    trial = read_trial(path)
+    assert trial.labels == ["A", "B", "C"] and trial.rate_hz == 100.0 and trial.units == "mm"
+    np.testing.assert_array_equal(trial.xyz, xyz)
+
+
+def test_trc_with_fewer_rows_than_numframes_warns(tmp_path):
+    xyz = np.arange(5 * 3 * 3, dtype=float).reshape(5, 3, 3) + 100
+    path, lines = _trc_lines(tmp_path, xyz)
+    path.write_text("\n".join(lines[:-2]) + "\n")  # the last two data rows lost
+    with pytest.warns(ak.AnkleKinWarning, match="truncated: NumFrames says 5 frames but the file holds 3 data rows"):
+        trial = read_trial(path)
+    assert trial.n_frames == 3 and trial.claimed_frames == 5
+
+
+def test_a_comma_delimited_trc_says_so(tmp_path):
+    xyz = np.arange(5 * 3 * 3, dtype=float).reshape(5, 3, 3) + 100
+    path, lines = _trc_lines(tmp_path, xyz)
+    path.write_text("\n".join(line.replace("\t", ",") for line in lines) + "\n")
+    with pytest.raises(ak.AnkleKinError, match=r"t\.trc: the TRC file is comma-separated, but TRC columns are "
+                       "separated by tabs"):
+        read_trial(path)

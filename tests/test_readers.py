@@ -1,5 +1,8 @@
 """Readers: NDI First Principles text exports and C3D, synthetic variants and the real files."""
 
+import re
+import warnings
+
 import numpy as np
 import pytest
 
@@ -150,17 +153,21 @@ def test_sgi_file_with_a_little_endian_record_offset_reads_as_the_intel_one():
 ])
 def test_text_unusual_missing_words_blank_lines_and_cr(tmp_path, text, expected):
     header = HEADER.replace("\n", "\r") if "\r" in text else HEADER
-    trial = read_trial(write(tmp_path, "odd.csv", header + text))
+    with warnings.catch_warnings():  # (a case with fewer rows than the header's 3 is also said to be truncated)
+        warnings.filterwarnings("ignore", ".*truncated: 'Number of frames: 3' but the file holds 2", AnkleKinWarning)
+        trial = read_trial(write(tmp_path, "odd.csv", header + text))
     np.testing.assert_array_equal(trial.xyz[:, 0], np.array(expected, dtype=float))
 
 
 def test_text_header_oddities(tmp_path):
-    huge = read_trial(write(tmp_path, "h.csv", "Number of frames: 99999999999999\nFrequency: 10\nUnits: mm\n\n"
-                            "Frame,A x,A y,A z\n1,1,2,3\n"))
+    with pytest.warns(AnkleKinWarning, match="Number of frames: 99999999999999' but the file holds 1 data rows"):
+        huge = read_trial(write(tmp_path, "h.csv", "Number of frames: 99999999999999\nFrequency: 10\nUnits: mm\n\n"
+                                "Frame,A x,A y,A z\n1,1,2,3\n"))
     assert huge.xyz.shape == (1, 1, 3)  # the header's frame count is a hint, never an allocation
     lead = read_trial(write(tmp_path, "l.csv", "  Frequency: 10\nUnits: mm\n\nFrame,A x,A y,A z\n1,1,2,3\n"))
     assert lead.labels == ["A"]  # a leading space is not an NDI binary header
-    dup = read_trial(write(tmp_path, "d.csv", HEADER + "Frame,A x,A y,A z,A x,A y,A z\n1,1,2,3,4,5,6\n"))
+    one = HEADER.replace("frames: 3", "frames: 1")
+    dup = read_trial(write(tmp_path, "d.csv", one + "Frame,A x,A y,A z,A x,A y,A z\n1,1,2,3,4,5,6\n"))
     with pytest.raises(MarkerNotFoundError, match="ambiguous: 2 points"):
         dup.marker_index("A")
 
@@ -202,3 +209,167 @@ def test_a_non_finite_point_rate_uses_the_headers(tmp_path):
     with pytest.warns(AnkleKinWarning, match="POINT:RATE is inf; using the header's rate 100 Hz"):
         trial = read_trial(tmp_path / "q.c3d")
     assert trial.rate_hz == 100.0 and trial.time_s[1] == pytest.approx(0.01)
+
+
+def _walker(n_markers=11, frames=400, seed=1):
+    """Smooth trajectories (F, M, 3) mm around a standing adult's marker cloud."""
+    rng = np.random.default_rng(seed)
+    base = rng.uniform([-200, -150, 50], [200, 150, 1700], (n_markers, 3))
+    return base + np.cumsum(rng.normal(0, 0.5, (frames, n_markers, 3)), axis=0)
+
+
+def test_point_used_disagreeing_with_the_header_takes_the_count_that_fills_the_data(tmp_path):
+    """POINT:USED 12 beside a header's 11, where only 11 points per frame fill the data section: the header's
+    count is read (the parameter's made every coordinate garbage), with a warning naming both."""
+    from c3d_writer import write
+
+    xyz = _walker(11)
+    write(tmp_path / "u.c3d", [f"M{i}" for i in range(11)], xyz, 100.0, param_used=12, pad=True)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        trial = read_trial(tmp_path / "u.c3d")
+    messages = [str(w.message) for w in caught if issubclass(w.category, AnkleKinWarning)]
+    assert trial.labels == [f"M{i}" for i in range(11)] and trial.n_frames == 400
+    np.testing.assert_allclose(trial.xyz, xyz, atol=1e-3)
+    assert any("POINT:USED says 12 points, the header 11" in m for m in messages)
+    assert not any("truncated" in m for m in messages)
+
+
+def test_disagreeing_integer_point_scales_default_to_the_headers(tmp_path):
+    """Integer data stored with the header's scale 0.1 beside a POINT:SCALE of 0.04: the header's by default
+    (BTK's rule), the parameter's with point_scale='parameter'; the warning gives both scales and the marker
+    cloud's size under each."""
+    from c3d_writer import write
+
+    xyz = _walker(6, 200)
+    write(tmp_path / "s.c3d", [f"M{i}" for i in range(6)], xyz, 100.0, int_scale=0.1, param_scale=0.04)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        header = read_trial(tmp_path / "s.c3d")
+    with pytest.warns(AnkleKinWarning, match="using POINT:SCALE's .* set `point_scale: header`"):
+        param = read_trial(tmp_path / "s.c3d", point_scale="parameter")
+    np.testing.assert_allclose(header.xyz, xyz, atol=0.051)  # int16 steps of 0.1 mm
+    np.testing.assert_allclose(param.xyz, header.xyz * 0.4, rtol=1e-6)
+    size = np.median(np.max(xyz.max(axis=1) - xyz.min(axis=1), axis=-1))  # numpy written out, from the truths
+    note = next(str(w.message) for w in caught if "disagree" in str(w.message))
+    assert "the header's point scale (0.1) and POINT:SCALE's (0.04) disagree" in note
+    spans = [float(v) for v in re.findall(r"spans (\d+) mm under it, (\d+) mm", note)[0]]
+    assert spans == pytest.approx([size, 0.4 * size], abs=1.0)
+
+
+def test_point_scale_is_a_session_key(tmp_path):
+    from ankle_kin.config import Session
+    from ankle_kin.errors import ConfigError
+
+    base = {"rigid_bodies": {"A": ["a", "b", "c"], "B": ["d", "e", "f"]}, "reference": "A", "moving": "B",
+            "virtual_points": {"P": [0, 0, 0], "Q": [0, 1, 0], "R": [1, 0, 0]}, "trials": ["t.c3d"],
+            "neutral": "first"}
+    assert Session.from_dict(base, tmp_path).point_scale == "header"
+    assert Session.from_dict({**base, "point_scale": "parameter"}, tmp_path).point_scale == "parameter"
+    with pytest.raises(ConfigError, match="point_scale.*expected one of header, parameter, got 'both'"):
+        Session.from_dict({**base, "point_scale": "both"}, tmp_path)
+
+
+@pytest.mark.parametrize("n_markers", [3, 8])  # padding of 256 bytes (5 frames' worth) / none at all
+def test_a_header_first_frame_of_zero_reads_what_the_file_holds(tmp_path, n_markers):
+    """Raw header frames 0..400 over 400 stored frames: 400 frames, as ezc3d reads them; the zeros padding the
+    last block are not a frame with every marker at (0, 0, 0), and no 'truncated' warning either."""
+    import ezc3d
+    from c3d_writer import write
+
+    xyz = _walker(n_markers)
+    write(tmp_path / "z.c3d", [f"M{i}" for i in range(n_markers)], xyz, 100.0, header_frames=(0, 400), pad=True)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        trial = read_trial(tmp_path / "z.c3d")
+    assert not [w for w in caught if issubclass(w.category, AnkleKinWarning)]
+    points = ezc3d.c3d(str(tmp_path / "z.c3d"))["data"]["points"]
+    assert trial.n_frames == points.shape[2] == 400
+    np.testing.assert_allclose(trial.xyz, xyz, atol=1e-3)
+    assert list(trial.frames[[0, -1]]) == [1, 400]
+
+
+def test_a_header_first_frame_of_zero_counting_from_zero_keeps_its_last_frame(tmp_path):
+    """Raw header frames 0..399 over 400 stored frames (a writer counting from 0): all 400 are read."""
+    from c3d_writer import write
+
+    xyz = _walker(3)
+    write(tmp_path / "z.c3d", ["A", "B", "C"], xyz, 100.0, header_frames=(0, 399), pad=True)
+    trial = read_trial(tmp_path / "z.c3d")
+    np.testing.assert_allclose(trial.xyz, xyz, atol=1e-3)
+
+
+from hypothesis import assume, given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=25, deadline=None)
+@given(n_markers=st.integers(1, 12), frames=st.integers(1, 300), extra=st.integers(-2, 2), zero_first=st.booleans())
+def test_layout_from_the_data_section_whatever_the_padding(n_markers, frames, extra, zero_first):
+    """Any point count and frame count (so any padding of the last block), POINT:USED off by ``extra`` and the
+    header's frames 0..F or 1..F: the stored trajectories and F frames, wherever POINT:USED's layout cannot
+    fill the data section (where both fill it, nothing in the file tells them apart)."""
+    import tempfile
+    from pathlib import Path
+
+    from c3d_writer import write
+
+    used = max(n_markers + extra, 1)
+    data = -(-frames * n_markers * 16 // 512) * 512  # float frames of 4 words per point, padded to a block
+    counts = (frames + 1, frames) if zero_first else (frames,)
+    assume(used == n_markers or not any(0 <= data - n * used * 16 < 512 for n in counts))
+
+    xyz = _walker(n_markers, frames, seed=n_markers * 1000 + frames)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "p.c3d"
+        write(path, [f"M{i}" for i in range(n_markers)], xyz, 100.0, pad=True,
+              param_used=used, header_frames=(0, frames) if zero_first else None)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            trial = read_trial(path)
+    np.testing.assert_allclose(trial.xyz, xyz, atol=1e-3)
+    messages = [str(w.message) for w in caught if issubclass(w.category, AnkleKinWarning)]
+    assert not any("truncated" in m for m in messages)
+    assert any("POINT:USED says" in m for m in messages) == (used != n_markers)
+
+
+def test_inspect_point_scale_option(tmp_path, cli):
+    import json
+
+    from c3d_writer import write
+
+    xyz = _walker(4, 50)
+    write(tmp_path / "s.c3d", [f"M{i}" for i in range(4)], xyz, 100.0, int_scale=0.1, param_scale=0.05)
+    means = {}
+    for choice in ("header", "parameter"):
+        rc, out, _ = cli("inspect", tmp_path / "s.c3d", "--json", "--point-scale", choice)
+        info = json.loads(out)
+        assert rc == 0 and any(f"(point_scale: {choice})" in w for w in info["warnings"])
+        means[choice] = np.array(info["markers"]["M0"]["mean_mm"])
+    np.testing.assert_allclose(means["header"], xyz[:, 0].mean(axis=0), atol=0.06)
+    np.testing.assert_allclose(means["parameter"], means["header"] / 2, atol=1e-3)
+    rc, _, err = cli("inspect", tmp_path / "s.c3d", "--point-scale", "both")
+    assert rc != 0 and "both" in err
+
+
+def test_a_session_chooses_the_point_scale(specimen):
+    """walk_01.c3d rewritten as integers with the header's scale 0.1 beside a POINT:SCALE of 0.2: by default
+    every row is as with the float file; `point_scale: parameter` doubles the coordinates, so the clusters no
+    longer match their reference geometry and no row is ok."""
+    import ankle_kin as ak
+    from c3d_writer import write
+
+    from conftest import edit_session
+
+    walk = read_trial(specimen / "walk_01.c3d")
+    before = ak.process(specimen / "session.yaml").tables["walk_01"]
+    write(specimen / "walk_01.c3d", walk.labels, walk.xyz, walk.rate_hz, int_scale=0.1, param_scale=0.2)
+    with pytest.warns(AnkleKinWarning, match=r"walk_01.c3d: the header's point scale \(0.1\).*point_scale: header"):
+        header = ak.process(specimen / "session.yaml").tables["walk_01"]
+    assert list(header["status"]) == list(before["status"])
+    np.testing.assert_allclose(header["alpha_deg"], before["alpha_deg"], atol=0.3, equal_nan=True)  # 0.1 mm steps
+    with warnings.catch_warnings(record=True) as caught:  # (the fit residual warnings too)
+        warnings.simplefilter("always")
+        param = ak.process(edit_session(specimen, point_scale="parameter")).tables["walk_01"]
+    assert any("using POINT:SCALE's (point_scale: parameter)" in str(w.message) for w in caught)
+    assert (param["status"] != "ok").all()
