@@ -483,13 +483,28 @@ def test_a_half_done_commit_recovers_after_the_folder_was_moved(specimen, tmp_pa
 
 
 def test_more_than_65535_frames_are_all_read(tmp_path, cli):
+    """Our files carry the count in TRIAL:ACTUAL_END_FIELD (issue 17.10); a plain ezc3d file has only its 16-bit
+    counts, and the data section's size tells the rest."""
+    import warnings
+
+    import ezc3d
+
     rc, _, err = cli("simulate", "ankle", tmp_path / "s", "--frames", "70000", "--format", "c3d", "--noise-mm", "0")
     assert rc == 0, err
-    with pytest.warns(ak.AnkleKinWarning, match="frame counts stop at 65535 .* the data section holds 70000 frames"):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
         trial = read_trial(tmp_path / "s" / "walk_01.c3d")
     assert trial.n_frames == 70000 and trial.frames[-1] == 70000
     truth = pd.read_csv(tmp_path / "s" / "truth" / "walk_01.csv")
     assert len(truth) == trial.n_frames
+    c = ezc3d.c3d()
+    c["parameters"]["POINT"]["RATE"]["value"] = [100.0]
+    c["parameters"]["POINT"]["LABELS"]["value"] = ["A"]
+    c["parameters"]["POINT"]["UNITS"]["value"] = ["mm"]
+    c["data"]["points"] = np.ones((4, 1, 70000))
+    c.write(str(tmp_path / "plain.c3d"))
+    with pytest.warns(ak.AnkleKinWarning, match="frame counts stop at 65535 .* the data section holds 70000 frames"):
+        assert read_trial(tmp_path / "plain.c3d").frames[-1] == 70000
 
 
 @pytest.mark.parametrize("changes,expected", [

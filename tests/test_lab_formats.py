@@ -226,6 +226,57 @@ def test_compare_matches_csv_with_parquet_and_has_a_mm_tolerance(specimen, cli):
     assert cli("compare", specimen / "c", specimen / "p", "--atol-mm", "1e-5")[0] == 0
 
 
+def _renumber(path, shift: int) -> int:
+    """Add ``shift`` to every frame number of an NDI text export; returns its number of rows."""
+    lines = path.read_text().splitlines()
+    body = [line.split(",", 1) for line in lines[5:]]
+    path.write_text("\n".join(lines[:5] + [f"{int(f) + shift},{rest}" for f, rest in body]) + "\n")
+    return len(body)
+
+
+def test_c3d_export_keeps_a_first_frame_past_65535(specimen, cli):
+    """An NDI trial numbered from 100000 (issue 17.10: exported as first frame 34464, read back as 'header says
+    31072 frames but the file holds 400'): TRIAL:ACTUAL_START_FIELD keeps it, the header counts 400 frames."""
+    import struct
+    import warnings
+
+    import ezc3d
+
+    rows = _renumber(specimen / "walk_02.csv", 99_999)
+    session = edit_session(specimen, trials=["walk_02.csv"])
+    rc, _, err = cli("process", session, "--out", specimen / "o", "--format", "c3d", "-q")
+    assert rc == 0 and err == ""
+    out = specimen / "o" / "walk_02.c3d"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        trial = read_trial(out)
+    assert trial.frames[0] == 100_000 and trial.n_frames == rows == 400
+    np.testing.assert_array_equal(trial.frames, np.arange(100_000, 100_400))
+    c = ezc3d.c3d(str(out))
+    start, end = (c["parameters"]["TRIAL"][k]["value"] for k in ("ACTUAL_START_FIELD", "ACTUAL_END_FIELD"))
+    assert (int(start[0]) & 0xFFFF) + (int(start[1]) << 16) == 100_000
+    assert (int(end[0]) & 0xFFFF) + (int(end[1]) << 16) == 100_399
+    assert c["data"]["points"].shape[2] == 400
+    head_first, head_last = struct.unpack("<HH", out.read_bytes()[6:10])
+    assert (head_first, head_last) == (65_536 - 400, 65_535)  # 400 frames, as far up as 16 bits go
+
+
+
+def test_c3d_export_of_a_trial_numbered_from_0_warns_and_numbers_from_1(specimen, cli):
+    """Frame 0 cannot be kept in a C3D (was a TypeError traceback from ezc3d): one warning, also in run.json."""
+    import json
+
+    _renumber(specimen / "walk_02.csv", -1)
+    session = edit_session(specimen, trials=["walk_02.csv"])
+    rc, _, err = cli("process", session, "--out", specimen / "o", "--format", "c3d", "-q")
+    message = (f"{specimen / 'o' / 'walk_02.c3d'}: the trial's first frame 0 cannot be kept in a C3D file (its frame "
+               "numbers run from 1 to 4294967295); the file numbers the frames from 1: the csv or parquet tables "
+               "keep the original numbers")
+    assert rc == 0 and err.splitlines() == [f"Warning: {message}"]
+    assert json.loads((specimen / "o" / "run.json").read_text())["warnings"] == [message]
+    assert read_trial(specimen / "o" / "walk_02.c3d").frames[0] == 1
+
+
 def test_c3d_export_carries_the_markers_and_the_angles(tmp_path, cli):
     import ezc3d
     from scipy.spatial.transform import Rotation

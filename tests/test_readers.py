@@ -1,7 +1,11 @@
 """Readers: NDI First Principles text exports and C3D, synthetic variants and the real files."""
 
+import warnings
+
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, example, given, settings
+from hypothesis import strategies as st
 
 from ankle_kin.errors import AnkleKinWarning, MarkerNotFoundError, TrialReadError
 from ankle_kin.io import read_trial
@@ -90,6 +94,58 @@ def test_c3d_units_rate_labels_frames(tmp_path, units, scale):
     assert trial.frames.tolist() == [7, 8]
     np.testing.assert_allclose(trial.xyz, xyz, rtol=1e-6, atol=1e-3)
     assert np.isnan(trial.xyz[1, 2]).all()
+
+
+
+def _c3d_frame_words(path):
+    """Independent of the reader: the header's 1-based first and last frame words, and TRIAL:ACTUAL_START_FIELD
+    / ACTUAL_END_FIELD as ezc3d reads them (two int16 words, low then high)."""
+    import struct
+
+    import ezc3d
+
+    first, last = struct.unpack("<HH", path.read_bytes()[6:10])
+    c = ezc3d.c3d(str(path))
+    trial = c["parameters"].get("TRIAL", {})
+    start, end = ((int(trial[k]["value"][0]) & 0xFFFF) + ((int(trial[k]["value"][1]) & 0xFFFF) << 16)
+                  if k in trial else None for k in ("ACTUAL_START_FIELD", "ACTUAL_END_FIELD"))
+    return first, last, start, end, c["data"]["points"].shape[2]
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(first=st.integers(1, 2**32 - 40), n=st.integers(1, 40))
+@example(first=65535 - 39, n=40).via("the last frame at 65535: the header holds the range")
+@example(first=65535 - 38, n=40).via("one past: the header cannot")
+@example(first=100_000, n=40).via("issue 17.10: wrapped to 34464 before")
+@example(first=2**32 - 40, n=40).via("the largest TRIAL fields hold")
+def test_c3d_first_frame_round_trips_past_16_bits(tmp_path, first, n):
+    """Any first frame TRIAL:ACTUAL_START_FIELD can hold is kept, the header's 16-bit words count the frames
+    right, and ezc3d reads the same count and fields."""
+    path = tmp_path / f"f{first}_{n}.c3d"
+    xyz = np.arange(n * 3, dtype=float).reshape(n, 1, 3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        write_c3d(path, ["A"], xyz, 100.0, first_frame=first)
+        trial = read_trial(path)
+    assert trial.frames.tolist() == list(range(first, first + n))
+    head_first, head_last, start, end, ez_frames = _c3d_frame_words(path)
+    assert head_last - head_first + 1 == n == ez_frames and 1 <= head_first and head_last <= 65535
+    if first + n - 1 <= 65535:  # the header holds the range
+        assert (head_first, start, end) == (first, None, None)
+    else:
+        assert (start, end) == (first, first + n - 1)
+
+
+@pytest.mark.parametrize("first,n", [(0, 3), (-7, 3), (2**32 - 2, 3)])
+def test_a_first_frame_c3d_cannot_hold_is_warned_and_numbered_from_1(tmp_path, first, n):
+    path = tmp_path / "t.c3d"
+    with pytest.warns(AnkleKinWarning) as caught:
+        write_c3d(path, ["A"], np.ones((n, 1, 3)), 100.0, first_frame=first)
+    assert [str(w.message) for w in caught] == [
+        f"{path}: the trial's first frame {first} cannot be kept in a C3D file (its frame numbers run from 1 to "
+        "4294967295); the file numbers the frames from 1: the csv or parquet tables keep the original numbers"]
+    assert read_trial(path).frames.tolist() == [1, 2, 3]
+    assert _c3d_frame_words(path) == (1, 3, None, None, 3)
 
 
 def test_marker_lookup_exact_prefixed_and_close_matches(tmp_path):

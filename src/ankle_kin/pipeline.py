@@ -298,7 +298,7 @@ class Result:
     def _write_c3d(self, staged) -> None:
         """One C3D per trial: the trial's markers when it was a C3D, and one POINT ``<joint>_angles`` per joint
         (X, Y, Z = the joint's three angles, degrees), listed in POINT:ANGLES."""
-        from .io.c3d import write_c3d
+        from .io.c3d import c3d_first_frames, write_c3d
         from .model.angles import angle_columns
 
         for spec in self.session.trials:
@@ -309,8 +309,13 @@ class Result:
                 frames = table["frame"]
             trial = self.inputs.get(spec.path, processed=False)  # the markers as recorded
             labels, xyz = (trial.labels, trial.xyz) if trial.format == "c3d" else ([], np.zeros((len(frames), 0, 3)))
-            write_c3d(staged.path_for(f"{spec.name}.c3d"), labels, xyz, trial.rate_hz, first_frame=int(frames[0]) if
-                      len(frames) else 1, angles=angles)
+            first, _, problem = c3d_first_frames(int(frames[0]) if len(frames) else 1, len(frames))
+            if problem:  # warned with the output's name, and kept for run.json (its warnings are this list)
+                message = f"{staged.folder / spec.name}.c3d: {problem}"
+                if message not in self.warnings:
+                    self.warnings.append(message)
+                warnings.warn(AnkleKinWarning(message), stacklevel=3)
+            write_c3d(staged.path_for(f"{spec.name}.c3d"), labels, xyz, trial.rate_hz, first_frame=first, angles=angles)
 
     def __repr__(self) -> str:
         return (f"Result(specimen={self.session.specimen!r}, tables={list(self.columns)}, "

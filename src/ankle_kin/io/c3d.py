@@ -124,7 +124,10 @@ def write_c3d(path: str | Path, labels: list[str], xyz_mm: np.ndarray, rate_hz: 
     units : {'mm', 'cm', 'm'}
         Unit stored in the file; coordinates are converted from mm.
     first_frame : int
-        1-based number of the first frame.
+        Number of the first frame, 1 to 2^32 - F. The header's 16-bit words hold the range where it fits; where
+        it does not, TRIAL:ACTUAL_START_FIELD / ACTUAL_END_FIELD keep it and the header gets the range of F
+        frames that ends at 65535 (see :func:`c3d_first_frames`). Outside 1 to 2^32 - F the file numbers its
+        frames from 1, with a warning.
     angles : dict of str to array_like (F, 3), optional
         Label -> X, Y, Z angles in degrees (NaN for missing): written as POINTs after the markers, listed in
         POINT:ANGLES, with POINT:ANGLE_UNITS ``deg``.
@@ -147,10 +150,20 @@ def write_c3d(path: str | Path, labels: list[str], xyz_mm: np.ndarray, rate_hz: 
     pts[:3] = xyz.transpose(2, 1, 0)
     pts[3] = np.where(np.isnan(pts[:3]).any(axis=0), -1.0, 1.0)  # a negative residual: missing
     c["data"]["points"] = pts
-    if first_frame != 1:
-        c["header"]["points"]["first_frame"] = int(first_frame) - 1
-        c["header"]["points"]["last_frame"] = int(first_frame) - 1 + F - 1
     path = Path(path)
+    first, header_first, problem = c3d_first_frames(int(first_frame), F)
+    if problem:
+        warnings.warn(AnkleKinWarning(f"{path}: {problem}"), stacklevel=2)
+    c["header"]["points"]["first_frame"] = header_first - 1  # (ezc3d's header frames are 0-based)
+    c["header"]["points"]["last_frame"] = header_first - 1 + max(F - 1, 0)
+    if header_first != first or F > 0xFFFF:  # the header cannot hold the range: the TRIAL fields keep it
+        from ezc3d import ezc3d as core
+
+        for name, frame in (("ACTUAL_START_FIELD", first), ("ACTUAL_END_FIELD", first + F - 1)):
+            words = [frame & 0xFFFF, frame >> 16]  # two 16-bit words, low first (as Vicon and BTK write them)
+            param = core.Parameter(name)
+            param.set(core.VecInt([w - 0x10000 if w > 0x7FFF else w for w in words]))  # (stored as int16)
+            c["parameters"].add_parameter("TRIAL", param)
     if path.suffix.lower() == ".c3d":
         c.write(str(path))
     else:  # ezc3d appends .c3d to any other name (a staged temporary): write there, then rename
@@ -158,3 +171,24 @@ def write_c3d(path: str | Path, labels: list[str], xyz_mm: np.ndarray, rate_hz: 
 
         c.write(str(path) + ".c3d")
         os.replace(str(path) + ".c3d", path)
+
+
+MAX_C3D_FRAME = 0xFFFFFFFF  # TRIAL:ACTUAL_START_FIELD / ACTUAL_END_FIELD: two 16-bit words
+
+
+def c3d_first_frames(first_frame: int, n_frames: int) -> tuple[int, int, str | None]:
+    """The first frame a C3D file of ``n_frames`` frames keeps, the one its header's 16-bit words get, and why
+    ``first_frame`` could not be kept (None when it is).
+
+    The header gets the same first frame where the whole range fits in 16 bits, else the first of the
+    ``n_frames`` frames that end at 65535 (1 for longer trials), so that a reader that trusts the header still
+    counts the frames right. Outside 1 to 2^32 - 1 the file numbers its frames from 1.
+    """
+    last = first_frame + max(n_frames - 1, 0)
+    problem = None
+    if first_frame < 1 or last > MAX_C3D_FRAME:
+        problem = (f"the trial's first frame {first_frame} cannot be kept in a C3D file (its frame numbers run from 1 "
+                   f"to {MAX_C3D_FRAME}); the file numbers the frames from 1: the csv or parquet tables keep the "
+                   "original numbers")
+        first_frame, last = 1, max(n_frames, 1)
+    return first_frame, first_frame if last <= 0xFFFF else max(1, 0x10000 - max(n_frames, 1)), problem

@@ -339,6 +339,8 @@ def point_layout(path: Path, info: C3DFile) -> tuple[PointLayout, int, list[str]
         last32, first32 = int(e[0] + (e[1] << 16)), int(s0[0] + (s0[1] << 16))
         if last32 >= first32 > 0 and last32 - first32 + 1 > promised:
             promised, first = last32 - first32 + 1, first32
+        elif first32 > 0 and last32 - first32 + 1 == promised and last32 > CAPPED:  # past the header's 16 bits
+            first = first32
     if long_frames is not None and float(long_frames) > promised:  # the largest count any field gives
         promised = int(float(long_frames))
     if frames_param is not None and frames_param > promised:
@@ -352,9 +354,10 @@ def point_layout(path: Path, info: C3DFile) -> tuple[PointLayout, int, list[str]
 
     if used and available > promised and CAPPED in (promised, header_frames, frames_param):
         available = unpadded(available)
-        notes.append(f"frame counts stop at {CAPPED} (the header and POINT:FRAMES cannot hold more), but the data "
-                     f"section holds {available} frames; reading them all")
-        frames = promised = available
+        if available > promised:  # (not when the TRIAL fields give the count: only the last block's padding)
+            notes.append(f"frame counts stop at {CAPPED} (the header and POINT:FRAMES cannot hold more), but the "
+                         f"data section holds {available} frames; reading them all")
+            frames = promised = available
     if used and available < promised:
         # another field's count that the file does hold (e.g. a LONG_FRAMES of 2^31 beside a header that is right)
         fits = [c for c in (header_frames, frames_param) if c and c <= available]
