@@ -298,6 +298,73 @@ def test_a_trial_changed_while_being_read_is_an_error(specimen, monkeypatch):
         ak.process(specimen / "session.yaml")
 
 
+
+def test_a_trial_truncated_while_being_read_says_so(specimen, monkeypatch, cli):
+    """Cut mid-row after its header was read: was "malformed data rows" (issue 17.14)."""
+    import ankle_kin.io as io
+
+    real = io.open_trial
+
+    def truncated_meanwhile(path, **kw):
+        trial = real(path, **kw)
+        if path.name == "walk_02.csv":
+            os.truncate(path, path.stat().st_size - 40)  # within the last row
+        return trial
+
+    monkeypatch.setattr(io, "open_trial", truncated_meanwhile)
+    rc, _, err = cli("process", specimen / "session.yaml", "--out", specimen / "o", "-q")
+    assert (rc, one_error(err)) == (1, f"Error: {specimen / 'walk_02.csv'}: the file changed while it was being read; "
+                                       "run again once it is complete")
+
+
+
+def _ndi(tmp_path, frequency="100", frames=("1", "2")):
+    path = tmp_path / "t.csv"
+    path.write_text(f"Number of frames: {len(frames)}\nFrequency: {frequency}\nUnits: mm\n\nFrame,A x,A y,A z,\n"
+                    + "".join(f"{f},1,2,3,\n" for f in frames))
+    return path
+
+
+@pytest.mark.parametrize("value,why", [("0", "a rate must be above 0 Hz"), ("-50", "a rate must be above 0 Hz"),
+                                       ("1e400", "not a finite number"), ("fifty", "not a number")])
+def test_an_invalid_frequency_says_what_is_wrong(tmp_path, cli, value, why):
+    """Was "the file gives no 'Frequency:' line" (issue 17.14); with a session rate: used, with a warning."""
+    path = _ndi(tmp_path, value)
+    rc, _, err = cli("inspect", path)
+    assert (rc, one_error(err)) == (1, f"Error: {path}: 'Frequency: {value}' is not a valid rate ({why}); set "
+                                       "`rate_hz` in the session file")
+    with pytest.warns(ak.AnkleKinWarning) as caught:
+        assert read_trial(path, rate_hz=50.0).rate_hz == 50.0
+    assert [str(w.message) for w in caught] == [
+        f"{path}: 'Frequency: {value}' is not a valid rate ({why}); using the session's rate_hz (50 Hz)"]
+
+
+@pytest.mark.parametrize("frame,shown", [("1e300", "1e+300"), (str(2**63 - 1), "9.22337e+18"),
+                                         (str(-(2**63)), "-9.22337e+18"), (str(2**53 + 1), "9.0072e+15")])
+def test_a_frame_number_that_cannot_be_kept_exactly_is_refused(tmp_path, cli, frame, shown):
+    """Was read as -2^63 (issue 17.14): float64 holds whole numbers exactly up to 2^53 - 1."""
+    path = _ndi(tmp_path, frames=("1", frame))
+    rc, _, err = cli("inspect", path)
+    assert (rc, one_error(err)) == (1, f"Error: {path}: line 7 has frame number {shown}, beyond the "
+                                       "+-9007199254740991 that can be kept exactly; renumber the frames in the export")
+    assert read_trial(_ndi(tmp_path, frames=("1", str(2**53 - 1)))).frames.tolist() == [1, 2**53 - 1]  # kept exactly
+
+
+def test_a_name_with_a_line_break_cannot_split_a_mot_header(specimen, cli, tmp_path):
+    """A specimen (or joint) name with a control character is refused; a .mot header's name line is one line
+    whatever the caller passes (issue 17.14)."""
+    from ankle_kin.io.writers import write_motion
+    from ankle_kin.table import Table
+
+    rc, _, err = cli("process", edit_session(specimen, specimen="S01\nversion=2"), "--format", "mot")
+    assert (rc, one_error(err)) == (1, f"Error: {specimen / 'session.yaml'}: at key specimen: 'S01\\nversion=2' holds a "
+                                       "line break or another control character, which output names and the one-line "
+                                       "headers of .mot files cannot; write the name on one line, without tabs")
+    write_motion(tmp_path / "t.mot", Table({"time": np.arange(2.0), "theta": np.ones(2)}), "S01\r\nversion=2\twalk")
+    lines = (tmp_path / "t.mot").read_text().splitlines()
+    assert lines[:3] == ["S01  version=2 walk", "version=1", "nRows=2"] and lines.index("endheader") == 5
+
+
 def test_a_trial_deleted_after_reading_keeps_its_hash(specimen, monkeypatch):
     import hashlib
 

@@ -203,10 +203,14 @@ def test_batch_on_a_local_dask_cluster(specimens, tmp_path, cli):
 
 
 def test_an_unreachable_scheduler_is_one_line(specimens, cli):
+    """Nothing listening: refused at once (was distributed's retries for 10 s, issue 17.14), in one line."""
     pytest.importorskip("distributed")
     port = _free_port()
     rc, _, err = cli("batch", specimens, "--scheduler", f"tcp://127.0.0.1:{port}")
-    assert rc == 1 and f"tcp://127.0.0.1:{port}: cannot reach a Dask scheduler there" in err
+    assert rc == 1 and [line for line in err.splitlines() if line.startswith("Error:")] == [
+        f"Error: tcp://127.0.0.1:{port}: cannot reach a Dask scheduler there (connection refused at 127.0.0.1:{port}); "
+        "start one (dask scheduler) or check the address"]
+    assert "Traceback" not in err
 
 
 @pytest.mark.parametrize("dies", ["once", "always"])

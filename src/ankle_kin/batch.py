@@ -376,6 +376,7 @@ def _dask_executor(scheduler: str, workers: int):
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
             client = Client(cluster)
         else:
+            _listening(scheduler)
             client = Client(scheduler, timeout=10)
     except (OSError, TimeoutError, ValueError) as err:
         if cluster is not None:
@@ -395,6 +396,28 @@ def _dask_executor(scheduler: str, workers: int):
             cluster.close()
 
     return (lambda fn, arg: client.submit(fn, arg, pure=False)), as_completed, close, n
+
+
+CONNECT_TIMEOUT_S = 3.0  # for a TCP connection to a scheduler (the handshake then has distributed's 10 s)
+
+
+def _listening(scheduler: str) -> None:
+    """Raise OSError at once where nothing listens at a ``tcp://HOST:PORT`` (or ``HOST:PORT``) address, and
+    after ``CONNECT_TIMEOUT_S`` where nothing answers: distributed retries a refused connection for its whole
+    timeout. Other schemes are left to distributed."""
+    import socket
+    from urllib.parse import urlsplit
+
+    url = urlsplit(scheduler if "://" in scheduler else f"tcp://{scheduler}")
+    if url.scheme != "tcp" or not url.hostname:
+        return
+    where = f"{url.hostname}:{url.port or 8786}"
+    try:
+        socket.create_connection((url.hostname, url.port or 8786), timeout=CONNECT_TIMEOUT_S).close()
+    except OSError as err:
+        why = "no answer" if isinstance(err, TimeoutError) else (err.strerror or str(err)).lower()
+        raise OSError(f"{why} at {where}" + (f" within {CONNECT_TIMEOUT_S:g} s" if isinstance(err, TimeoutError)
+                                             else "")) from err
 
 
 def summary_rows(results: list[dict]) -> list[dict]:

@@ -529,9 +529,13 @@ def _trials(c: _Checker, value: Any, key: str) -> list[TrialSpec]:
 
 
 def _plain_name(c: _Checker, name: str, key: str) -> str:
-    """A name that becomes part of a path: no separators, not . or .."""
+    """A name that becomes part of a path and of one-line file headers (``.mot``): no separators, not . or ..,
+    no line break or other control character."""
     if any(ch in name for ch in "/\\") or name in (".", "..") or not name.strip():
         raise c.fail(key, f"{name!r} becomes part of an output path; use a plain name without / or \\ or ..")
+    if any(ord(ch) < 32 or ord(ch) == 127 for ch in name):
+        raise c.fail(key, f"{name!r} holds a line break or another control character, which output names and the "
+                          "one-line headers of .mot files cannot; write the name on one line, without tabs")
     return name
 
 

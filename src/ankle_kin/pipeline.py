@@ -153,9 +153,11 @@ class TrialSource:
         except GeneratorExit:  # a reader that stopped early (it found what it looked for): its read still counts
             self._check_hash(path, before, digest, worker)
             raise
-        except BaseException:
+        except BaseException as err:
             if worker is not None:
                 join_uninterrupted(worker)
+            if isinstance(err, AnkleKinError) and _changed(path, before):  # (a truncated file's "malformed rows")
+                raise _changed_error(path) from err
             raise
         self._check_hash(path, before, digest, worker)
 
@@ -163,10 +165,8 @@ class TrialSource:
         """Record the hash of what was read; a file that changed meanwhile, or since an earlier read, is an error."""
         if worker is not None:
             join_uninterrupted(worker)
-        after = os.stat(path) if os.path.exists(path) else None
-        if after is None or (after.st_ino, after.st_size, after.st_mtime_ns) != (
-                before.st_ino, before.st_size, before.st_mtime_ns):
-            raise TrialReadError(f"{path}: the file changed while it was being read; run again once it is complete")
+        if _changed(path, before):
+            raise _changed_error(path)
         if "error" in digest:
             err = digest["error"]
             raise TrialReadError(f"{path}: cannot be read ({err.strerror or err}); check its permissions")
@@ -174,6 +174,19 @@ class TrialSource:
             raise TrialReadError(f"{path}: the file changed between two reads of this run; run again once it is "
                                  "complete")
         self.hashes[path] = (digest["sha256"], before.st_size)
+
+
+def _changed(path: Path, before: os.stat_result) -> bool:
+    """``path`` is gone, or another file, or its size or modification time differ from ``before``."""
+    try:
+        after = os.stat(path)
+    except OSError:
+        return True
+    return (after.st_ino, after.st_size, after.st_mtime_ns) != (before.st_ino, before.st_size, before.st_mtime_ns)
+
+
+def _changed_error(path: Path) -> TrialReadError:
+    return TrialReadError(f"{path}: the file changed while it was being read; run again once it is complete")
 
 
 def _size(path: Path) -> int:

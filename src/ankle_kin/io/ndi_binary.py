@@ -16,7 +16,7 @@ import numpy as np
 from ..errors import TrialReadError
 from ..trial import Trial
 from .ndi_text import mask_missing
-from .units import resolve_rate
+from .units import frame_numbers, header_rate, resolve_rate
 
 HEADER = 256
 NDI_BINARY_SUFFIXES = {".n3d", ".dat"}
@@ -130,10 +130,11 @@ def read_old_ndi_ascii(path: str | Path, *, marker_names: list[str] | None = Non
     items = sorted(cols)
     if any(sorted(cols[i]) != [1, 2, 3] for i in items):
         raise TrialReadError(f"{path}: every item needs subitems 1-1, 1-2, 1-3 (x, y, z); this is not 3D data")
-    rows = []
+    rows, line_numbers = [], []
     for k, line in enumerate(lines[start + 2 :], start=start + 3):
         if not line.strip():
             continue
+        line_numbers.append(k)
         cells = [c for c in re.split(r"[,\s]+", line.strip())]
         try:
             rows.append([float(c) if c and c.upper() not in ("MISSING", "NAN") else np.nan for c in cells[: len(header)]]
@@ -146,13 +147,9 @@ def read_old_ndi_ascii(path: str | Path, *, marker_names: list[str] | None = Non
     names = _names(path, marker_names, len(items)) if marker_names is not None else [str(i) for i in items]
     scale = mm_per_unit(units) if units else 1.0
     xyz *= scale or 1.0
-    try:
-        rate = float(meta.get("frequency", "nan").split()[0])
-    except (ValueError, IndexError):
-        rate = float("nan")
-    rate = resolve_rate(path, rate, rate_hz, missing="no 'Frequency:' line")
-    return Trial(labels=names, xyz=xyz, frames=data[:, 0].astype(np.int64), rate_hz=rate, source=path,
-                 units=units or "mm")
+    rate = header_rate(path, meta.get("frequency"), rate_hz)
+    frames = frame_numbers(path, data[:, 0], lambda i: f"line {line_numbers[i]}")
+    return Trial(labels=names, xyz=xyz, frames=frames, rate_hz=rate, source=path, units=units or "mm")
 
 
 def read_rig(path: str | Path) -> np.ndarray:

@@ -25,7 +25,7 @@ from ..errors import TrialReadError
 from ..trial import Trial
 from .arrow import to_float64
 from .stream import TrialStream
-from .units import mm_per_unit, resolve_rate, resolve_units
+from .units import frame_numbers, header_rate, mm_per_unit, resolve_units
 
 BAD_FLOAT_LIMIT = -3.0e28
 
@@ -177,13 +177,7 @@ def open_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float 
     unit = meta.get("units")
     scale, unit = resolve_units(path, unit, units, unknown=f"unknown 'Units: {unit}' header",
                                 missing="the file has no 'Units:' line")
-    rate = None
-    if "frequency" in meta:
-        try:
-            rate = float(meta["frequency"].split()[0])
-        except (ValueError, IndexError):
-            rate = None
-    rate = resolve_rate(path, rate, rate_hz, missing="the file gives no 'Frequency:' line")
+    rate = header_rate(path, meta.get("frequency"), rate_hz)
     claimed = int(meta["number of frames"].split()[0]) if meta.get("number of frames", "").split()[:1] and \
         meta["number of frames"].split()[0].isdigit() else None
     layout = _Layout(path, offset, first_data, read_names, wanted, columns, delim, encoding, scale)
@@ -267,17 +261,11 @@ def _arrow_blocks(layout: _Layout, null_values: list[str]):
 def _finish_block(layout: _Layout, frame_col: np.ndarray, xyz: np.ndarray, before: int):
     """Check a block's frame numbers (``before``: data rows ahead of it), mark missing samples, scale to mm."""
     path, first_data = layout.path, layout.first_data
-    if np.isnan(frame_col).any():
-        row = int(np.flatnonzero(np.isnan(frame_col))[0]) + before + first_data + 1
-        raise TrialReadError(f"{path}: line {row} has no frame number; every data row needs one")
-    if (frame_col != np.round(frame_col)).any():
-        i = int(np.flatnonzero(frame_col != np.round(frame_col))[0])
-        raise TrialReadError(f"{path}: line {i + before + first_data + 1} has a frame number that is not a whole number "
-                             f"({frame_col[i]:g}); export the trial again")
+    frames = frame_numbers(path, frame_col, lambda i: f"line {i + before + first_data + 1}")
     mask_missing(xyz)
     if layout.scale != 1.0:
         xyz *= layout.scale
-    return frame_col.astype(np.int64), xyz
+    return frames, xyz
 
 
 def format_ndi_text(labels: list[str], xyz_mm: np.ndarray, rate_hz: float, *, delimiter: str = ",",

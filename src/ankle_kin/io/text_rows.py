@@ -43,6 +43,7 @@ def marker_rows(path, rows: list[list[str]], n_markers: int, what: str, lead: in
     import numpy as np
 
     from ..errors import TrialReadError
+    from .units import frame_numbers
 
     if not rows:
         raise TrialReadError(f"{path}: the {what} block has no data rows; export the trial again")
@@ -55,10 +56,7 @@ def marker_rows(path, rows: list[list[str]], n_markers: int, what: str, lead: in
         numbers = cells.astype(float)
     except ValueError as err:
         raise TrialReadError(f"{path}: malformed {what} rows ({err}); numbers or empty cells expected") from err
-    frame_col = numbers[:, 0]
-    if not np.isfinite(frame_col).all() or (frame_col != np.round(frame_col)).any():
-        raise TrialReadError(f"{path}: the {what} frame column holds a missing or non-integer frame number; "
-                             "export it again")
+    frames = frame_numbers(path, numbers[:, 0], lambda i: f"{what} data row {i + 1}")
     xyz = numbers[:, lead:].reshape(len(rows), n_markers, 3)
     xyz[~np.isfinite(xyz).all(axis=-1)] = np.nan
-    return frame_col.astype(np.int64), xyz
+    return frames, xyz

@@ -49,3 +49,55 @@ def resolve_rate(path, rate: float | None, session_rate: float | None, *, missin
     if session_rate is None:
         raise TrialReadError(f"{path}: {missing}; set `rate_hz` in the session file")
     return float(session_rate)
+
+
+def header_rate(path, text: str | None, session_rate: float | None, *, key: str = "Frequency") -> float:
+    """The rate of a ``key: text`` header line (its first word; ``text`` None: no such line), else the session's
+    ``rate_hz`` (with a warning when the line is there but gives no rate); a failure names the line and says why
+    its value is no rate."""
+    import math
+
+    rate, why = None, "empty"
+    if text is not None and text.split():
+        try:
+            rate = float(text.split()[0])
+        except ValueError:
+            why = "not a number"
+        else:
+            why = ("not a number" if math.isnan(rate) else "not a finite number" if math.isinf(rate) else
+                   "a rate must be above 0 Hz")
+    missing = f"the file gives no '{key}:' line" if text is None else f"'{key}: {text}' is not a valid rate ({why})"
+    chosen = resolve_rate(path, rate, session_rate, missing=missing)
+    if text is not None and chosen != rate:
+        import warnings
+
+        from ..errors import AnkleKinWarning
+
+        warnings.warn(AnkleKinWarning(f"{path}: {missing}; using the session's rate_hz ({chosen:g} Hz)"), stacklevel=3)
+    return chosen
+
+
+MAX_FRAME = 2**53 - 1  # whole numbers up to here parse from text to float64 exactly (2^53 + 1 rounds to 2^53)
+
+
+def frame_numbers(path, frame_col, where) -> "np.ndarray":
+    """A frame column parsed as float64 (F,) -> int64 (F,); ``where(i)`` names row i (e.g. "line 12").
+
+    Raises TrialReadError for a row without a frame number, one beyond +-(2^53 - 1) (which float64 cannot hold
+    exactly, and which past 2^63 would wrap to -2^63), or one that is not a whole number."""
+    import numpy as np
+
+    from ..errors import TrialReadError
+
+    bad = ~(np.abs(frame_col) <= MAX_FRAME) | (frame_col != np.round(frame_col))  # (NaN too)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        v = frame_col[i]
+        if np.isnan(v):
+            raise TrialReadError(f"{path}: {where(i)} has no frame number; every data row needs one")
+        if not abs(v) <= MAX_FRAME:
+            raise TrialReadError(f"{path}: {where(i)} has frame number {v:g}, beyond the +-{MAX_FRAME} that can be "
+                                 "kept exactly; renumber the frames in the export")
+        raise TrialReadError(f"{path}: {where(i)} has a frame number that is not a whole number ({v:g}); export the "
+                             "trial again")
+    return frame_col.astype(np.int64)

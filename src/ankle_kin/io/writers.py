@@ -390,9 +390,13 @@ def _release_signals(held) -> None:
 def write_motion(path: Path, table, name: str) -> None:
     """An OpenSim motion file (``.mot``/``.sto``): a header through ``endheader`` (``inDegrees=yes``), then
     tab-separated columns, ``time`` first. ``table`` holds exactly the columns to write, ``time`` first; missing
-    values are written ``NaN``."""
+    values are written ``NaN``. ``name`` is the header's first line: line breaks and other control characters
+    in it become spaces (a session refuses them in names; a trial's file name may hold one)."""
+    import re
+
     import numpy as np
 
+    name = re.sub(r"[\x00-\x1f\x7f]", " ", name)
     names = table.names
     data = np.column_stack([np.asarray(table[n], dtype=float) for n in names]) if len(table) else np.zeros((0, len(names)))
     head = [name, "version=1", f"nRows={len(table)}", f"nColumns={len(names)}", "inDegrees=yes", "endheader",
