@@ -154,9 +154,11 @@ class TrialSource:
         except GeneratorExit:  # a reader that stopped early (it found what it looked for): its read still counts
             self._check_hash(path, before, digest, worker)
             raise
-        except BaseException:
+        except BaseException as err:
             if worker is not None:
                 join_uninterrupted(worker)
+            if isinstance(err, AnkleKinError) and _changed(path, before):  # (a truncated file's "malformed rows")
+                raise _changed_error(path) from err
             raise
         self._check_hash(path, before, digest, worker)
 
@@ -164,10 +166,8 @@ class TrialSource:
         """Record the hash of what was read; a file that changed meanwhile, or since an earlier read, is an error."""
         if worker is not None:
             join_uninterrupted(worker)
-        after = os.stat(path) if os.path.exists(path) else None
-        if after is None or (after.st_ino, after.st_size, after.st_mtime_ns) != (
-                before.st_ino, before.st_size, before.st_mtime_ns):
-            raise TrialReadError(f"{path}: the file changed while it was being read; run again once it is complete")
+        if _changed(path, before):
+            raise _changed_error(path)
         if "error" in digest:
             err = digest["error"]
             raise TrialReadError(f"{path}: cannot be read ({err.strerror or err}); check its permissions")
@@ -175,6 +175,19 @@ class TrialSource:
             raise TrialReadError(f"{path}: the file changed between two reads of this run; run again once it is "
                                  "complete")
         self.hashes[path] = (digest["sha256"], before.st_size)
+
+
+def _changed(path: Path, before: os.stat_result) -> bool:
+    """``path`` is gone, or another file, or its size or modification time differ from ``before``."""
+    try:
+        after = os.stat(path)
+    except OSError:
+        return True
+    return (after.st_ino, after.st_size, after.st_mtime_ns) != (before.st_ino, before.st_size, before.st_mtime_ns)
+
+
+def _changed_error(path: Path) -> TrialReadError:
+    return TrialReadError(f"{path}: the file changed while it was being read; run again once it is complete")
 
 
 def _size(path: Path) -> int:
@@ -326,7 +339,7 @@ class Result:
         """One C3D per trial: the trial's markers when it was a C3D, and one POINT ``<joint>_angles`` per joint
         (X, Y, Z = the joint's three angles, degrees, under their anatomical names' signs where the joint has
         ``names``), listed in POINT:ANGLES."""
-        from .io.c3d import write_c3d
+        from .io.c3d import c3d_first_frames, write_c3d
 
         for spec in self.session.trials:
             angles, frames = {}, None
@@ -336,8 +349,13 @@ class Result:
                 frames = table["frame"]
             trial = self.inputs.get(spec.path, processed=False)  # the markers as recorded
             labels, xyz = (trial.labels, trial.xyz) if trial.format == "c3d" else ([], np.zeros((len(frames), 0, 3)))
-            write_c3d(staged.path_for(f"{spec.name}.c3d"), labels, xyz, trial.rate_hz, first_frame=int(frames[0]) if
-                      len(frames) else 1, angles=angles)
+            first, _, problem = c3d_first_frames(int(frames[0]) if len(frames) else 1, len(frames))
+            if problem:  # warned with the output's name, and kept for run.json (its warnings are this list)
+                message = f"{staged.folder / spec.name}.c3d: {problem}"
+                if message not in self.warnings:
+                    self.warnings.append(message)
+                warnings.warn(AnkleKinWarning(message), stacklevel=3)
+            write_c3d(staged.path_for(f"{spec.name}.c3d"), labels, xyz, trial.rate_hz, first_frame=first, angles=angles)
 
     def __repr__(self) -> str:
         return (f"Result(specimen={self.session.specimen!r}, tables={list(self.columns)}, "
