@@ -7,7 +7,9 @@ shaded bands). For a static series (trials with ``nominal_deg``): theta against 
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -18,8 +20,19 @@ ANGLES = (("alpha_deg", "alpha (about V x)"), ("beta_deg", "beta (about V y)"),
 
 
 def angle_labels(joint) -> list[tuple[str, str]]:
-    """(column, axis label) of a joint's angle panels: its anatomical names where it has them."""
-    return [(col, label.replace("_", " ")) for col, label in joint.motion_columns[1:]]  # without time
+    """(table column, axis label) of a joint's angle panels: the named column of the per-frame table where the
+    joint names an angle (:func:`~ankle_kin.model.joint.named_table_columns`), then theta."""
+    from .model.angles import angle_columns
+    from .model.joint import named_table_columns
+
+    angles = angle_columns(joint.decomposition)
+    shown = named_table_columns(angles, joint.names)
+    return [(c, _label(c)) for c in [shown.get(c, c) for c in angles] + ["theta_deg"]]
+
+
+def _label(column: str) -> str:
+    """An axis or legend label for a table column: ``dorsiflexion_deg`` -> ``dorsiflexion``."""
+    return column.removesuffix("_deg").replace("_", " ")
 
 
 def _plt():
@@ -68,7 +81,7 @@ def static_figures(summary, theta_path: Path, rpy_path: Path, columns=("alpha_de
             "Net rotation against the nominal angle (cf. Pontius & Kim 2021, Fig. 7A)", theta_path)
     fig, ax = plt.subplots(figsize=FIG_SIZE_IN, dpi=DPI)
     for col, marker in zip(columns, ("o", "s", "^")):
-        ax.plot(nominal, s[col], marker=marker, label=(labels or {}).get(col, col.replace("_deg", "")))
+        ax.plot(nominal, s[col], marker=marker, label=(labels or {}).get(col, _label(col)))
     _finish(plt, fig, ax, "angle in V (deg)", "Angles in V against the nominal angle (cf. Fig. 7B)", rpy_path)
 
 
@@ -94,88 +107,129 @@ def _cell(value, col: str, fmt: str) -> str:
 COUNT_COLUMNS = ("frames",)
 
 
-def _md_table(df, cols, fmt="{:.3f}") -> str:
-    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
-    for _, row in df.iterrows():
-        cells = [_cell(row[c], c, fmt) for c in cols]
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+@dataclass
+class PageTable:
+    """A table of the report page: its header and its rows as text, rendered as Markdown or HTML."""
+
+    columns: list[str]
+    rows: list[list[str]]
+
+    @classmethod
+    def of(cls, df, cols, fmt="{:.3f}") -> "PageTable":
+        return cls(list(cols), [[_cell(row[c], c, fmt) for c in cols] for _, row in df.iterrows()])
+
+    def markdown(self) -> str:
+        lines = ["| " + " | ".join(self.columns) + " |", "|" + "---|" * len(self.columns)]
+        return "\n".join(lines + ["| " + " | ".join(r) + " |" for r in self.rows])
+
+    def html(self) -> str:
+        import html
+
+        row = lambda tag, cells: "<tr>" + "".join(f"<{tag}>{html.escape(c)}</{tag}>" for c in cells) + "</tr>"  # noqa: E731
+        return "<table>" + row("th", self.columns) + "".join(row("td", r) for r in self.rows) + "</table>"
+
+
+def named_angles(df, joint) -> tuple[Any, list[str]]:
+    """``df`` (a summary's rows of ``joint``) with the joint's named angle columns added as its per-frame tables
+    have them (:func:`~ankle_kin.model.joint.named_angle_values`), and the angle columns to show: the named
+    column where the joint names an angle, else ``alpha_deg``..."""
+    from .model.angles import angle_columns
+    from .model.joint import named_angle_values, named_table_columns
+
+    angles = angle_columns(joint.decomposition)
+    df = df.copy()
+    for col, values in named_angle_values({c: df[c].to_numpy() for c in angles}, joint.names).items():
+        df[col] = values
+    shown = named_table_columns(angles, joint.names)
+    return df, [shown.get(c, c) for c in angles]
+
+
+def _trials_tables(result) -> list[str | PageTable]:
+    """The summary as the page shows it: per joint, its angles under the names its tables use; joints whose
+    columns differ get a table each."""
+    summary = result.summary
+    head = ["joint", "trial"] if "joint" in summary else ["trial"]
+    groups = summary.groupby("joint", sort=False) if "joint" in summary else [(None, summary)]
+    tables = []
+    for joint, part in groups:
+        joint_obj = result.specimen.joints[joint] if joint else next(iter(result.specimen.joints.values()))
+        df, angles = named_angles(part, joint_obj)
+        tables.append((joint, PageTable.of(df, head + ["frames", "valid_frac", *angles, "theta_deg", "theta_sd_deg"])))
+    if len({tuple(t.columns) for _, t in tables}) == 1:
+        return [PageTable(tables[0][1].columns, [r for _, t in tables for r in t.rows])]
+    parts: list[str | PageTable] = []
+    for joint, table in tables:
+        parts += [f"### {joint}", "", table, ""]
+    return parts[:-1]
 
 
 def write_report(result, staged, folder: str = "report") -> str:
-    """Write the figures and ``report.md`` of a :class:`~ankle_kin.pipeline.Result` through ``staged``
-    (StagedOutputs); returns the page's name."""
+    """Write the figures, ``report.md`` and ``report.html`` of a :class:`~ankle_kin.pipeline.Result` through
+    ``staged`` (StagedOutputs); returns the page's name."""
     session = result.session
     summary = result.summary
-    parts = [f"# ankle-kin report: {session.specimen}", "",
-             f"Session `{Path(session.label).name}`; fit `{session.fit}`, net rotation `{session.net_rotation}`, "
-             "neutral " + ", ".join(f"`{j.neutral.kind if hasattr(j.neutral, 'kind') else j.neutral}`"
-                                    + (f" ({name})" if session.joints_given else "")
-                                    for name, j in result.specimen.joints.items()) + ".", ""]
+    parts: list[str | PageTable] = [
+        f"# ankle-kin report: {session.specimen}", "",
+        f"Session `{Path(session.label).name}`; fit `{session.fit}`, net rotation `{session.net_rotation}`, "
+        "neutral " + ", ".join(f"`{j.neutral.kind if hasattr(j.neutral, 'kind') else j.neutral}`"
+                               + (f" ({name})" if session.joints_given else "")
+                               for name, j in result.specimen.joints.items()) + ".", ""]
     if result.warnings:
         parts += ["## Warnings", ""] + [f"- {w}" for w in result.warnings] + [""]
-    angle_cols = [c for c in ("alpha_deg", "beta_deg", "gamma_deg", "angle1_deg", "angle2_deg", "angle3_deg")
-                  if c in summary]
-    head = ["joint", "trial"] if "joint" in summary else ["trial"]
-    parts += ["## Trials", "", _md_table(summary, head + ["frames", "valid_frac", *angle_cols, "theta_deg",
-                                                          "theta_sd_deg"]), ""]
+    parts += ["## Trials", "", *_trials_tables(result), ""]
     if "nominal_deg" in summary and summary["nominal_deg"].notna().any():
         groups = summary.groupby("joint", sort=False) if "joint" in summary else [(None, summary)]
         for joint, part in groups:
             suffix = f"_{joint}" if joint else ""
+            joint_obj = result.specimen.joints[joint] if joint else next(iter(result.specimen.joints.values()))
+            part, angles = named_angles(part, joint_obj)
             s = part.dropna(subset=["nominal_deg"]).sort_values("nominal_deg").copy()
             s["theta_error_deg"] = s["theta_deg"] - s["nominal_deg"].abs()
             moving = s[s["nominal_deg"] != 0]
-            cols = [c for c in angle_cols if part[c].notna().any()]
-            joint_obj = result.specimen.joints[joint] if joint else next(iter(result.specimen.joints.values()))
-            names = dict(angle_labels(joint_obj)[:3])
+            cols = [c for c in angles if part[c].notna().any()]
             static_figures(part, staged.path_for(f"{folder}/static_theta{suffix}.png"),
-                           staged.path_for(f"{folder}/static_rpy{suffix}.png"), cols, names)
+                           staged.path_for(f"{folder}/static_rpy{suffix}.png"), cols)
             parts += [f"## Static series{f' ({joint})' if joint else ''}", "",
                       f"Mean |theta error| over the {len(moving)} non-neutral positions: "
                       f"{moving['theta_error_deg'].abs().mean():.4f} deg "
                       f"(SD {moving['theta_error_deg'].abs().std():.4f} deg).", "",
                       f"![theta against nominal]({folder}/static_theta{suffix}.png)", "",
                       f"![angles against nominal]({folder}/static_rpy{suffix}.png)", "",
-                      _md_table(s, ["trial", "nominal_deg", "theta_deg", "theta_error_deg", *cols]), ""]
+                      PageTable.of(s, ["trial", "nominal_deg", "theta_deg", "theta_error_deg", *cols]), ""]
     parts += ["## Per-trial angles", ""]
     for name, df in result.tables.items():
         joint = result.specimen.joints[result.joint_of[name]]
         png = staged.path_for(f"{folder}/{name}.png")
         trial_figure(df, f"{session.specimen}: {name} ({joint.decomposition}, {joint.side})", png, angle_labels(joint))
         parts += [f"### {name}", "", f"![{name}]({folder}/{name}.png)", ""]
-    staged.write_text("report.md", "\n".join(parts))
+    staged.write_text("report.md", "\n".join(p.markdown() if isinstance(p, PageTable) else p for p in parts))
     staged.write_text("report.html", _html(parts, staged, session.specimen))
     return "report.md"
 
 
-def _html(parts: list[str], staged, title: str) -> str:
-    """The report as one self-contained HTML page (the figures embedded), from the Markdown lines above."""
+def _html(parts: list, staged, title: str) -> str:
+    """The report as one self-contained HTML page (the figures embedded), from the page's parts above (lines of
+    Markdown, and tables built from the data)."""
     import base64
     import html
     import re
 
-    out, table, items = [], [], []
+    out, items = [], []
 
     def flush():
-        if table:
-            rows = [r for r in table if not re.fullmatch(r"\|(-+\|)+", r)]
-            cells = [[html.escape(c.strip()) for c in r.strip("|").split("|")] for r in rows]
-            out.append("<table><tr>" + "".join(f"<th>{c}</th>" for c in cells[0]) + "</tr>"
-                       + "".join("<tr>" + "".join(f"<td>{c}</td>" for c in r) + "</tr>" for r in cells[1:])
-                       + "</table>")
-            table.clear()
         if items:
             out.append("<ul>" + "".join(f"<li>{html.escape(i)}</li>" for i in items) + "</ul>")
             items.clear()
 
-    for line in parts:  # the page's lines: a loop over a few dozen, not over frames
-        image = re.fullmatch(r"!\[(.*)\]\((.*)\)", line)
-        if (table and not line.startswith("|")) or (items and not line.startswith("- ")):
+    for line in parts:  # the page's parts: a loop over a few dozen, not over frames
+        if isinstance(line, PageTable):
             flush()
-        if line.startswith("|"):
-            table.append(line)
-        elif line.startswith("- "):
+            out.append(line.html())
+            continue
+        image = re.fullmatch(r"!\[(.*)\]\((.*)\)", line)
+        if items and not line.startswith("- "):
+            flush()
+        if line.startswith("- "):
             items.append(line[2:])
         elif line.startswith("#"):
             level = len(line) - len(line.lstrip("#"))

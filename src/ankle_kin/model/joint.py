@@ -35,10 +35,21 @@ def named_columns(angles: list[str], names: dict[str, str]) -> dict[str, str]:
     return {col: names[k] for k, col in zip(keys, angles) if k in names}
 
 
+def named_table_columns(angles: list[str], names: dict[str, str]) -> dict[str, str]:
+    """Angle column -> the table column that carries it under its anatomical name (``dorsiflexion_deg``)."""
+    return {col: f"{n}_deg" for col, n in named_columns(angles, names).items()}
+
+
+def named_angle_values(values: dict[str, np.ndarray], names: dict[str, str]) -> dict[str, np.ndarray]:
+    """The named columns of a table (:func:`named_table_columns`) from its angle columns ``values``
+    (``alpha_deg``... -> array): what the per-frame tables and the report show."""
+    return {named: values[col] for col, named in named_table_columns(list(values), names).items()}
+
+
 def table_columns(decomposition: str = "xyz", names: dict[str, str] | None = None) -> list[str]:
     """The columns of a joint's per-frame table, in order."""
     angles = angle_columns(decomposition)
-    named = [f"{n}_deg" for n in named_columns(angles, names or {}).values()]
+    named = list(named_table_columns(angles, names or {}).values())
     return (["frame", "time_s", *angles, *named, "theta_deg", "axis_x", "axis_y", "axis_z", *SCREW_COLUMNS]
             + QUALITY_COLUMNS)
 
@@ -224,7 +235,7 @@ class Joint:
         if paper:
             code_A = np.zeros_like(code_A)  # the paper's form does not need the reference body in each frame
         status = self._status(code_A, code_B, len(self.reference.markers), len(self.moving.markers), neutral is not None)
-        named = {f"{n}_deg": out[col] for col, n in named_columns(angle_cols, self.names).items()}
+        named = named_angle_values({c: out[c] for c in angle_cols}, self.names)
         piece = Table({
             "frame": chunk.frames.astype(np.int64), "time_s": chunk.time_since(acc.first_frame),
             **{c: out[c] for c in angle_cols}, **named, **{c: out[c] for c in motion_cols[3:]},

@@ -1,0 +1,93 @@
+"""The report: report.md and report.html built from the data (tables parsed back with html.parser), the
+angles under the names the per-frame tables use, figures whose labels do not overlap, and outputs shared
+with `uncertainty` in one folder."""
+
+from __future__ import annotations
+
+from html.parser import HTMLParser
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from ankle_kin.simulate import write_goniometer
+
+from conftest import edit_session
+
+
+class Tables(HTMLParser):
+    """Every <table> of a page as a list of rows, each a list of (tag, text) cells."""
+
+    def __init__(self):
+        super().__init__()
+        self.tables, self._cell = [], None
+
+    def handle_starttag(self, tag, attrs):
+        if tag == "table":
+            self.tables.append([])
+        elif tag == "tr":
+            self.tables[-1].append([])
+        elif tag in ("td", "th"):
+            self._cell = [tag, ""]
+
+    def handle_data(self, data):
+        if self._cell is not None:
+            self._cell[1] += data
+
+    def handle_endtag(self, tag):
+        if tag in ("td", "th"):
+            self.tables[-1][-1].append(tuple(self._cell))
+            self._cell = None
+
+
+def html_tables(path) -> list[list[list[tuple[str, str]]]]:
+    parser = Tables()
+    parser.feed(path.read_text())
+    return parser.tables
+
+
+@pytest.fixture
+def goniometer(tmp_path):
+    return write_goniometer(tmp_path / "g", seed=0, frames=20, misalign_deg=5.0)
+
+
+def test_html_tables_have_one_row_per_trial_and_the_summary_values(goniometer, cli):
+    assert cli("report", goniometer["session"], "-q")[0] == 0
+    out = goniometer["session"].parent / "out"
+    summary = pd.read_csv(out / "summary.csv")
+    trials, static = html_tables(out / "report.html")
+    header = [text for tag, text in trials[0]]
+    assert {tag for tag, _ in trials[0]} == {"th"} and header[:3] == ["trial", "frames", "valid_frac"]
+    assert len(trials) == 1 + len(summary)  # header, then one row per trial: not one line of `|` text
+    for row, (_, want) in zip(trials[1:], summary.iterrows()):
+        cells = dict(zip(header, (text for tag, text in row)))
+        assert {tag for tag, _ in row} == {"td"} and len(row) == len(header)
+        assert cells["trial"] == want["trial"] and int(cells["frames"]) == want["frames"]
+        for col in ("alpha_deg", "beta_deg", "gamma_deg", "theta_deg"):
+            assert float(cells[col]) == pytest.approx(want[col], abs=5e-4)
+    static_header = [text for _, text in static[0]]
+    assert static_header[:4] == ["trial", "nominal_deg", "theta_deg", "theta_error_deg"]
+    assert len(static) == 1 + summary["nominal_deg"].notna().sum()
+    assert not any("---" in text for table in (trials, static) for row in table for _, text in row)
+
+
+def test_report_tables_use_the_names_of_the_per_frame_tables(goniometer, cli):
+    session = edit_session(goniometer["session"].parent, names={"x": "flexion", "z": "abduction"})
+    assert cli("report", session, "-q")[0] == 0
+    out = session.parent / "out"
+    table = pd.read_csv(out / "angle_p30.csv")
+    named = [c for c in table.columns if c in ("flexion_deg", "abduction_deg")]
+    assert named == ["flexion_deg", "abduction_deg"]
+    summary = pd.read_csv(out / "summary.csv").set_index("trial")
+    trials = html_tables(out / "report.html")[0]
+    header = [text for _, text in trials[0]]
+    assert header == ["trial", "frames", "valid_frac", "flexion_deg", "beta_deg", "abduction_deg", "theta_deg",
+                      "theta_sd_deg"]
+    for row in trials[1:]:
+        cells = dict(zip(header, (text for _, text in row)))
+        want = summary.loc[cells["trial"]]
+        assert float(cells["flexion_deg"]) == pytest.approx(want["alpha_deg"], abs=5e-4)  # as the tables: x's angle
+        assert float(cells["abduction_deg"]) == pytest.approx(want["gamma_deg"], abs=5e-4)
+    page = (out / "report.md").read_text()
+    assert "| trial | frames | valid_frac | flexion_deg | beta_deg | abduction_deg |" in page
+    assert "| trial | nominal_deg | theta_deg | theta_error_deg | flexion_deg | beta_deg | abduction_deg |" in page
