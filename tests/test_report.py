@@ -91,3 +91,37 @@ def test_report_tables_use_the_names_of_the_per_frame_tables(goniometer, cli):
     page = (out / "report.md").read_text()
     assert "| trial | frames | valid_frac | flexion_deg | beta_deg | abduction_deg |" in page
     assert "| trial | nominal_deg | theta_deg | theta_error_deg | flexion_deg | beta_deg | abduction_deg |" in page
+
+
+def listing(folder):
+    return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file())
+
+
+def test_report_and_uncertainty_keep_each_others_outputs(goniometer, cli):
+    """One folder (the default) for both: each command replaces only what it writes itself."""
+    import json
+
+    session = goniometer["session"]
+    out = session.parent / "out"
+    assert cli("report", session, "-q")[0] == 0
+    report_files = [n for n in listing(out) if n.startswith("report")]
+    assert {"report.md", "report.html", "report/static_theta.png"} <= set(report_files)
+    page = (out / "report.md").read_text()
+    rc, _, err = cli("uncertainty", session, "--draws", "5")
+    assert rc == 0, err
+    files = listing(out)
+    assert set(report_files) <= set(files) and "uncertainty.csv" in files  # before: only uncertainty.csv was left
+    assert (out / "report.md").read_text() == page
+    assert set(pd.read_csv(out / "uncertainty.csv")["trial"]) == set(pd.read_csv(out / "summary.csv")["trial"])
+    record = json.loads((out / "run.json").read_text())
+    assert sorted(record["outputs"]) == files  # a later run knows every file is a run's
+    unc = (out / "uncertainty.csv").read_text()
+    assert cli("report", session, "-q")[0] == 0  # and the other way round
+    assert listing(out) == files and (out / "uncertainty.csv").read_text() == unc
+    edit_session(session.parent, trials=[t for t in __import__("yaml").safe_load(session.read_text())["trials"]][:3])
+    assert cli("report", session, "-q")[0] == 0  # a command's own files no longer written are removed
+    now = listing(out)
+    assert "report/angle_p30.png" in files and len([n for n in now if n.startswith("report/angle")]) == 3
+    assert "uncertainty.csv" in now
+    assert cli("process", session, "-q")[0] == 0  # process writes neither: both stay
+    assert {"report.md", "report.html", "uncertainty.csv"} <= set(listing(out))

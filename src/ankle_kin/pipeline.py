@@ -366,7 +366,12 @@ class Result:
             from .report import write_report
 
             write_report(self, staged)
-        self.record["outputs"] = staged.names + ["run.json"]  # what a later run may replace or remove
+        groups = output_groups(staged.names, list(extra or ()))
+        kept = {g: names for g, names in _earlier_groups(target).items() if g not in groups}
+        kept_names = [n for names in kept.values() for n in names if n not in staged.names]
+        staged.kept = [target / n for n in kept_names]
+        self.record["outputs"] = staged.names + kept_names + ["run.json"]
+        self.record["output_groups"] = kept | groups  # what a later run may replace or remove, by command
         staged.write_json("run.json", self.record)
         self.written = staged.commit()
         self.out_dir = target
@@ -383,6 +388,33 @@ def _output_errors(target: Path):
         raise AnkleKinError(f"{target}: {err}; wait for it to finish or choose another folder") from err
     except OSError as err:
         raise AnkleKinError(f"{target}: cannot write the output ({err.strerror or err}); check the folder") from err
+
+
+REPORT_FILES = ("report.md", "report.html")  # and the figures under report/
+
+
+def output_groups(names: list[str], extra: list[str]) -> dict[str, list[str]]:
+    """The outputs that are not every run's (the tables, the summary, run.json), by the command that writes
+    them: ``report`` (the pages and figures) and each ``extra`` file (``uncertainty.csv``) under its own name.
+    A command replaces only its own groups: ``report`` then ``uncertainty`` into one folder keeps the report."""
+    report = [n for n in names if n in REPORT_FILES or n.startswith("report/")]
+    return ({"report": report} if report else {}) | {n: [n] for n in extra}
+
+
+def _earlier_groups(target: Path) -> dict[str, list[str]]:
+    """The earlier run's ``output_groups`` (its run.json), each with the files still there."""
+    import json
+
+    try:
+        groups = json.loads((target / "run.json").read_text()).get("output_groups") or {}
+        groups = {str(g): [str(n) for n in names] for g, names in groups.items()}
+    except (OSError, ValueError, AttributeError, TypeError):
+        return {}
+    root = target.resolve()
+    def present(name: str) -> bool:  # a file inside the folder: a record cannot make us keep anything elsewhere
+        p = target / name
+        return p.is_file() and root in p.resolve().parents
+    return {g: [n for n in names if present(n)] for g, names in groups.items() if any(present(n) for n in names)}
 
 
 def planned_outputs(session: Session, fmt: str = "csv", report: bool = False, extra: list[str] | None = None) -> list[str]:

@@ -123,6 +123,7 @@ class StagedOutputs:
         self.folder = Path(folder)
         self._staged: list[tuple[Path, Path]] = []
         self._made: list[Path] = []  # folders path_for created (removed again if the set is discarded and they are empty)
+        self.kept: list[Path] = []  # files of the earlier run this set leaves in place (another command's outputs)
         self._sigterm = None
         self.managed = clean_stale
         self._lock = OutputLock(self.folder) if clean_stale else None
@@ -202,7 +203,7 @@ class StagedOutputs:
             return done
         staged = sorted(self._staged, key=lambda tf: tf[1].name == RECORD_NAME)  # run.json last
         previous = _previous_outputs(self.folder)
-        stale = [f for f in previous if f not in {final for _, final in staged}]
+        stale = [f for f in previous if f not in {final for _, final in staged} and f not in self.kept]
         remove_stale_temporaries(self.folder, [final for _, final in staged] + previous + [self.folder / JOURNAL_NAME])
         journal = self.folder / JOURNAL_NAME
         blocked = _hold_signals()
