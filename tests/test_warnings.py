@@ -50,7 +50,7 @@ def test_large_residuals_name_the_body(specimen, cli):
     write_c3d(specimen / "walk_01.c3d", trial.labels, xyz, trial.rate_hz)
     rc, _, err = cli("process", specimen / "session.yaml")
     assert rc == 0
-    assert any("walk_01.c3d: moving body fit residual above 1 mm in 10 frames" in w for w in warnings_of(err))
+    assert any("walk_01.c3d: moving body 'foot' fit residual above 1 mm in 10 frames" in w for w in warnings_of(err))
 
 
 def test_gimbal_lock_warning_keeps_theta(tmp_path, cli):
@@ -99,3 +99,36 @@ def test_truncated_c3d_warns_with_both_numbers(specimen, cli):
     assert rc == 0
     assert any("walk_01.c3d: truncated: the header says 400 frames but the file holds 362; reading those" in w
                for w in warnings_of(err))  # 362: the last data block was partly kept
+
+
+def test_warnings_of_a_two_joint_session_name_the_joint_and_the_body(tmp_path, cli):
+    """ankle (shank -> foot) and mtp (foot -> toe): a loose foot marker is the ankle's moving body and the mtp's
+    reference body; the mtp pitched to 88 deg about y is near gimbal lock, the ankle is not; a jittery point."""
+    from scipy.spatial.transform import Rotation
+
+    from chain import build
+
+    F = 60
+    ramp = np.sin(np.linspace(0, np.pi / 2, F))[:, None]
+    motions = {"ankle": (Rotation.from_euler("xyz", ramp * [10.0, 5.0, 3.0], degrees=True), np.zeros((F, 3))),
+               "mtp": (Rotation.from_euler("xyz", ramp * [2.0, 88.0, 1.0], degrees=True), np.zeros((F, 3)))}
+    session = build(tmp_path / "S", motions, frames=F)
+    walk = read_trial(tmp_path / "S" / "walk.c3d")
+    xyz = walk.xyz.copy()
+    xyz[10:17, walk.labels.index("FT1")] += 8.0  # a loose marker in 7 frames
+    write_c3d(tmp_path / "S" / "walk.c3d", walk.labels, xyz, walk.rate_hz)
+    static = read_trial(tmp_path / "S" / "static.c3d")
+    xyz = static.xyz.copy()
+    xyz[:, static.labels.index("mtp_R")] += np.random.default_rng(0).normal(0, 3.0, (static.n_frames, 3))
+    write_c3d(tmp_path / "S" / "static.c3d", static.labels, xyz, static.rate_hz)
+    rc, _, err = cli("process", session, "-q")
+    assert rc == 0, err
+    lines = [w.split(": ", 2)[2] for w in warnings_of(err) if "walk.c3d" in w]  # after "Warning: <file>: "
+    residual = sorted(w for w in lines if "fit residual above" in w)
+    assert [w.split(" frames")[0] for w in residual] == [
+        "joint ankle: moving body 'foot' fit residual above 1 mm in 7",
+        "joint mtp: reference body 'foot' fit residual above 1 mm in 7"]
+    lock = [w for w in lines if "gimbal lock" in w]
+    assert len(lock) == 1 and lock[0].startswith("joint mtp: beta is within 5 deg of +-90 in ")
+    unsteady = [w for w in warnings_of(err) if "unsteady" in w]
+    assert len(unsteady) == 1 and "virtual point R of joint mtp is unsteady" in unsteady[0]

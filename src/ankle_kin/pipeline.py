@@ -242,12 +242,13 @@ def specimen_from_session(session: Session, inputs: TrialSource) -> Specimen:
         A, B = bodies[spec.reference], bodies[spec.moving]
         points = {}
         for name, sp in spec.virtual_points.items():
+            said = f"{name} of joint {spec.name}" if s.joints_given else name  # how messages name the point
             if sp.kind == "fixed":
                 points[name] = fixed_point(sp.xyz)
             elif sp.kind == "digitize":
-                points[name] = digitize(name, inputs.get(sp.trial), A, probe, tip, s.fit, s.warn_tip_spread_mm)
+                points[name] = digitize(said, inputs.get(sp.trial), A, probe, tip, s.fit, s.warn_tip_spread_mm)
             else:
-                points[name] = marker_point(name, inputs.get(sp.trial), A, sp.marker, s.fit, s.warn_tip_spread_mm)
+                points[name] = marker_point(said, inputs.get(sp.trial), A, sp.marker, s.fit, s.warn_tip_spread_mm)
         rule = {"first": "first", "frame": spec.neutral.frame}.get(spec.neutral.kind)
         joint = Joint.build(A, B, points, rule, label=s.label, warn_origin_outside=s.warn_origin_outside,
                             fit=s.fit, net_rotation=s.net_rotation, warn_residual_mm=s.warn_residual_mm, probe=probe,

@@ -273,17 +273,18 @@ class Joint:
     def _warn(self, source, acc: "_Accumulator") -> None:
         angles = angle_columns(self.decomposition)
         middle, _, where = self._gimbal
+        joint = _joint_words(self.name)
         if acc.near_lock:
             outer = " and ".join(c[:-4] for c in angles if c != middle)
             warnings.warn(AnkleKinWarning(
-                f"{source}: {middle[:-4]} is within {GIMBAL_WARN_DEG:g} deg of {where} in {acc.near_lock} "
+                f"{source}: {joint}{middle[:-4]} is within {GIMBAL_WARN_DEG:g} deg of {where} in {acc.near_lock} "
                 f"frames (gimbal lock): {outer} are ill-defined there; theta stays valid"), stacklevel=4)
-        for role in ("reference", "moving"):
+        for role, body in (("reference", self.reference), ("moving", self.moving)):
             count, worst = acc.big_residual[role]
             if count:
                 warnings.warn(AnkleKinWarning(
-                    f"{source}: {role} body fit residual above {self.warn_residual_mm:g} mm in {count} "
-                    f"frames (max {worst:.2f} mm): loose cluster or swapped markers?"), stacklevel=4)
+                    f"{source}: {joint}{role} body {body.name!r} fit residual above {self.warn_residual_mm:g} mm in "
+                    f"{count} frames (max {worst:.2f} mm): loose cluster or swapped markers?"), stacklevel=4)
 
     def summary_row(self, res: TrialAngles, nominal: dict[str, float] | None = None) -> dict[str, Any]:
         """The summary's entries for one trial: the angles of its mean pose (a rotation mean over valid frames,
