@@ -125,3 +125,30 @@ def test_report_and_uncertainty_keep_each_others_outputs(goniometer, cli):
     assert "uncertainty.csv" in now
     assert cli("process", session, "-q")[0] == 0  # process writes neither: both stay
     assert {"report.md", "report.html", "uncertainty.csv"} <= set(listing(out))
+
+
+@pytest.mark.parametrize("names", [{}, {"x": "plantarflexion_dorsiflexion", "y": "internal_external_rotation",
+                                        "z": "inversion_eversion_of_the_subtalar_joint"}])
+def test_y_labels_of_the_angle_panels_do_not_overlap(names):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ankle_kin.model.joint import Joint
+    from ankle_kin.report import _trial_axes, angle_labels
+
+    joint = Joint.__new__(Joint)  # only its decomposition and names are needed for the labels
+    joint.decomposition, joint.names = "xyz", names
+    labels = angle_labels(joint)
+    t = np.arange(50) / 100.0
+    df = pd.DataFrame({"time_s": t, **{col: np.sin(t * (i + 1)) * 40 for i, (col, _) in enumerate(labels)}})
+    fig = _trial_axes(plt, df, "S: walk (xyz, right)", labels)
+    renderer = fig.canvas.get_renderer()
+    boxes = [ax.yaxis.label.get_window_extent(renderer) for ax in fig.axes]
+    whole = fig.bbox
+    plt.close(fig)
+    for i, a in enumerate(boxes):
+        assert whole.x0 <= a.x0 and a.x1 <= whole.x1 and whole.y0 <= a.y0 and a.y1 <= whole.y1
+        for b in boxes[i + 1:]:
+            assert a.y1 <= b.y0 or b.y1 <= a.y0, f"y-labels overlap: {a} and {b}"

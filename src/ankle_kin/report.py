@@ -48,13 +48,25 @@ def trial_figure(df, title: str, path: Path, labels=None) -> None:
     """The angles and theta against time (``labels``: (column, name) per panel; default alpha, beta, gamma,
     theta); frames without an angle are shaded."""
     plt = _plt()
+    fig = _trial_axes(plt, df, title, labels)
+    fig.savefig(path, format="png")
+    plt.close(fig)
+
+
+YLABEL_CHARS = 16  # a panel's y-label wraps at this width: four panels are 150 px tall, a longer line overlaps
+
+
+def _trial_axes(plt, df, title: str, labels=None):
+    """The figure of :func:`trial_figure`, laid out, not saved."""
+    import textwrap
+
     labels = labels or [(c, label.split(" ")[0]) for c, label in ANGLES]
     fig, axes = plt.subplots(4, 1, figsize=FIG_SIZE_IN, dpi=DPI, sharex=True)
     t = df["time_s"].to_numpy()
     invalid = df["theta_deg"].isna().to_numpy()
     for ax, (col, label) in zip(axes, labels):
         ax.plot(t, df[col].to_numpy(), lw=1.0)
-        ax.set_ylabel(f"{label} (deg)")
+        ax.set_ylabel(textwrap.fill(f"{label} (deg)", YLABEL_CHARS), fontsize=9)
         if invalid.any():
             ax.fill_between(t, 0, 1, where=invalid, transform=ax.get_xaxis_transform(), color="0.85", step="mid",
                             label="no angle (see status)")
@@ -63,9 +75,9 @@ def trial_figure(df, title: str, path: Path, labels=None) -> None:
     if invalid.any():
         axes[0].legend(loc="upper right", fontsize=8)
     axes[-1].set_xlabel("time (s)")
+    fig.align_ylabels(axes)
     fig.tight_layout()
-    fig.savefig(path, format="png")
-    plt.close(fig)
+    return fig
 
 
 def static_figures(summary, theta_path: Path, rpy_path: Path, columns=("alpha_deg", "beta_deg", "gamma_deg"),
