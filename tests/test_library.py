@@ -166,3 +166,72 @@ def test_unknown_nested_keys_are_errors_with_the_key_path(specimen):
     path = edit_session(specimen, probe={"body": "probe", "tip": [27.7, 136.1, 7.9]}, processing={"lowpass": 6})
     with pytest.raises(ak.AnkleKinError, match=r"unknown key processing.'lowpass'; did you mean 'lowpass_hz'\?"):
         ak.load_session(path)
+
+
+# --- from a notebook: reprs, help, units, to_pandas ------------------------------------------------------
+
+def many_marker_trial(frames=1000, markers=40):
+    rng = np.random.default_rng(0)
+    xyz = rng.normal(0, 100, (frames, markers, 3))
+    xyz[3, 2] = np.nan
+    return ak.Trial([f"M{i:02d}" for i in range(markers)], xyz, np.arange(frames) + 7, 250.0, "lab/walk.c3d",
+                    source_units="m")
+
+
+def test_trial_repr_is_short_and_says_shape_rate_units_and_labels():
+    text = repr(many_marker_trial())
+    assert len(text) < 200, text  # before: the whole arrays (6,653 characters for a sample trial)
+    assert "1000 frames x 40 markers at 250 Hz" in text and "xyz in mm (file: m)" in text
+    assert "M00, M01, M02, M03, M04, ... (40)" in text and "M05" not in text
+
+
+def test_session_repr_is_short_and_names_what_matters(specimen):
+    session = ak.load_session(specimen / "session.yaml")
+    text = repr(session)
+    assert len(text.replace(str(specimen), "")) < 200, text  # before: a dataclass dump (2,065 characters)
+    assert text.startswith(f"Session({session.specimen!r} from {specimen / 'session.yaml'}: 2 trials [walk_01, walk_02]")
+    assert "shank -> foot" in text and f"output {session.output}" in text
+
+
+def test_help_of_the_library_face_names_no_private_or_unexported_names():
+    import pydoc
+
+    read = pydoc.render_doc(ak.read_trial, renderer=pydoc.plaintext)
+    assert "open_trial" not in read  # not exported: help should not send a user there
+    for option in ("units :", "rate_hz :", "keep :", "marker_names :", "zeros_are_missing :"):
+        assert option in read
+    process = pydoc.render_doc(ak.process, renderer=pydoc.plaintext)
+    assert "staged" not in process and "process(session: 'Session | str | Path') -> 'Result'" in process
+
+
+def test_trial_units_say_what_the_file_stored_and_xyz_is_in_mm(tmp_path):
+    from ankle_kin.io.c3d import write_c3d
+
+    xyz_mm = np.array([[[100.0, 200.0, 300.0]], [[400.0, 500.0, 600.0]]])
+    write_c3d(tmp_path / "m.c3d", ["A"], xyz_mm, 100.0, units="m")  # stored in metres
+    trial = ak.read_trial(tmp_path / "m.c3d")
+    assert trial.source_units == "m" and trial.units == "m"  # the older name still works
+    assert np.allclose(trial.xyz, xyz_mm, atol=1e-3) and ak.Trial.XYZ_UNITS == "mm"
+
+
+def test_trial_to_pandas_long_and_wide_hold_the_markers():
+    trial = many_marker_trial(frames=6, markers=3)
+    long = trial.to_pandas()
+    assert list(long.columns) == ["frame", "time_s", "marker", "x_mm", "y_mm", "z_mm"] and len(long) == 18
+    for f in range(6):
+        for m in range(3):
+            row = long.iloc[f * 3 + m]
+            assert row["frame"] == f + 7 and row["time_s"] == pytest.approx(f / 250.0) and row["marker"] == f"M{m:02d}"
+            np.testing.assert_array_equal(row[["x_mm", "y_mm", "z_mm"]].to_numpy(float), trial.xyz[f, m])
+    wide = trial.to_pandas("wide")
+    assert list(wide.columns) == ["frame", "time_s"] + [f"M{m:02d}_{a}_mm" for m in range(3) for a in "xyz"]
+    np.testing.assert_array_equal(wide.iloc[:, 2:].to_numpy(), trial.xyz.reshape(6, 9))  # NaN where missing
+    assert np.isnan(wide.loc[3, "M02_x_mm"])
+    back = long.pivot(index="frame", columns="marker", values="y_mm")
+    np.testing.assert_array_equal(back.to_numpy(), wide[[f"M{m:02d}_y_mm" for m in range(3)]].to_numpy())
+    with pytest.raises(ValueError, match="layout 'tall': use 'long'"):
+        trial.to_pandas("tall")
+    twice = ak.Trial(["A", "A"], np.zeros((2, 2, 3)), np.arange(2), 100.0, "t.c3d")
+    with pytest.raises(ValueError, match="t.c3d: labels A occur more than once"):
+        twice.to_pandas("wide")
+    assert len(twice.to_pandas("long")) == 4

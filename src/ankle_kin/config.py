@@ -122,7 +122,10 @@ class Processing:
     lowpass_hz: float | None = None
 
 
-@dataclass
+REPR_TRIALS = 5  # trials a session's repr names
+
+
+@dataclass(repr=False)
 class Session:
     """A validated session: one attribute per key of :data:`SCHEMA`, plus where it came from.
 
@@ -171,6 +174,14 @@ class Session:
         ``path`` names the session in error messages (default: ``session``) and in the run record.
         """
         return _parse(data, Path(path) if path is not None else None, Path(base_dir))
+
+    def __repr__(self) -> str:
+        trials = [t.name for t in self.trials]
+        shown = ", ".join(trials[:REPR_TRIALS]) + (", ..." if len(trials) > REPR_TRIALS else "")
+        joints = "; ".join(f"{j.name}: {j.reference} -> {j.moving}, {j.decomposition}, {j.side}"
+                           for j in self.joints.values())
+        return (f"Session({self.specimen!r} from {self.label}: {len(trials)} trials [{shown}]; joints {joints}; "
+                f"output {self.output})")
 
     @property
     def label(self) -> str:

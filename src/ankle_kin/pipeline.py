@@ -513,7 +513,7 @@ def process_and_write(session: Session | str | Path, out_dir: str | Path | None 
         if format in ("csv", "parquet") and not report:
             with _output_errors(target):
                 with StagedOutputs(target) as staged:
-                    result = process(session, _staged=(staged, format))
+                    result = _process(session, (staged, format))
                     result._commit(staged, target, format)
         else:
             result = process(session)
@@ -521,7 +521,7 @@ def process_and_write(session: Session | str | Path, out_dir: str | Path | None 
     return result
 
 
-def process(session: Session | str | Path, _staged: tuple | None = None) -> Result:
+def process(session: Session | str | Path) -> Result:
     """Compute every trial of a session (a :class:`~ankle_kin.config.Session` or the path of its YAML file).
 
     Every :class:`~ankle_kin.errors.AnkleKinWarning` raised on the way is passed on once and kept in
@@ -532,6 +532,11 @@ def process(session: Session | str | Path, _staged: tuple | None = None) -> Resu
     AnkleKinError
         For any bad input: nothing has been written.
     """
+    return _process(session)
+
+
+def _process(session: Session | str | Path, staged: tuple | None = None) -> Result:
+    """:func:`process`; ``staged``: (StagedOutputs, format) to stream the tables into as they are computed."""
     messages: list[str] = []
     try:
         with warnings.catch_warnings(record=True) as caught:
@@ -542,13 +547,13 @@ def process(session: Session | str | Path, _staged: tuple | None = None) -> Resu
                 session = load_session(session)
             else:  # validated earlier: its warnings were shown then; keep them for the record
                 messages += session.warnings
-            result = _compute(session, *(_staged or ()))
+            result = _compute(session, *(staged or ()))
     finally:  # pass every warning on once (also when the run failed), and keep the tool's own for the record
         for w in caught:
             if issubclass(w.category, AnkleKinWarning):
                 if str(w.message) not in messages:
                     messages.append(str(w.message))
-                    warnings.warn(w.message, stacklevel=2)
+                    warnings.warn(w.message, stacklevel=3)  # the caller of process() or process_and_write()
             else:
                 warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     result.warnings = messages

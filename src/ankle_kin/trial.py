@@ -13,6 +13,7 @@ import numpy as np
 
 from .errors import MarkerNotFoundError, close_matches
 
+REPR_LABELS = 5  # labels a trial's repr shows
 CHUNK_FRAMES = 16384  # frames per pass over a trial (reading, fitting, writing): bounds the memory of long trials
 
 
@@ -32,8 +33,9 @@ class Trial:
         Sampling rate.
     source : Path
         The file the trial came from.
-    units : str
-        The unit the file stored (before conversion to mm), for the run record.
+    source_units : str
+        The unit the file stored its coordinates in (``m``, ``mm``, ...), for the run record; ``xyz`` is
+        always in millimetres, whatever this says. ``units`` is the same value, under its older name.
     """
 
     labels: list[str]
@@ -41,15 +43,65 @@ class Trial:
     frames: np.ndarray
     rate_hz: float
     source: Path
-    units: str = "mm"
+    source_units: str = "mm"
     notes: list[str] = field(default_factory=list)
     filled: np.ndarray | None = None  # (F, M) bool: samples filled by gap filling, None when none were
     format: str = ""  # the reader's name for the file's format (c3d, ndi-text, trc, ...)
     claimed_frames: int | None = None  # the frame count the file's header claims, where it has one
 
+    XYZ_UNITS = "mm"  # the unit of ``xyz``, for every reader
+
+    @property
+    def units(self) -> str:
+        """The unit the file stored (:attr:`source_units`; ``xyz`` is in mm): the older name, kept."""
+        return self.source_units
+
     @property
     def n_frames(self) -> int:
         return int(self.xyz.shape[0])
+
+    def __repr__(self) -> str:
+        shown = ", ".join(self.labels[:REPR_LABELS]) + (f", ... ({len(self.labels)})" if len(self.labels) > REPR_LABELS
+                                                        else "")
+        source = getattr(self.source, "name", self.source)
+        return (f"Trial({source!s}: {self.n_frames} frames x {len(self.labels)} markers at {self.rate_hz:g} Hz, "
+                f"xyz in {self.XYZ_UNITS} (file: {self.source_units}); labels [{shown}])")
+
+    def to_pandas(self, layout: str = "long"):
+        """The markers as a pandas DataFrame, in mm.
+
+        Parameters
+        ----------
+        layout : {"long", "wide"}
+            ``long``: one row per frame and marker, columns ``frame``, ``time_s``, ``marker``, ``x_mm``,
+            ``y_mm``, ``z_mm`` (F * M rows, frames outer, markers in label order). ``wide``: one row per frame,
+            columns ``frame``, ``time_s``, then ``<label>_x_mm``, ``<label>_y_mm``, ``<label>_z_mm`` per marker
+            (kineticstoolkit's and most spreadsheets' layout). A missing sample is NaN.
+
+        Raises
+        ------
+        ValueError
+            An unknown ``layout``; ``wide`` with a label that occurs twice.
+        """
+        import pandas as pd
+
+        F, M = self.n_frames, len(self.labels)
+        if layout == "long":
+            return pd.DataFrame({
+                "frame": np.repeat(self.frames, M), "time_s": np.repeat(self.time_s, M),
+                "marker": np.tile(np.asarray(self.labels, dtype=object), F),
+                **{f"{axis}_mm": self.xyz[:, :, k].reshape(-1) for k, axis in enumerate("xyz")}})
+        if layout == "wide":
+            twice = sorted({label for label in self.labels if self.labels.count(label) > 1})
+            if twice:
+                raise ValueError(f"{self.source}: labels {', '.join(twice)} occur more than once, so a wide table "
+                                 "would merge their columns; use layout='long'")
+            columns = {"frame": self.frames, "time_s": self.time_s}
+            for m, label in enumerate(self.labels):
+                for k, axis in enumerate("xyz"):
+                    columns[f"{label}_{axis}_mm"] = self.xyz[:, m, k]
+            return pd.DataFrame(columns)
+        raise ValueError(f"layout {layout!r}: use 'long' (a row per frame and marker) or 'wide' (a row per frame)")
 
     @property
     def time_s(self) -> np.ndarray:
@@ -64,7 +116,7 @@ class Trial:
 
     def slice(self, start: int, stop: int) -> "Trial":
         """Rows ``start:stop`` as a trial (views, not copies)."""
-        return Trial(self.labels, self.xyz[start:stop], self.frames[start:stop], self.rate_hz, self.source, self.units,
+        return Trial(self.labels, self.xyz[start:stop], self.frames[start:stop], self.rate_hz, self.source, self.source_units,
                      filled=None if self.filled is None else self.filled[start:stop], format=self.format,
                      claimed_frames=self.claimed_frames)
 

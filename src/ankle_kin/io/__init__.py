@@ -13,7 +13,22 @@ TEXT_SUFFIXES = {".csv", ".tsv", ".txt", ".xls", ".trc"}
 
 
 def read_trial(path: str | Path, **options) -> Trial:
-    """Read a trial file whole (see :func:`open_trial` for the options).
+    """Read a trial file whole: C3D, NDI text (First Principles, older ASCII), NDI binary, TRC, Vicon Nexus CSV.
+    The markers are in millimetres whatever the file stored (``Trial.source_units``).
+
+    Parameters
+    ----------
+    path : str or Path
+    units : str, optional
+        Unit of a text export that has no ``Units:`` line (or of a C3D file with empty POINT:UNITS).
+    rate_hz : float, optional
+        Rate for a file that does not state its own.
+    keep : set of str, optional
+        The markers that will be used: a text export or C3D file loads only those (when all are present).
+    marker_names : list of str, optional
+        Names of an NDI binary (or old ASCII) file's items, in order.
+    zeros_are_missing : bool
+        C3D: treat exact (0, 0, 0) samples as missing.
 
     Raises
     ------
@@ -25,7 +40,7 @@ def read_trial(path: str | Path, **options) -> Trial:
 
 def open_trial(path: str | Path, **options) -> TrialStream:
     """Open a trial file: its header now, its frames in chunks (:meth:`TrialStream.chunks`); see
-    :func:`_open_trial` for the options. Any failure caused by the file's content becomes a
+    :func:`read_trial` for the options. Any failure caused by the file's content becomes a
     :class:`TrialReadError` naming the file (also while the chunks are read)."""
     try:
         return _open_trial(path, **options)
@@ -41,19 +56,7 @@ def _open_trial(path: str | Path, *, units: str | None = None, rate_hz: float | 
     """Open a C3D file or an NDI text export (First Principles) for reading in chunks; read any other trial
     file (the older NDI ASCII, NDI binary, TRC, Vicon Nexus CSV) whole.
 
-    Parameters
-    ----------
-    path : str or Path
-    units : str, optional
-        Unit of a text export that has no ``Units:`` line (or of a C3D file with empty POINT:UNITS).
-    rate_hz : float, optional
-        Rate for a file that does not state its own.
-    keep : set of str, optional
-        The markers that will be used: a text export or C3D file loads only those (when all are present).
-    marker_names : list of str, optional
-        Names of an NDI binary (or old ASCII) file's items, in order.
-    zeros_are_missing : bool
-        C3D: treat exact (0, 0, 0) samples as missing.
+    The options are those of :func:`read_trial`.
 
     Raises
     ------

@@ -93,7 +93,7 @@ def read_ndi_binary(path: str | Path, *, marker_names: list[str] | None = None, 
 
         for note in notes:
             warnings.warn(AnkleKinWarning(f"{path}: {note}"), stacklevel=2)
-    return Trial(labels=names, xyz=xyz, frames=1 + np.arange(frames), rate_hz=rate, source=path, units="mm",
+    return Trial(labels=names, xyz=xyz, frames=1 + np.arange(frames), rate_hz=rate, source=path, source_units="mm",
                  notes=notes)
 
 
@@ -152,7 +152,7 @@ def read_old_ndi_ascii(path: str | Path, *, marker_names: list[str] | None = Non
         rate = float("nan")
     rate = resolve_rate(path, rate, rate_hz, missing="no 'Frequency:' line")
     return Trial(labels=names, xyz=xyz, frames=data[:, 0].astype(np.int64), rate_hz=rate, source=path,
-                 units=units or "mm")
+                 source_units=units or "mm")
 
 
 def read_rig(path: str | Path) -> np.ndarray:

@@ -66,4 +66,4 @@ def read_nexus_csv(path: str | Path, *, units: str | None = None, rate_hz: float
                                 missing="the Trajectories block gives no units row")
     xyz *= scale
     rate = resolve_rate(path, rate, rate_hz, missing="the Trajectories block gives no rate")
-    return Trial(labels=labels, xyz=xyz, frames=frames, rate_hz=rate, source=path, units=unit)
+    return Trial(labels=labels, xyz=xyz, frames=frames, rate_hz=rate, source=path, source_units=unit)

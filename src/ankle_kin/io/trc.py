@@ -50,4 +50,4 @@ def read_trc(path: str | Path, *, units: str | None = None, rate_hz: float | Non
     except ValueError:
         rate = None
     rate = resolve_rate(path, rate, rate_hz, missing="the TRC header gives no DataRate")
-    return Trial(labels=labels, xyz=xyz, frames=frames, rate_hz=rate, source=path, units=unit)
+    return Trial(labels=labels, xyz=xyz, frames=frames, rate_hz=rate, source=path, source_units=unit)
