@@ -1,5 +1,9 @@
 # ankle-kin session: one specimen (or subject), its rigid bodies, virtual points, neutral and trials.
-# Relative paths resolve against this file's folder. Run:  ankle-kin process configs/example_session.yaml
+# A template: it shows every form of a key, and its trials are not in the repository. Relative paths resolve
+# against this file's folder, so it needs, beside it (with the markers named below):
+# Needs: digitize_P.c3d, static.c3d, walk_01.c3d, walk_02.csv
+# Copy it beside your trials, edit it, then run:  ankle-kin process session.yaml
+# A specimen that runs as it is:  ankle-kin process sample_data/session.yaml
 specimen: S01
 
 # Unit of NDI text exports that have no "Units:" header line (C3D files state their own POINT:UNITS).

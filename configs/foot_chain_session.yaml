@@ -1,6 +1,10 @@
 # ankle-kin session with several joints: a cadaveric foot with pinned bones (tibia -> talus -> calcaneus),
 # one joint per pair, each with its own virtual frame digitized on its reference bone.
 # Tables go to OUT/<joint>/<trial>.csv; summary.csv gets a `joint` column.
+# A template: its trials are not in the repository. Relative paths resolve against this file's folder, so it
+# needs, beside it (with the markers named below):
+# Needs: digitize_lat_mall.c3d, digitize_med_mall.c3d, digitize_tibia.c3d, digitize_talus_lat.c3d, digitize_talus_med.c3d, digitize_talus_sup.c3d, static.c3d, pivot.c3d, loading_01.c3d, loading_02.c3d
+# Copy it beside your trials, edit it, then run:  ankle-kin process session.yaml
 specimen: FOOT07
 units: mm
 rate_hz: 100

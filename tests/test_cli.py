@@ -256,3 +256,91 @@ def test_close_matches_name_each_candidate_once():
     from ankle_kin.errors import close_matches
 
     assert close_matches("ForearmR3x", ["ForearmR3", "ForearmR3", "S:ForearmR3"]).count("'ForearmR3'") == 1
+
+
+# --- small things a new user meets (issue 16, item 16) ------------------------------------------------
+
+def test_process_of_a_folder_hints_at_batch(specimen, cli):
+    rc, out, err = cli("process", specimen)
+    assert rc == 1 and out == ""
+    assert one_error(err) == (f"Error: {specimen}: is a folder, not a session file; give the session .yaml in it, "
+                              f"or run `ankle-kin batch {specimen}` to process every session under it")
+
+
+@pytest.mark.parametrize("name", ["walk_01.c3d", "walk_02.csv"])
+def test_process_of_a_trial_says_it_is_a_trial(specimen, cli, name):
+    rc, out, err = cli("process", specimen / name)
+    assert rc == 1 and out == ""  # before: a UTF-8 decode error (C3D) or a YAML syntax error (CSV)
+    assert one_error(err) == (f"Error: {specimen / name}: this is a trial, not a session; give the session .yaml "
+                              "that lists it under `trials:` (see configs/example_session.yaml), or "
+                              f"`ankle-kin inspect {specimen / name}` to see what is in it")
+
+
+def test_a_c3d_under_another_name_is_a_trial_too(specimen, cli, tmp_path):
+    odd = tmp_path / "walk.bin"
+    odd.write_bytes((specimen / "walk_01.c3d").read_bytes())
+    rc, _, err = cli("process", odd)
+    assert rc == 1 and f"Error: {odd}: this is a trial, not a session;" in one_error(err)
+
+
+def test_pivot_and_trial_marker_errors_do_not_send_to_a_session_file(specimen, cli):
+    import ankle_kin as ak
+
+    rc, out, err = cli("pivot", specimen / "digitize_P.c3d", "--markers", "PR1,PR2,PR9")
+    line = one_error(err)
+    assert rc == 1 and out == ""
+    assert line.startswith(f"Error: {specimen / 'digitize_P.c3d'}: marker 'PR9' not found; did you mean ")
+    assert line.endswith("; fix the label in --markers") and "session" not in line
+    trial = ak.read_trial(specimen / "walk_01.c3d")
+    with pytest.raises(ak.AnkleKinError) as info:
+        trial.markers(["SH1", "SH9"])
+    assert str(info.value).endswith("(the trial has: SH1, SH2, SH3, SH4, FT1, FT2, FT3); use one of the trial's "
+                                    "labels (`ankle-kin inspect` lists them all)")
+
+
+def test_readme_command_table_lists_every_table_format(cli):
+    from conftest import ROOT
+
+    from ankle_kin.cli import TableFormat
+
+    readme = (ROOT / "README.md").read_text()
+    for command in ("process", "batch"):
+        row = next(l for l in readme.splitlines() if l.startswith(f"| `{command} "))
+        rc, out, _ = cli(command, "--help")
+        if command == "process":
+            assert all(f.value in row for f in TableFormat), row  # before: c3d was missing
+        assert "--format" in row and "--format" in out
+
+
+def test_mot_writes_the_missing_value_as_the_readme_says_and_opensim_reads(specimen, cli, tmp_path):
+    from conftest import ROOT
+
+    readme = (ROOT / "README.md").read_text()
+    said = re.search(r"tab-separated, `([^`]+)` for frames\s+without angles", readme)
+    assert said, "the README says how a .mot writes a frame without angles"
+    trial = read_trial(specimen / "walk_01.c3d")
+    xyz = trial.xyz.copy()
+    xyz[5:8, trial.labels.index("FT1"):trial.labels.index("FT1") + 3] = np.nan  # the foot lost: no angles
+    write_c3d(specimen / "walk_01.c3d", trial.labels, xyz, trial.rate_hz)
+    assert cli("process", specimen / "session.yaml", "--format", "mot", "--out", tmp_path / "o", "-q")[0] == 0
+    lines = (tmp_path / "o" / "walk_01.mot").read_text().splitlines()
+    rows = [l.split("\t") for l in lines[lines.index("endheader") + 2:]]
+    missing = {tok for row in rows for tok in row[1:] if not re.fullmatch(r"[-+0-9.e]+", tok)}
+    assert missing == {said.group(1)} == {"nan"}  # OpenSim's writer prints NaN as C++ `<<` does: "nan"
+    assert all(np.isnan(float(tok)) for tok in rows[5][1:])  # strtod (std::stod) reads it
+
+
+def test_batch_quiet_prints_only_failures_and_warnings(tmp_path, cli):
+    from ankle_kin.simulate import write_ankle_specimen
+
+    for name in ("A", "B"):
+        write_ankle_specimen(tmp_path / "s" / name, seed=1, frames=40)
+    bad = tmp_path / "s" / "B" / "session.yaml"
+    bad.write_text(bad.read_text().replace("walk_02.csv", "walk_99.csv"))
+    rc, out, err = cli("batch", tmp_path / "s", "--out-root", tmp_path / "o", "--jobs", "1", "--quiet")
+    assert rc == 1 and out == ""  # before: no such option (exit 2)
+    assert err.strip().splitlines() == [f"failed: {bad}: {tmp_path / 's' / 'B' / 'walk_99.csv'}: trial file not found; "
+                                        "check the path (relative paths start at the session file's folder)"]
+    assert (tmp_path / "o" / "A" / "summary.csv").is_file()
+    rc, out, _ = cli("batch", tmp_path / "s", "--out-root", tmp_path / "o2", "--jobs", "1")
+    assert rc == 1 and "1 processed, 0 skipped, 1 failed" in out

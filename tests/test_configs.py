@@ -28,3 +28,27 @@ def test_the_foot_chain_example_has_two_joints_with_their_own_settings():
     assert {j.side for j in s.joints.values()} == {"left"}
     assert s.probe.tip is None and s.probe.tip_from.name == "pivot.c3d"
     assert s.table_names()[:2] == ["talocrural/loading_01", "talocrural/loading_02"]
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "configs").glob("*.yaml")), ids=lambda p: p.name)
+def test_each_example_session_says_exactly_what_it_needs(path, cli, tmp_path):
+    """A template's `# Needs:` line lists every file it reads (beside it) and they are indeed absent: `process`
+    refuses it naming the first; a `Run:` line it carries names no command that fails."""
+    text = path.read_text()
+    needs = [line.split(":", 1)[1] for line in text.splitlines() if line.startswith("# Needs:")]
+    assert len(needs) == 1, "a template says which files it needs, in one `# Needs:` line"
+    listed = [n.strip() for n in needs[0].split(",")]
+    s = load_session(path)
+    assert listed == [p.relative_to(path.parent).as_posix() for p in s.input_files()]
+    assert not any((path.parent / n).exists() for n in listed)
+    rc, _, err = cli("process", path, "--out", tmp_path / "o")
+    assert rc == 1 and err.startswith("Error: ") and any(n in err for n in listed), err
+    assert f"ankle-kin process {path.relative_to(ROOT).as_posix()}" not in text  # before: a Run: line that failed
+
+
+def test_the_runnable_specimen_the_templates_point_to_runs(cli, tmp_path):
+    for path in sorted((ROOT / "configs").glob("*.yaml")):
+        assert "ankle-kin process sample_data/session.yaml" in path.read_text() or "foot_chain" in path.name
+    rc, out, err = cli("process", "sample_data/session.yaml", "--out", tmp_path / "o", cwd=ROOT)
+    assert rc == 0, err
+    assert "walk_01: " in out and (tmp_path / "o" / "summary.csv").is_file()

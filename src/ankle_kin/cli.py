@@ -280,8 +280,13 @@ def pivot(
         from .model.body import RigidBody
         from .model.pivot import pivot_calibration
 
+        from .errors import MarkerNotFoundError
+
         data = read_trial(trial, units=units, rate_hz=rate_hz, keep=set(labels))
-        return pivot_calibration(data, RigidBody.from_trials("probe", labels, [data]))
+        try:
+            return pivot_calibration(data, RigidBody.from_trials("probe", labels, [data]))
+        except MarkerNotFoundError as err:
+            raise err.fix_in("--markers") from err
 
     result = _guarded(job)
     if as_json:
@@ -347,6 +352,7 @@ def batch(
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="tcp://HOST:PORT: run each specimen as a task "
                                             "on that Dask distributed cluster (shared storage needed); `local`: "
                                             "start a LocalCluster. Default: the process pool."),
+    quiet: bool = QUIET_OPT,
 ) -> None:
     """Process many specimens in a process pool; one bad specimen never stops the others (unless --fail-fast).
 
@@ -369,7 +375,8 @@ def batch(
         folders = None
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                TextColumn("failed {task.fields[failed]}"), TimeRemainingColumn())
-    with Progress(*columns, console=Console(stderr=True), transient=False, refresh_per_second=4) as progress:
+    with Progress(*columns, console=Console(stderr=True), transient=False, refresh_per_second=4,
+                  disable=quiet) as progress:  # --quiet: no bar; failures and warnings are still printed
         task = progress.add_task("specimens", total=len(sessions), failed=0)
 
         def show(r, outcome):
@@ -385,9 +392,10 @@ def batch(
                                              summary_name=f"batch_summary_{shard_spec.replace('/', 'of')}.csv"
                                              if shard_spec else "batch_summary.csv"))
     counts = outcome.counts
-    typer.echo(f"{counts['ok']} processed, {counts['skipped']} skipped, {counts['failed']} failed, "
-               f"{outcome.not_run} not run, of {len(sessions)} specimens in {outcome.seconds:.1f} s with "
-               f"{outcome.workers} workers; summary: {outcome.summary_path}")
+    if not quiet:
+        typer.echo(f"{counts['ok']} processed, {counts['skipped']} skipped, {counts['failed']} failed, "
+                   f"{outcome.not_run} not run, of {len(sessions)} specimens in {outcome.seconds:.1f} s with "
+                   f"{outcome.workers} workers; summary: {outcome.summary_path}")
     if outcome.interrupted:
         typer.echo("Error: interrupted; finished specimens are complete, the rest did not start", err=True)
         raise typer.Exit(code=130)

@@ -812,6 +812,24 @@ def _loader(path: Path):
     return Loader
 
 
+def _refuse_a_trial(path: Path) -> None:
+    """A trial file given where a session is expected (``process walk_01.c3d``), as one clear error."""
+    if path.suffix.lower() in (".yaml", ".yml"):
+        return
+    from .io import C3D_SUFFIXES, TEXT_SUFFIXES
+    from .io.ndi_binary import NDI_BINARY_SUFFIXES
+
+    try:
+        with path.open("rb") as f:
+            head = f.read(2)
+    except OSError:
+        return  # the read below says why
+    if path.suffix.lower() in C3D_SUFFIXES | TEXT_SUFFIXES | NDI_BINARY_SUFFIXES or head[1:2] == b"\x50":
+        raise ConfigError(f"{path}: this is a trial, not a session; give the session .yaml that lists it under "
+                          f"`trials:` (see configs/example_session.yaml), or `ankle-kin inspect {path}` to see "
+                          "what is in it")
+
+
 def load_session(path: str | Path) -> Session:
     """Read and validate a session file.
 
@@ -823,8 +841,12 @@ def load_session(path: str | Path) -> Session:
     import yaml
 
     path = Path(path)
+    if path.is_dir():
+        raise ConfigError(f"{path}: is a folder, not a session file; give the session .yaml in it, or run "
+                          f"`ankle-kin batch {path}` to process every session under it")
     if not path.is_file():
         raise ConfigError(f"{path}: session file not found; give the path to a session .yaml file")
+    _refuse_a_trial(path)
     try:
         size = path.stat().st_size
         if size > MAX_SESSION_BYTES:

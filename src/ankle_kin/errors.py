@@ -11,6 +11,9 @@ import difflib
 from collections.abc import Iterable
 
 
+MARKER_ADVICE = "use one of the trial's labels (`ankle-kin inspect` lists them all)"
+
+
 class AnkleKinError(Exception):
     """Base class for every failure caused by the input rather than by a bug."""
 
@@ -24,7 +27,20 @@ class TrialReadError(AnkleKinError):
 
 
 class MarkerNotFoundError(AnkleKinError):
-    """A configured marker label is absent from a trial, or is ambiguous in it."""
+    """A configured marker label is absent from a trial, or is ambiguous in it.
+
+    ``problem`` is the message without its advice, so that a caller that knows where the label came from (the
+    session file, a ``--markers`` option) can say where to fix it: :meth:`fix_in`."""
+
+    def __init__(self, problem: str, advice: str = MARKER_ADVICE):
+        super().__init__(f"{problem}; {advice}")
+        self.problem, self.advice = problem, advice
+
+    def fix_in(self, where: str) -> "MarkerNotFoundError":
+        """The same error, advising to fix the label in ``where`` (``the session file``); an error with advice of
+        its own (rename duplicates in the file) is kept as it is."""
+        advice = f"fix the label in {where}" if self.advice == MARKER_ADVICE else self.advice
+        return MarkerNotFoundError(self.problem, advice)
 
 
 class DegenerateGeometryError(AnkleKinError):

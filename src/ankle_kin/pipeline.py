@@ -16,7 +16,7 @@ from typing import Any, Iterator
 import numpy as np
 
 from .config import Session
-from .errors import AnkleKinError, AnkleKinWarning, ConfigError, TrialReadError
+from .errors import AnkleKinError, AnkleKinWarning, ConfigError, MarkerNotFoundError, TrialReadError
 from .io.stream import join_uninterrupted
 from .model.body import RigidBody
 from .model.neutral import static_neutral
@@ -547,7 +547,10 @@ def _process(session: Session | str | Path, staged: tuple | None = None) -> Resu
                 session = load_session(session)
             else:  # validated earlier: its warnings were shown then; keep them for the record
                 messages += session.warnings
-            result = _compute(session, *(staged or ()))
+            try:
+                result = _compute(session, *(staged or ()))
+            except MarkerNotFoundError as err:  # the labels came from the session file: fix them there
+                raise err.fix_in("the session file") from err
     finally:  # pass every warning on once (also when the run failed), and keep the tool's own for the record
         for w in caught:
             if issubclass(w.category, AnkleKinWarning):

@@ -141,7 +141,7 @@ class Trial:
             return hits[0]
         if len(hits) > 1:
             raise MarkerNotFoundError(
-                f"{self.source}: marker {name!r} is ambiguous: {len(hits)} points carry that label; "
+                f"{self.source}: marker {name!r} is ambiguous: {len(hits)} points carry that label",
                 "rename the duplicates in the file or pick a unique label"
             )
         hint = close_matches(name, self.labels + [lab.split(":")[-1] for lab in self.labels])
@@ -149,7 +149,7 @@ class Trial:
         raise MarkerNotFoundError(
             f"{self.source}: marker {name!r} not found"
             + (f"; {hint}" if hint else "")
-            + f" (the trial has: {shown or 'no markers'}); fix the label in the session file"
+            + f" (the trial has: {shown or 'no markers'})"
         )
 
     def markers(self, names: list[str]) -> np.ndarray:

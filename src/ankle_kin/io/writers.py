@@ -391,7 +391,7 @@ def _release_signals(held) -> None:
 def write_motion(path: Path, table, name: str) -> None:
     """An OpenSim motion file (``.mot``/``.sto``): a header through ``endheader`` (``inDegrees=yes``), then
     tab-separated columns, ``time`` first. ``table`` holds exactly the columns to write, ``time`` first; missing
-    values are written ``NaN``."""
+    values are written ``nan``, as OpenSim's own writer prints them (its reader's ``std::stod`` takes any case)."""
     import numpy as np
 
     names = table.names
