@@ -152,3 +152,37 @@ def test_y_labels_of_the_angle_panels_do_not_overlap(names):
         assert whole.x0 <= a.x0 and a.x1 <= whole.x1 and whole.y0 <= a.y0 and a.y1 <= whole.y1
         for b in boxes[i + 1:]:
             assert a.y1 <= b.y0 or b.y1 <= a.y0, f"y-labels overlap: {a} and {b}"
+
+
+def test_joints_with_other_columns_get_a_summary_table_each(tmp_path, cli):
+    """ankle with names, mtp in an Euler sequence without: each joint's table has its own angle columns."""
+    import yaml
+    from scipy.spatial.transform import Rotation
+
+    from chain import build
+
+    F = 40
+    ramp = np.sin(np.linspace(0, np.pi / 2, F))[:, None]
+    motions = {j: (Rotation.from_euler("xyz", ramp * [10.0, 5.0, 3.0], degrees=True), np.zeros((F, 3)))
+               for j in ("ankle", "mtp")}
+    session = build(tmp_path / "S", motions, frames=F)
+    data = yaml.safe_load(session.read_text())
+    data["joints"]["ankle"]["names"] = {"x": "dorsiflexion"}
+    data["joints"]["mtp"]["decomposition"] = "zxz"  # an Euler sequence: angle1..3
+    session.write_text(yaml.safe_dump(data, sort_keys=False))
+    rc, _, err = cli("report", session, "-q")
+    assert rc == 0, err
+    out = session.parent / "out"
+    summary = pd.read_csv(out / "summary.csv").set_index("joint")
+    tables = html_tables(out / "report.html")
+    ankle, mtp = [[text for _, text in t[0]] for t in tables[:2]]
+    assert ankle == ["joint", "trial", "frames", "valid_frac", "dorsiflexion_deg", "beta_deg", "gamma_deg",
+                     "theta_deg", "theta_sd_deg"]
+    assert mtp[:4] == ankle[:4] and mtp[4:7] == ["angle1_deg", "angle2_deg", "angle3_deg"]
+    for table, joint, col, source in ((tables[0], "ankle", "dorsiflexion_deg", "alpha_deg"),
+                                      (tables[1], "mtp", "angle1_deg", "angle1_deg")):
+        cells = dict(zip([text for _, text in table[0]], (text for _, text in table[1])))
+        assert len(table) == 2 and cells["joint"] == joint
+        assert float(cells[col]) == pytest.approx(summary.loc[joint, source], abs=5e-4)
+    page = (out / "report.md").read_text()
+    assert "### ankle" in page and "### mtp" in page
