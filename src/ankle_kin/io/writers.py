@@ -10,7 +10,8 @@
 - if a rename fails (e.g. an immutable file), the files already replaced are restored from hard-linked
   backups: the folder keeps the earlier set, whole;
 - outputs of the earlier run that this run does not produce are removed, but only files that the earlier
-  ``run.json`` lists under ``outputs``, never a user's own files.
+  ``run.json`` lists under ``outputs``, never a user's own files, and not those the caller keeps
+  (``StagedOutputs.kept``: another command's outputs, see :func:`ankle_kin.pipeline.output_groups`).
 """
 
 from __future__ import annotations
