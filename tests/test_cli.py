@@ -344,3 +344,14 @@ def test_batch_quiet_prints_only_failures_and_warnings(tmp_path, cli):
     assert (tmp_path / "o" / "A" / "summary.csv").is_file()
     rc, out, _ = cli("batch", tmp_path / "s", "--out-root", tmp_path / "o2", "--jobs", "1")
     assert rc == 1 and "1 processed, 0 skipped, 1 failed" in out
+
+
+def test_a_marker_error_survives_a_trip_to_a_worker_unchanged():
+    import pickle
+
+    from ankle_kin.errors import MarkerNotFoundError
+
+    err = MarkerNotFoundError("t.c3d: marker 'X' not found").fix_in("the session file")
+    back = pickle.loads(pickle.dumps(err))
+    assert str(back) == str(err) == "t.c3d: marker 'X' not found; fix the label in the session file"
+    assert back.fix_in("--markers").advice == "fix the label in the session file"  # advice given stays

@@ -36,6 +36,9 @@ class MarkerNotFoundError(AnkleKinError):
         super().__init__(f"{problem}; {advice}")
         self.problem, self.advice = problem, advice
 
+    def __reduce__(self):  # pickled (a batch worker's error) as made, not from its whole message
+        return MarkerNotFoundError, (self.problem, self.advice)
+
     def fix_in(self, where: str) -> "MarkerNotFoundError":
         """The same error, advising to fix the label in ``where`` (``the session file``); an error with advice of
         its own (rename duplicates in the file) is kept as it is."""
