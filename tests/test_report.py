@@ -51,43 +51,35 @@ def goniometer(tmp_path):
     return write_goniometer(tmp_path / "g", seed=0, frames=20, misalign_deg=5.0)
 
 
-def test_html_tables_have_one_row_per_trial_and_the_summary_values(goniometer, cli):
-    assert cli("report", goniometer["session"], "-q")[0] == 0
-    out = goniometer["session"].parent / "out"
-    summary = pd.read_csv(out / "summary.csv")
-    trials, static = html_tables(out / "report.html")
-    header = [text for tag, text in trials[0]]
-    assert {tag for tag, _ in trials[0]} == {"th"} and header[:3] == ["trial", "frames", "valid_frac"]
-    assert len(trials) == 1 + len(summary)  # header, then one row per trial: not one line of `|` text
-    for row, (_, want) in zip(trials[1:], summary.iterrows()):
-        cells = dict(zip(header, (text for tag, text in row)))
-        assert {tag for tag, _ in row} == {"td"} and len(row) == len(header)
-        assert cells["trial"] == want["trial"] and int(cells["frames"]) == want["frames"]
-        for col in ("alpha_deg", "beta_deg", "gamma_deg", "theta_deg"):
-            assert float(cells[col]) == pytest.approx(want[col], abs=5e-4)
-    static_header = [text for _, text in static[0]]
-    assert static_header[:4] == ["trial", "nominal_deg", "theta_deg", "theta_error_deg"]
-    assert len(static) == 1 + summary["nominal_deg"].notna().sum()
-    assert not any("---" in text for table in (trials, static) for row in table for _, text in row)
-
-
-def test_report_tables_use_the_names_of_the_per_frame_tables(goniometer, cli):
+def test_html_tables_hold_the_summary_under_the_names_of_the_per_frame_tables(goniometer, cli):
+    """report.html parsed back: one row per trial with the summary's values (before: each table was one line
+    of `|` text, shown as a header row of `---` cells), the angles under the per-frame tables' names."""
     session = edit_session(goniometer["session"].parent, names={"x": "flexion", "z": "abduction"})
     assert cli("report", session, "-q")[0] == 0
     out = session.parent / "out"
     table = pd.read_csv(out / "angle_p30.csv")
     named = [c for c in table.columns if c in ("flexion_deg", "abduction_deg")]
     assert named == ["flexion_deg", "abduction_deg"]
-    summary = pd.read_csv(out / "summary.csv").set_index("trial")
-    trials = html_tables(out / "report.html")[0]
+    summary = pd.read_csv(out / "summary.csv")
+    trials, static = html_tables(out / "report.html")
     header = [text for _, text in trials[0]]
+    assert {tag for tag, _ in trials[0]} == {"th"}
     assert header == ["trial", "frames", "valid_frac", "flexion_deg", "beta_deg", "abduction_deg", "theta_deg",
                       "theta_sd_deg"]
-    for row in trials[1:]:
+    assert len(trials) == 1 + len(summary)
+    for row, (_, want) in zip(trials[1:], summary.iterrows()):
         cells = dict(zip(header, (text for _, text in row)))
-        want = summary.loc[cells["trial"]]
+        assert {tag for tag, _ in row} == {"td"} and len(row) == len(header)
+        assert cells["trial"] == want["trial"] and int(cells["frames"]) == want["frames"]
         assert float(cells["flexion_deg"]) == pytest.approx(want["alpha_deg"], abs=5e-4)  # as the tables: x's angle
+        assert float(cells["beta_deg"]) == pytest.approx(want["beta_deg"], abs=5e-4)
         assert float(cells["abduction_deg"]) == pytest.approx(want["gamma_deg"], abs=5e-4)
+        assert float(cells["theta_deg"]) == pytest.approx(want["theta_deg"], abs=5e-4)
+    static_header = [text for _, text in static[0]]
+    assert static_header == ["trial", "nominal_deg", "theta_deg", "theta_error_deg", "flexion_deg", "beta_deg",
+                             "abduction_deg"]
+    assert len(static) == 1 + summary["nominal_deg"].notna().sum()
+    assert not any("---" in text for t in (trials, static) for row in t for _, text in row)
     page = (out / "report.md").read_text()
     assert "| trial | frames | valid_frac | flexion_deg | beta_deg | abduction_deg |" in page
     assert "| trial | nominal_deg | theta_deg | theta_error_deg | flexion_deg | beta_deg | abduction_deg |" in page
@@ -97,15 +89,20 @@ def listing(folder):
     return sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*") if p.is_file())
 
 
-def test_report_and_uncertainty_keep_each_others_outputs(goniometer, cli):
+def test_report_and_uncertainty_keep_each_others_outputs(tmp_path, cli):
     """One folder (the default) for both: each command replaces only what it writes itself."""
     import json
 
-    session = goniometer["session"]
-    out = session.parent / "out"
+    import yaml
+
+    from ankle_kin.simulate import write_ankle_specimen
+
+    write_ankle_specimen(tmp_path / "s", seed=1, frames=60)
+    session = tmp_path / "s" / "session.yaml"
+    out = tmp_path / "s" / "out"
     assert cli("report", session, "-q")[0] == 0
     report_files = [n for n in listing(out) if n.startswith("report")]
-    assert {"report.md", "report.html", "report/static_theta.png"} <= set(report_files)
+    assert report_files == ["report.html", "report.md", "report/walk_01.png", "report/walk_02.png"]
     page = (out / "report.md").read_text()
     rc, _, err = cli("uncertainty", session, "--draws", "5")
     assert rc == 0, err
@@ -118,10 +115,10 @@ def test_report_and_uncertainty_keep_each_others_outputs(goniometer, cli):
     unc = (out / "uncertainty.csv").read_text()
     assert cli("report", session, "-q")[0] == 0  # and the other way round
     assert listing(out) == files and (out / "uncertainty.csv").read_text() == unc
-    edit_session(session.parent, trials=[t for t in __import__("yaml").safe_load(session.read_text())["trials"]][:3])
+    edit_session(session.parent, trials=yaml.safe_load(session.read_text())["trials"][:1])
     assert cli("report", session, "-q")[0] == 0  # a command's own files no longer written are removed
     now = listing(out)
-    assert "report/angle_p30.png" in files and len([n for n in now if n.startswith("report/angle")]) == 3
+    assert "report/walk_01.png" in now and "report/walk_02.png" not in now and "walk_02.csv" not in now
     assert "uncertainty.csv" in now
     assert cli("process", session, "-q")[0] == 0  # process writes neither: both stay
     assert {"report.md", "report.html", "uncertainty.csv"} <= set(listing(out))
