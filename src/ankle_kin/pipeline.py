@@ -16,7 +16,8 @@ from typing import Any, Iterator
 import numpy as np
 
 from .config import Session
-from .errors import AnkleKinError, AnkleKinWarning, ConfigError, DegenerateGeometryError, TrialReadError
+from .errors import (AnkleKinError, AnkleKinWarning, ConfigError, DegenerateGeometryError, MarkerNotFoundError,
+                     TrialReadError)
 from .io.stream import join_uninterrupted
 from .model.body import RigidBody
 from .model.neutral import static_neutral
@@ -280,12 +281,13 @@ def specimen_from_session(session: Session, inputs: TrialSource) -> Specimen:
         A, B = bodies[spec.reference], bodies[spec.moving]
         points = {}
         for name, sp in spec.virtual_points.items():
+            said = f"{name} of joint {spec.name}" if s.joints_given else name  # how messages name the point
             if sp.kind == "fixed":
                 points[name] = fixed_point(sp.xyz)
             elif sp.kind == "digitize":
-                points[name] = digitize(name, inputs.get(sp.trial), A, probe, tip, s.fit, s.warn_tip_spread_mm)
+                points[name] = digitize(said, inputs.get(sp.trial), A, probe, tip, s.fit, s.warn_tip_spread_mm)
             else:
-                points[name] = marker_point(name, inputs.get(sp.trial), A, sp.marker, s.fit, s.warn_tip_spread_mm)
+                points[name] = marker_point(said, inputs.get(sp.trial), A, sp.marker, s.fit, s.warn_tip_spread_mm)
         rule = {"first": "first", "frame": spec.neutral.frame}.get(spec.neutral.kind)
         joint = Joint.build(A, B, points, rule, label=s.label, warn_origin_outside=s.warn_origin_outside,
                             fit=s.fit, net_rotation=s.net_rotation, warn_residual_mm=s.warn_residual_mm, probe=probe,
@@ -411,7 +413,12 @@ class Result:
             from .report import write_report
 
             write_report(self, staged)
-        self.record["outputs"] = staged.names + ["run.json"]  # what a later run may replace or remove
+        groups = output_groups(staged.names, list(extra or ()))
+        kept = {g: names for g, names in _earlier_groups(target).items() if g not in groups}
+        kept_names = [n for names in kept.values() for n in names if n not in staged.names]
+        staged.kept = [target / n for n in kept_names]
+        self.record["outputs"] = staged.names + kept_names + ["run.json"]
+        self.record["output_groups"] = kept | groups  # what a later run may replace or remove, by command
         staged.write_json("run.json", self.record)
         self.written = staged.commit()
         self.out_dir = target
@@ -428,6 +435,33 @@ def _output_errors(target: Path):
         raise AnkleKinError(f"{target}: {err}; wait for it to finish or choose another folder") from err
     except OSError as err:
         raise AnkleKinError(f"{target}: cannot write the output ({err.strerror or err}); check the folder") from err
+
+
+REPORT_FILES = ("report.md", "report.html")  # and the figures under report/
+
+
+def output_groups(names: list[str], extra: list[str]) -> dict[str, list[str]]:
+    """The outputs that are not every run's (the tables, the summary, run.json), by the command that writes
+    them: ``report`` (the pages and figures) and each ``extra`` file (``uncertainty.csv``) under its own name.
+    A command replaces only its own groups: ``report`` then ``uncertainty`` into one folder keeps the report."""
+    report = [n for n in names if n in REPORT_FILES or n.startswith("report/")]
+    return ({"report": report} if report else {}) | {n: [n] for n in extra}
+
+
+def _earlier_groups(target: Path) -> dict[str, list[str]]:
+    """The earlier run's ``output_groups`` (its run.json), each with the files still there."""
+    import json
+
+    try:
+        groups = json.loads((target / "run.json").read_text()).get("output_groups") or {}
+        groups = {str(g): [str(n) for n in names] for g, names in groups.items()}
+    except (OSError, ValueError, AttributeError, TypeError):
+        return {}
+    root = target.resolve()
+    def present(name: str) -> bool:  # a file inside the folder: a record cannot make us keep anything elsewhere
+        p = target / name
+        return p.is_file() and root in p.resolve().parents
+    return {g: [n for n in names if present(n)] for g, names in groups.items() if any(present(n) for n in names)}
 
 
 def planned_outputs(session: Session, fmt: str = "csv", report: bool = False, extra: list[str] | None = None) -> list[str]:
@@ -525,7 +559,7 @@ def process_and_write(session: Session | str | Path, out_dir: str | Path | None 
         if format in ("csv", "parquet") and not report:
             with _output_errors(target):
                 with StagedOutputs(target) as staged:
-                    result = process(session, _staged=(staged, format))
+                    result = _process(session, (staged, format))
                     result._commit(staged, target, format)
         else:
             result = process(session)
@@ -533,7 +567,7 @@ def process_and_write(session: Session | str | Path, out_dir: str | Path | None 
     return result
 
 
-def process(session: Session | str | Path, _staged: tuple | None = None) -> Result:
+def process(session: Session | str | Path) -> Result:
     """Compute every trial of a session (a :class:`~ankle_kin.config.Session` or the path of its YAML file).
 
     Every :class:`~ankle_kin.errors.AnkleKinWarning` raised on the way is passed on once and kept in
@@ -544,6 +578,11 @@ def process(session: Session | str | Path, _staged: tuple | None = None) -> Resu
     AnkleKinError
         For any bad input: nothing has been written.
     """
+    return _process(session)
+
+
+def _process(session: Session | str | Path, staged: tuple | None = None) -> Result:
+    """:func:`process`; ``staged``: (StagedOutputs, format) to stream the tables into as they are computed."""
     messages: list[str] = []
     try:
         with warnings.catch_warnings(record=True) as caught:
@@ -554,13 +593,16 @@ def process(session: Session | str | Path, _staged: tuple | None = None) -> Resu
                 session = load_session(session)
             else:  # validated earlier: its warnings were shown then; keep them for the record
                 messages += session.warnings
-            result = _compute(session, *(_staged or ()))
+            try:
+                result = _compute(session, *(staged or ()))
+            except MarkerNotFoundError as err:  # the labels came from the session file: fix them there
+                raise err.fix_in("the session file") from err
     finally:  # pass every warning on once (also when the run failed), and keep the tool's own for the record
         for w in caught:
             if issubclass(w.category, AnkleKinWarning):
                 if str(w.message) not in messages:
                     messages.append(str(w.message))
-                    warnings.warn(w.message, stacklevel=2)
+                    warnings.warn(w.message, stacklevel=3)  # the caller of process() or process_and_write()
             else:
                 warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
     result.warnings = messages

@@ -13,34 +13,8 @@ TEXT_SUFFIXES = {".csv", ".tsv", ".txt", ".xls", ".trc"}
 
 
 def read_trial(path: str | Path, **options) -> Trial:
-    """Read a trial file whole (see :func:`open_trial` for the options).
-
-    Raises
-    ------
-    TrialReadError
-        Missing, unreadable, unrecognised or corrupt file (the message names it).
-    """
-    return open_trial(path, **options).read()
-
-
-def open_trial(path: str | Path, **options) -> TrialStream:
-    """Open a trial file: its header now, its frames in chunks (:meth:`TrialStream.chunks`); see
-    :func:`_open_trial` for the options. Any failure caused by the file's content becomes a
-    :class:`TrialReadError` naming the file (also while the chunks are read)."""
-    try:
-        return _open_trial(path, **options)
-    except TrialReadError:
-        raise
-    except CONTENT_ERRORS as err:
-        raise content_error(path, err) from err
-
-
-def _open_trial(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
-                keep: set[str] | None = None, marker_names: list[str] | None = None,
-                zeros_are_missing: bool = False, point_scale: str = "header",
-                show_unstated: bool = False) -> TrialStream:
-    """Open a C3D file or an NDI text export (First Principles) for reading in chunks; read any other trial
-    file (the older NDI ASCII, NDI binary, TRC, Vicon Nexus CSV) whole.
+    """Read a trial file whole: C3D, NDI text (First Principles, older ASCII), NDI binary, TRC, Vicon Nexus CSV.
+    The markers are in millimetres whatever the file stored (``Trial.source_units``).
 
     Parameters
     ----------
@@ -61,6 +35,35 @@ def _open_trial(path: str | Path, *, units: str | None = None, rate_hz: float | 
         Describe what a file leaves unstated instead of refusing it (``inspect``): no units (and no ``units``)
         -> the stored numbers, units ``'unknown'``; NDI binary items without ``marker_names`` -> ``item_1``,
         ``item_2``, ...; each with a warning. ``process`` never sets it: it does not guess.
+
+    Raises
+    ------
+    TrialReadError
+        Missing, unreadable, unrecognised or corrupt file (the message names it).
+    """
+    return open_trial(path, **options).read()
+
+
+def open_trial(path: str | Path, **options) -> TrialStream:
+    """Open a trial file: its header now, its frames in chunks (:meth:`TrialStream.chunks`); see
+    :func:`read_trial` for the options. Any failure caused by the file's content becomes a
+    :class:`TrialReadError` naming the file (also while the chunks are read)."""
+    try:
+        return _open_trial(path, **options)
+    except TrialReadError:
+        raise
+    except CONTENT_ERRORS as err:
+        raise content_error(path, err) from err
+
+
+def _open_trial(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
+                keep: set[str] | None = None, marker_names: list[str] | None = None,
+                zeros_are_missing: bool = False, point_scale: str = "header",
+                show_unstated: bool = False) -> TrialStream:
+    """Open a C3D file or an NDI text export (First Principles) for reading in chunks; read any other trial
+    file (the older NDI ASCII, NDI binary, TRC, Vicon Nexus CSV) whole.
+
+    The options are those of :func:`read_trial`.
 
     Raises
     ------

@@ -104,7 +104,7 @@ def read_ndi_binary(path: str | Path, *, marker_names: list[str] | None = None, 
 
         for note in notes:
             warnings.warn(AnkleKinWarning(f"{path}: {note}"), stacklevel=2)
-    return Trial(labels=names, xyz=xyz, frames=1 + np.arange(frames), rate_hz=rate, source=path, units="mm",
+    return Trial(labels=names, xyz=xyz, frames=1 + np.arange(frames), rate_hz=rate, source=path, source_units="mm",
                  notes=notes)
 
 
@@ -160,7 +160,7 @@ def read_old_ndi_ascii(path: str | Path, *, marker_names: list[str] | None = Non
     xyz *= scale or 1.0
     rate = header_rate(path, meta.get("frequency"), rate_hz)
     frames = frame_numbers(path, data[:, 0], lambda i: f"line {line_numbers[i]}")
-    return Trial(labels=names, xyz=xyz, frames=frames, rate_hz=rate, source=path, units=units or "mm")
+    return Trial(labels=names, xyz=xyz, frames=frames, rate_hz=rate, source=path, source_units=units or "mm")
 
 
 def read_rig(path: str | Path) -> np.ndarray:

@@ -10,7 +10,8 @@
 - if a rename fails (e.g. an immutable file), the files already replaced are restored from hard-linked
   backups: the folder keeps the earlier set, whole;
 - outputs of the earlier run that this run does not produce are removed, but only files that the earlier
-  ``run.json`` lists under ``outputs``, never a user's own files.
+  ``run.json`` lists under ``outputs``, never a user's own files, and not those the caller keeps
+  (``StagedOutputs.kept``: another command's outputs, see :func:`ankle_kin.pipeline.output_groups`).
 """
 
 from __future__ import annotations
@@ -123,6 +124,7 @@ class StagedOutputs:
         self.folder = Path(folder)
         self._staged: list[tuple[Path, Path]] = []
         self._made: list[Path] = []  # folders path_for created (removed again if the set is discarded and they are empty)
+        self.kept: list[Path] = []  # files of the earlier run this set leaves in place (another command's outputs)
         self._sigterm = None
         self.managed = clean_stale
         self._lock = OutputLock(self.folder) if clean_stale else None
@@ -202,7 +204,7 @@ class StagedOutputs:
             return done
         staged = sorted(self._staged, key=lambda tf: tf[1].name == RECORD_NAME)  # run.json last
         previous = _previous_outputs(self.folder)
-        stale = [f for f in previous if f not in {final for _, final in staged}]
+        stale = [f for f in previous if f not in {final for _, final in staged} and f not in self.kept]
         remove_stale_temporaries(self.folder, [final for _, final in staged] + previous + [self.folder / JOURNAL_NAME])
         journal = self.folder / JOURNAL_NAME
         blocked = _hold_signals()
@@ -390,7 +392,7 @@ def _release_signals(held) -> None:
 def write_motion(path: Path, table, name: str) -> None:
     """An OpenSim motion file (``.mot``/``.sto``): a header through ``endheader`` (``inDegrees=yes``), then
     tab-separated columns, ``time`` first. ``table`` holds exactly the columns to write, ``time`` first; missing
-    values are written ``NaN``. ``name`` is the header's first line: line breaks and other control characters
+    values are written ``nan``, as OpenSim's own writer prints them (its reader's ``std::stod`` takes any case). ``name`` is the header's first line: line breaks and other control characters
     in it become spaces (a session refuses them in names; a trial's file name may hold one)."""
     import re
 

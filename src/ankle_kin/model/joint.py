@@ -31,6 +31,18 @@ QUALITY_COLUMNS = ["reference_rms_mm", "moving_rms_mm", "reference_markers", "mo
 NeutralRule = Union[Neutral, str, int]  # a fixed Neutral, "first", or a source frame number
 
 
+def named_table_columns(angles: list[str], names: dict[str, str]) -> dict[str, str]:
+    """Angle column -> the table column that carries it under its anatomical name (``dorsiflexion_deg``; the
+    sign rule of :func:`~ankle_kin.model.angles.named_columns`)."""
+    return {col: named for col, (named, _) in named_columns(angles, names).items()}
+
+
+def named_angle_values(values: dict[str, np.ndarray], names: dict[str, str]) -> dict[str, np.ndarray]:
+    """The named columns of a table (:func:`named_table_columns`, sign applied) from its angle columns
+    ``values`` (``alpha_deg``... -> array): what the per-frame tables and the report show."""
+    return named_values(values, named_columns(list(values), names))
+
+
 def table_columns(decomposition: str = DEFAULTS.decomposition, names: dict[str, str] | None = None) -> list[str]:
     """The columns of a joint's per-frame table, in order."""
     angles = angle_columns(decomposition)
@@ -276,17 +288,18 @@ class Joint:
     def _warn(self, source, acc: "_Accumulator") -> None:
         angles = angle_columns(self.decomposition)
         middle, _, where = self._gimbal
+        joint = _joint_words(self.name)
         if acc.near_lock:
             outer = " and ".join(c[:-4] for c in angles if c != middle)
             warnings.warn(AnkleKinWarning(
-                f"{source}: {middle[:-4]} is within {GIMBAL_WARN_DEG:g} deg of {where} in {acc.near_lock} "
+                f"{source}: {joint}{middle[:-4]} is within {GIMBAL_WARN_DEG:g} deg of {where} in {acc.near_lock} "
                 f"frames (gimbal lock): {outer} are ill-defined there; theta stays valid"), stacklevel=4)
-        for role in ("reference", "moving"):
+        for role, body in (("reference", self.reference), ("moving", self.moving)):
             count, worst = acc.big_residual[role]
             if count:
                 warnings.warn(AnkleKinWarning(
-                    f"{source}: {role} body fit residual above {self.warn_residual_mm:g} mm in {count} "
-                    f"frames (max {worst:.2f} mm): loose cluster or swapped markers?"), stacklevel=4)
+                    f"{source}: {joint}{role} body {body.name!r} fit residual above {self.warn_residual_mm:g} mm in "
+                    f"{count} frames (max {worst:.2f} mm): loose cluster or swapped markers?"), stacklevel=4)
 
     def summary_row(self, res: TrialAngles, nominal: dict[str, float] | None = None) -> dict[str, Any]:
         """The summary's entries for one trial: the angles of its mean pose (a rotation mean over valid frames,
