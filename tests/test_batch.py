@@ -1,6 +1,7 @@
 """ankle-kin batch: pool, failures, summary, --skip-existing, --fail-fast, Ctrl-C."""
 
 import csv
+import json
 import os
 import signal
 import subprocess
@@ -234,3 +235,103 @@ def test_a_worker_that_dies_fails_only_its_own_specimen(specimens, tmp_path, die
     else:
         assert proc.returncode == 1 and rows["S01"]["status"] == "failed"
         assert "its worker died while running it, twice" in rows["S01"]["error"]
+
+
+# --- batch-level outputs and the --out-root layout --------------------------------------------------------
+
+
+def _files(folder):
+    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def _edit(session, **changes):
+    import yaml
+
+    data = yaml.safe_load(session.read_text())
+    data.update(changes)
+    session.write_text(yaml.safe_dump(data))
+    return data
+
+
+def _as_joint(session, name):
+    """``session``'s one joint as ``joints: {name: ...}`` (its tables then go to OUT/<name>/)."""
+    import yaml
+
+    data = yaml.safe_load(session.read_text())
+    data["joints"] = {name: {k: data.pop(k) for k in ("reference", "moving", "virtual_points")}}
+    session.write_text(yaml.safe_dump(data))
+
+
+def test_the_batch_summary_never_replaces_an_input(tmp_path, cli):
+    """A trial, or the session file itself, named batch_summary.csv where the summary goes: refused before any
+    work, in one line, the input untouched (was: overwritten, exit 0)."""
+    spec = tmp_path / "S"
+    write_ankle_specimen(spec, seed=0, frames=60)
+    (spec / "walk_02.csv").rename(spec / "batch_summary.csv")
+    _edit(spec / "session.yaml", trials=["walk_01.c3d", "batch_summary.csv"])
+    before = _files(spec)
+    rc, out, err = cli("batch", spec / "session.yaml", cwd=spec)  # the summary goes to ./batch_summary.csv
+    assert rc == 1 and "Traceback" not in err
+    assert [line for line in err.splitlines() if line.startswith("Error:")] == [
+        f"Error: batch_summary.csv: writing the batch summary there would replace an input of {spec / 'session.yaml'}; "
+        "choose another --out-root (or run batch from another folder)"]
+    assert _files(spec) == before  # nothing computed: no output folder either
+    (spec / "batch_summary.csv").unlink()
+    (spec / "session.yaml").rename(spec / "batch_summary.csv")  # now the session file (YAML) has that name
+    _edit(spec / "batch_summary.csv", trials=["walk_01.c3d"])
+    before = _files(spec)
+    rc, _, err = cli("batch", spec / "batch_summary.csv", "--out-root", spec)
+    assert rc == 1 and f"{spec / 'batch_summary.csv'}: writing the batch summary there would replace an input of" in err
+    assert _files(spec) == before
+
+
+def test_out_root_gives_a_session_in_the_common_folder_a_folder_of_its_own(tmp_path, cli):
+    """The issue's layout: TOP's session in the sessions' common folder, with a joint named like its sibling's
+    folder (`sub`) and a trial named `batch_summary`; SUB in `sub/`. Each set equals that specimen processed
+    alone (was: TOP wrote into the out-root itself, so R/sub/walk_01.csv, listed in TOP's run.json, held SUB's
+    table, and TOP's `batch_summary` table was replaced by the batch summary)."""
+    from ankle_kin.compare import compare_dirs
+
+    top, sub = tmp_path / "spec", tmp_path / "spec" / "sub"
+    write_ankle_specimen(top, seed=0, frames=60)
+    write_ankle_specimen(sub, seed=1, frames=60)
+    (top / "walk_01.c3d").rename(top / "batch_summary.c3d")
+    _edit(top / "session.yaml", trials=["batch_summary.c3d", "walk_02.csv"])
+    _as_joint(top / "session.yaml", "sub")
+    for folder in (top, sub):
+        assert cli("process", folder / "session.yaml", "--out", tmp_path / "alone" / folder.name)[0] == 0
+    out = tmp_path / "R"
+    rc, stdout, err = cli("batch", top, "--out-root", out, "--jobs", "1")
+    assert rc == 0, err
+    folders = {p.parent for p in out.rglob("run.json")}
+    assert len(folders) == 2 and out not in folders
+    for folder in folders:
+        assert not [p for p in folders if folder in p.parents]  # no set inside another
+    for name, folder in (("spec", top), ("sub", sub)):
+        mine = next(f for f in folders if json.loads((f / "run.json").read_text())["session"]["file"] == str(folder / "session.yaml"))
+        diffs = compare_dirs(tmp_path / "alone" / name, mine, atol_deg=0)
+        assert diffs and all(d.ok and not d.presence for d in diffs), [(d.trial, d.problems, d.presence) for d in diffs]
+    assert {r["session"] for r in read_summary(out / "batch_summary.csv")} == {str(top / "session.yaml"),
+                                                                               str(sub / "session.yaml")}
+
+
+def test_a_layout_that_would_nest_one_set_in_another_is_refused_before_computing(tmp_path, cli):
+    """Folders that still nest (a session `A/S1.yaml` beside `A/S1/b/session.yaml`; sessions whose `output`s lie
+    one in the other, or hold the summary): the later specimen is refused in one line, before computing."""
+    root = tmp_path / "A"
+    write_ankle_specimen(root, seed=0, frames=60)
+    (root / "session.yaml").rename(root / "S1.yaml")
+    write_ankle_specimen(root / "S1" / "b", seed=1, frames=60)
+    rc, stdout, err = cli("batch", root, "--out-root", tmp_path / "R", "--jobs", "1")
+    assert rc == 1 and "1 processed, 0 skipped, 1 failed" in stdout
+    assert (f"failed: {root / 'S1' / 'b' / 'session.yaml'}: {tmp_path / 'R' / 'S1' / 'b'}: this folder lies inside "
+            f"the output folder of {root / 'S1.yaml'}; give each specimen a folder of its own") in err
+    assert not (tmp_path / "R" / "S1" / "b").exists()
+    _edit(root / "S1.yaml", output=str(tmp_path / "own" / "x"))
+    _edit(root / "S1" / "b" / "session.yaml", output=str(tmp_path / "own"))
+    rc, stdout, err = cli("batch", root, "--jobs", "1", cwd=tmp_path)
+    assert rc == 1 and "this folder holds the output folder of" in err and not (tmp_path / "own" / "run.json").exists()
+    _edit(root / "S1.yaml", output=str(tmp_path))  # where ./batch_summary.csv goes
+    rc, stdout, err = cli("batch", root / "S1.yaml", "--jobs", "1", cwd=tmp_path)
+    assert rc == 1 and "the batch summary goes into this folder, among this specimen's outputs" in err
+    assert not (tmp_path / "run.json").exists()

@@ -76,14 +76,51 @@ def shard(sessions: list[Path], spec: str | None) -> list[Path]:
 
 
 def output_folder(session: Path, sessions: list[Path], out_root: Path | None) -> Path | None:
-    """Where a specimen's outputs go under ``--out-root``: its session's folder relative to the sessions'
-    common folder, plus the session's stem unless that is ``session``. None: the session's own ``output``."""
-    if out_root is None:
-        return None
+    """One specimen's folder of :func:`output_folders`; None without ``out_root`` (the session's own ``output``)."""
+    return None if out_root is None else output_folders(sessions, out_root)[str(session)]
+
+
+def output_folders(sessions: list[Path], out_root: Path) -> dict[str, Path]:
+    """Where each specimen's outputs go under ``--out-root`` (session -> folder): its session's folder relative
+    to the sessions' common folder, plus the session's stem unless that is ``session`` and no other session of
+    the batch lies in that folder or below it, so that no specimen's folder is, or holds, another's (or the
+    out-root itself, where the batch summary goes)."""
+    from collections import Counter
+
     parents = [s.resolve().parent for s in sessions]
     common = Path(os.path.commonpath([str(p) for p in parents])) if len(parents) > 1 else parents[0].parent
-    rel = session.resolve().parent.relative_to(common)
-    return out_root / rel if session.stem == "session" else out_root / rel / session.stem
+    below = Counter(folder for p in parents for folder in [p, *p.parents])  # folder -> sessions in it or under it
+    return {str(s): out_root / p.relative_to(common) if s.stem == "session" and below[p] == 1
+            else out_root / p.relative_to(common) / s.stem for s, p in zip(sessions, parents)}
+
+
+def nested_folders(folders: dict[str, Path], summary_dir: Path) -> dict[str, str]:
+    """Specimens whose output folder is, lies inside or holds an earlier specimen's folder, or holds the batch
+    summary's folder (session -> the error): one specimen's outputs (a joint's subfolder, a trial named like
+    the summary) would fall into another's set. ``folders``: session -> output folder, in batch order."""
+    claimed: dict[Path, str] = {}  # real folder -> the session writing there
+    holders: dict[Path, str] = {}  # every folder above a claimed one -> that session
+    summary = Path(os.path.realpath(summary_dir))
+    errors: dict[str, str] = {}
+    fix = "give each specimen a folder of its own (its session's `output`, or its own session folder under --out-root)"
+    for session, target in folders.items():
+        real = Path(os.path.realpath(target))
+        inside = next((p for p in real.parents if p in claimed), None)
+        if real in claimed:
+            errors[session] = (f"{target}: {claimed[real]} writes into this folder too; give one of them an `output` "
+                               "of its own (or name the session files apart)")
+        elif inside is not None:
+            errors[session] = f"{target}: this folder lies inside the output folder of {claimed[inside]}; {fix}"
+        elif real in holders:
+            errors[session] = f"{target}: this folder holds the output folder of {holders[real]}; {fix}"
+        elif real == summary or real in summary.parents:
+            errors[session] = (f"{target}: the batch summary goes into this folder, among this specimen's outputs; "
+                               f"{fix}")
+        else:
+            claimed[real] = session
+            for p in real.parents:
+                holders.setdefault(p, session)
+    return errors
 
 
 def run_one(session_path: str, out_dir: str | None, fmt: str = "csv", skip_existing: bool = False) -> dict:
@@ -181,12 +218,10 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
 
     workers = max(1, min(jobs or os.cpu_count() or 1, len(sessions)))  # never more workers than specimens
     outcome = BatchOutcome(list(sessions), workers=workers)
-    def target(s: Path) -> Path | None:
-        if out_root is None:
-            return None
-        return folders[str(s)] if folders is not None else output_folder(s, sessions, out_root)
-
-    refused = refuse_collisions(sessions, out_root, fmt, target)
+    if out_root is not None and folders is None:
+        folders = output_folders(sessions, out_root)
+    summary = (out_root or Path(".")) / summary_name
+    refused = refuse_collisions(sessions, folders, fmt, summary, [Path(s) for s in folders] if folders else None)
     for r in refused.values():
         outcome.results.append(r)
         if on_result is not None:
@@ -204,7 +239,7 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
     futures: list = []
     chunk_of: dict = {}
     try:
-        jobs_list = [(str(s), None if out_root is None else str(target(s)), fmt, skip_existing) for s in runnable]
+        jobs_list = [(str(s), None if folders is None else str(folders[str(s)]), fmt, skip_existing) for s in runnable]
         per_task = 1 if fail_fast else max(1, min(2, len(jobs_list) // (8 * workers)))  # small: even ends
         for i in range(0, len(jobs_list), per_task):
             fut = submit(run_many, jobs_list[i : i + per_task])
@@ -245,7 +280,7 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
             outcome.results.extend(r for r in _task_results(f, chunk_of[f]) if r["session"] not in seen)
     order = {str(s): i for i, s in enumerate(sessions)}
     outcome.results.sort(key=lambda r: order.get(r["session"], 0))
-    outcome.summary_path = (out_root or Path(".")) / summary_name
+    outcome.summary_path = summary
     try:
         write_summary(outcome.summary_path, outcome.results)
     except OSError as err:
@@ -255,44 +290,51 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
     return outcome
 
 
-def refuse_collisions(sessions: list[Path], out_root: Path | None, fmt: str = "csv", target=None) -> dict[str, dict]:
+def refuse_collisions(sessions: list[Path], folders: dict[str, Path] | None, fmt: str = "csv",
+                      summary: Path = Path("batch_summary.csv"), every: list[Path] | None = None) -> dict[str, dict]:
     """Specimens that must not run, as failed results: one whose outputs would replace a file that any
-    session of the batch reads, or one that would write into the same folder as an earlier specimen.
-    Sessions that do not load are left to :func:`run_one` (it reports them)."""
+    session of the batch reads, or whose folder is, lies inside or holds another specimen's folder or the
+    summary's (:func:`nested_folders`). ``folders``: session -> output folder (``--out-root``; None: each
+    session's ``output``); ``every``: the whole batch's sessions when ``sessions`` are one shard of it (so that
+    every shard judges the same layout). Sessions that do not load are left to :func:`run_one` (it reports them).
+
+    Raises
+    ------
+    AnkleKinError
+        The batch summary would replace a file that a session reads (its session file, a trial, a .rig file).
+    """
     import warnings
 
     from .config import load_session
-    from .pipeline import files_read, replaced_input
+    from .pipeline import files_read, landing_on, replaced_input
 
-    loaded: dict[Path, tuple] = {}
-    for path in sessions:
+    loaded: dict[Path, Any] = {}
+    for path in every or sessions:
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                s = load_session(path)
+                loaded[path] = load_session(path)
         except AnkleKinError:
             continue
-        folder = target(path) if target is not None and out_root is not None else None
-        if folder is None:
-            folder = output_folder(path, sessions, out_root) if out_root is not None else s.output
-        loaded[path] = (s, folder)
-    reads: dict[Path, Path] = {}  # every input of every session -> the session that reads it
-    for path, (s, _) in loaded.items():
+    reads: dict[Path, Path] = {Path(os.path.realpath(p)): p for p in every or sessions}  # input -> its session
+    for path, s in loaded.items():
         for real in files_read(s):
             reads.setdefault(real, path)
+    hit = landing_on([summary], reads)
+    if hit is not None:
+        raise AnkleKinError(f"{summary}: writing the batch summary there would replace an input of {hit[1]}; "
+                            "choose another --out-root (or run batch from another folder)")
+    targets = {str(p): folders[str(p)] if folders is not None else s.output for p, s in loaded.items()}
+    layout = nested_folders(targets, summary.parent)
     refused: dict[str, dict] = {}
-    folders: dict[Path, Path] = {}
-    for path, (s, target) in loaded.items():
-        folder = Path(os.path.realpath(target))
-        error = ""
-        if folder in folders:
-            error = (f"{target}: {folders[folder]} writes into this folder too; give one of them an `output` of its "
-                     "own (or name the session files apart)")
-        else:
-            folders[folder] = path
-            hit = replaced_input(s, Path(target), reads, fmt)
-            if hit is not None:
-                error = f"{target}: writing {hit[0]} there would replace an input of {hit[1]}; choose another --out-root"
+    for path in sessions:
+        if path not in loaded:
+            continue
+        s, target = loaded[path], targets[str(path)]
+        error = layout.get(str(path), "")
+        hit = None if error else replaced_input(s, Path(target), reads, fmt)
+        if hit is not None:
+            error = f"{target}: writing {hit[0]} there would replace an input of {hit[1]}; choose another --out-root"
         if error:
             refused[str(path)] = {"session": str(path), "specimen": s.specimen, "status": "failed", "error": error,
                                   "trials": [], "out": str(target), "warnings": [], "seconds": 0.0}

@@ -356,7 +356,7 @@ def batch(
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
-    from .batch import output_folder, run_batch, sessions_to_run, shard
+    from .batch import output_folders, run_batch, sessions_to_run, shard
 
     every = _guarded(lambda: sessions_to_run(paths))
     sessions = _guarded(lambda: shard(every, shard_spec))
@@ -364,7 +364,7 @@ def batch(
         typer.echo(f"shard {shard_spec}: no specimens (of {len(every)}); nothing to do")
         return
     if shard_spec is not None and out_root is not None:  # the folders the whole batch would use
-        folders = {str(s): output_folder(s, every, out_root) for s in every}
+        folders = output_folders(every, out_root)
     else:
         folders = None
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),

@@ -404,10 +404,18 @@ def replaced_input(session: Session, target: Path, reads: dict[Path, Any], fmt: 
                    extra: list[str] | None = None) -> tuple[str, Any] | None:
     """The first output of ``session`` in ``target`` that would land on one of ``reads`` (real path -> what to
     name it), as (output name, that entry), or None."""
-    for name in planned_outputs(session, fmt, report, extra):
-        out = Path(os.path.realpath(target / name))
-        if out in reads:
-            return name, reads[out]
+    names = planned_outputs(session, fmt, report, extra)
+    hit = landing_on([target / name for name in names], reads)
+    return None if hit is None else (names[hit[0]], hit[1])
+
+
+def landing_on(outputs: list[Path], reads: dict[Path, Any]) -> tuple[int, Any] | None:
+    """The first of ``outputs`` that is (through links) one of ``reads`` (real path -> what to name it), as
+    (its index, that entry), or None: the check of every output, a run's or a batch's, against the inputs."""
+    for i, out in enumerate(outputs):
+        real = Path(os.path.realpath(out))
+        if real in reads:
+            return i, reads[real]
     return None
 
 
