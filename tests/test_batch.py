@@ -335,3 +335,66 @@ def test_a_layout_that_would_nest_one_set_in_another_is_refused_before_computing
     rc, stdout, err = cli("batch", root / "S1.yaml", "--jobs", "1", cwd=tmp_path)
     assert rc == 1 and "the batch summary goes into this folder, among this specimen's outputs" in err
     assert not (tmp_path / "run.json").exists()
+
+
+# --- processes left behind --------------------------------------------------------------------------------
+
+
+def _children(pid: int) -> list[int]:
+    """Live (not zombie) processes whose parent is ``pid``, from /proc."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid and fields[0] != "Z":
+            found.append(int(stat.parent.name))
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"  # an exited worker whose new parent does not reap it stays a zombie
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs /proc to list the workers")
+@pytest.mark.parametrize("how", ["pdeathsig", "polling"])
+def test_killing_the_batch_parent_alone_ends_its_workers(tmp_path, how):
+    """SIGKILL to the parent only (not its group): its pool workers notice and exit, so the pipes a caller
+    reads reach EOF (were: reparented, idle for good, holding them open). `polling`: without prctl (as off
+    Linux), the workers' watch of their parent's pid does it alone."""
+    root = tmp_path / "many"
+    for i in range(8):
+        write_ankle_specimen(root / f"S{i:02d}", seed=i, frames=2000)
+    no_prctl = "import ctypes; ctypes.CDLL = lambda *a, **k: (_ for _ in ()).throw(OSError('no prctl')); "
+    code = ((no_prctl if how == "polling" else "") +
+            "import sys; from ankle_kin.cli import main; sys.argv = ['ankle-kin'] + sys.argv[1:]; main()")
+    proc = subprocess.Popen([sys.executable, "-c", code, "batch", str(root), "--out-root", str(tmp_path / "o"),
+                             "--jobs", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    workers: list[int] = []
+    try:
+        deadline = time.monotonic() + 60
+        while len(workers) < 2 and time.monotonic() < deadline and proc.poll() is None:
+            workers = _children(proc.pid)
+            time.sleep(0.01)
+        assert len(workers) == 2, "the pool's workers did not start"
+        os.kill(proc.pid, signal.SIGKILL)  # the parent alone
+        try:
+            proc.communicate(timeout=30)  # returns once every holder of the pipes is gone
+        except subprocess.TimeoutExpired:
+            pytest.fail(f"the pipes stayed open: workers {[w for w in workers if _alive(w)]} outlived the parent")
+        assert proc.returncode == -signal.SIGKILL
+        deadline = time.monotonic() + 30
+        while any(_alive(w) for w in workers) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not [w for w in workers if _alive(w)]
+    finally:
+        for w in workers:  # (only if the test failed: the orphans it started)
+            if _alive(w):
+                os.kill(w, signal.SIGKILL)
+        if proc.poll() is None:
+            proc.kill()

@@ -358,7 +358,8 @@ def _pool(workers: int):
     """The local process pool: forked workers (they inherit the preloaded pipeline) that ignore Ctrl-C."""
     import concurrent.futures as cf
 
-    return cf.ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint, mp_context=_fork_context())
+    return cf.ProcessPoolExecutor(max_workers=workers, initializer=_worker_start, initargs=(os.getpid(),),
+                                  mp_context=_fork_context())
 
 
 def _run_again(jobs: list[tuple], workers: int) -> list[dict]:
@@ -463,11 +464,42 @@ def write_summary(path: Path, results: list[dict]) -> None:
         staged.commit()
 
 
-def _ignore_sigint() -> None:
-    """Workers ignore Ctrl-C: the parent stops handing out work and lets running specimens finish whole."""
+PARENT_POLL_S = 0.5  # how often a pool worker checks that the batch that started it is still there
+
+
+def _worker_start(parent_pid: int) -> None:
+    """A pool worker's start: it ignores Ctrl-C (the parent stops handing out work and lets running specimens
+    finish whole), and ends when its parent is gone (killed alone, even with SIGKILL): an orphaned worker
+    would sit idle for good, holding the parent's stdout and stderr, so that a caller reading them never
+    sees them close. On Linux the kernel sends SIGTERM when the parent dies (``PR_SET_PDEATHSIG``);
+    everywhere, a thread polls the parent's pid (:data:`PARENT_POLL_S`) and does the same. SIGTERM has its
+    default action in workers: a specimen being written is abandoned (its temporaries are removed by the next
+    run into that folder), a commit under way finishes first."""
     import signal
+    import sys
+    import threading
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM), 0, 0, 0)  # 1: PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+    threading.Thread(target=_end_with_parent, args=(parent_pid,), name="ankle-kin-parent-watch", daemon=True).start()
+
+
+def _end_with_parent(parent_pid: int) -> None:
+    """Poll until the parent is gone (this process was reparented), then SIGTERM this process; if a handler
+    keeps it alive, exit for good a few seconds later."""
+    import signal
+
+    while os.getppid() == parent_pid:
+        time.sleep(PARENT_POLL_S)
+    os.kill(os.getpid(), signal.SIGTERM)
+    time.sleep(10)
+    os._exit(143)
 
 
 def preload() -> None:
