@@ -77,8 +77,9 @@ def specimen(tmp_path):
 
 
 def edit_session(folder: Path, **changes) -> Path:
-    """Rewrite folder/session.yaml with top-level keys replaced (None deletes a key)."""
-    path = folder / "session.yaml"
+    """Rewrite folder/session.yaml (or the session file ``folder``) with top-level keys replaced (None deletes
+    a key)."""
+    path = folder if folder.is_file() else folder / "session.yaml"
     data = yaml.safe_load(path.read_text())
     for k, v in changes.items():
         if v is None:
@@ -87,6 +88,21 @@ def edit_session(folder: Path, **changes) -> Path:
             data[k] = v
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     return path
+
+
+def live_processes(field: int, value: int) -> list[int]:
+    """Pids of the processes that are not zombies (an exited worker whose reaper is gone stays one) and whose
+    /proc/PID/stat field ``field`` (counted after the name: 1 the parent's pid, 2 the process group) is
+    ``value``; ``field`` 0 (the pid itself) lists ``value`` if it is alive."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat" if field else f"{value}/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if fields[0] != "Z" and (field == 0 or int(fields[field]) == value):
+            found.append(int(stat.parent.name))
+    return found
 
 
 def angles_close(a: pd.DataFrame, b: pd.DataFrame, atol: float) -> float:

@@ -11,6 +11,8 @@ from pathlib import Path
 
 import pytest
 
+from conftest import edit_session, live_processes
+
 from ankle_kin.batch import find_sessions, output_folder, run_one
 from ankle_kin.simulate import write_ankle_specimen
 
@@ -244,15 +246,6 @@ def _files(folder):
     return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
 
 
-def _edit(session, **changes):
-    import yaml
-
-    data = yaml.safe_load(session.read_text())
-    data.update(changes)
-    session.write_text(yaml.safe_dump(data))
-    return data
-
-
 def _as_joint(session, name):
     """``session``'s one joint as ``joints: {name: ...}`` (its tables then go to OUT/<name>/)."""
     import yaml
@@ -268,7 +261,7 @@ def test_the_batch_summary_never_replaces_an_input(tmp_path, cli):
     spec = tmp_path / "S"
     write_ankle_specimen(spec, seed=0, frames=60)
     (spec / "walk_02.csv").rename(spec / "batch_summary.csv")
-    _edit(spec / "session.yaml", trials=["walk_01.c3d", "batch_summary.csv"])
+    edit_session(spec / "session.yaml", trials=["walk_01.c3d", "batch_summary.csv"])
     before = _files(spec)
     rc, out, err = cli("batch", spec / "session.yaml", cwd=spec)  # the summary goes to ./batch_summary.csv
     assert rc == 1 and "Traceback" not in err
@@ -278,7 +271,7 @@ def test_the_batch_summary_never_replaces_an_input(tmp_path, cli):
     assert _files(spec) == before  # nothing computed: no output folder either
     (spec / "batch_summary.csv").unlink()
     (spec / "session.yaml").rename(spec / "batch_summary.csv")  # now the session file (YAML) has that name
-    _edit(spec / "batch_summary.csv", trials=["walk_01.c3d"])
+    edit_session(spec / "batch_summary.csv", trials=["walk_01.c3d"])
     before = _files(spec)
     rc, _, err = cli("batch", spec / "batch_summary.csv", "--out-root", spec)
     assert rc == 1 and f"{spec / 'batch_summary.csv'}: writing the batch summary there would replace an input of" in err
@@ -296,7 +289,7 @@ def test_out_root_gives_a_session_in_the_common_folder_a_folder_of_its_own(tmp_p
     write_ankle_specimen(top, seed=0, frames=60)
     write_ankle_specimen(sub, seed=1, frames=60)
     (top / "walk_01.c3d").rename(top / "batch_summary.c3d")
-    _edit(top / "session.yaml", trials=["batch_summary.c3d", "walk_02.csv"])
+    edit_session(top / "session.yaml", trials=["batch_summary.c3d", "walk_02.csv"])
     _as_joint(top / "session.yaml", "sub")
     for folder in (top, sub):
         assert cli("process", folder / "session.yaml", "--out", tmp_path / "alone" / folder.name)[0] == 0
@@ -327,11 +320,11 @@ def test_a_layout_that_would_nest_one_set_in_another_is_refused_before_computing
     assert (f"failed: {root / 'S1' / 'b' / 'session.yaml'}: {tmp_path / 'R' / 'S1' / 'b'}: this folder lies inside "
             f"the output folder of {root / 'S1.yaml'}; give each specimen a folder of its own") in err
     assert not (tmp_path / "R" / "S1" / "b").exists()
-    _edit(root / "S1.yaml", output=str(tmp_path / "own" / "x"))
-    _edit(root / "S1" / "b" / "session.yaml", output=str(tmp_path / "own"))
+    edit_session(root / "S1.yaml", output=str(tmp_path / "own" / "x"))
+    edit_session(root / "S1" / "b" / "session.yaml", output=str(tmp_path / "own"))
     rc, stdout, err = cli("batch", root, "--jobs", "1", cwd=tmp_path)
     assert rc == 1 and "this folder holds the output folder of" in err and not (tmp_path / "own" / "run.json").exists()
-    _edit(root / "S1.yaml", output=str(tmp_path))  # where ./batch_summary.csv goes
+    edit_session(root / "S1.yaml", output=str(tmp_path))  # where ./batch_summary.csv goes
     rc, stdout, err = cli("batch", root / "S1.yaml", "--jobs", "1", cwd=tmp_path)
     assert rc == 1 and "the batch summary goes into this folder, among this specimen's outputs" in err
     assert not (tmp_path / "run.json").exists()
@@ -340,25 +333,8 @@ def test_a_layout_that_would_nest_one_set_in_another_is_refused_before_computing
 # --- processes left behind --------------------------------------------------------------------------------
 
 
-def _children(pid: int) -> list[int]:
-    """Live (not zombie) processes whose parent is ``pid``, from /proc."""
-    found = []
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[1]) == pid and fields[0] != "Z":
-            found.append(int(stat.parent.name))
-    return found
-
-
 def _alive(pid: int) -> bool:
-    try:
-        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"  # an exited worker whose new parent does not reap it stays a zombie
+    return bool(live_processes(0, pid))
 
 
 @pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs /proc to list the workers")
@@ -379,7 +355,7 @@ def test_killing_the_batch_parent_alone_ends_its_workers(tmp_path, how):
     try:
         deadline = time.monotonic() + 60
         while len(workers) < 2 and time.monotonic() < deadline and proc.poll() is None:
-            workers = _children(proc.pid)
+            workers = live_processes(1, proc.pid)
             time.sleep(0.01)
         assert len(workers) == 2, "the pool's workers did not start"
         os.kill(proc.pid, signal.SIGKILL)  # the parent alone

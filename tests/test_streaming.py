@@ -464,15 +464,7 @@ def test_sigterm_to_a_batch_stops_its_workers(long_specimen, tmp_path):
 
 
 def _running_in_group(pgid: int) -> list[int]:
-    """Processes of group ``pgid`` that are not zombies (an exited worker whose reaper is gone stays a zombie)."""
-    from pathlib import Path
+    """Processes of group ``pgid`` that are not zombies."""
+    from conftest import live_processes
 
-    found = []
-    for stat in Path("/proc").glob("[0-9]*/stat"):
-        try:
-            fields = stat.read_text().rsplit(")", 1)[1].split()
-        except OSError:
-            continue
-        if int(fields[2]) == pgid and fields[0] != "Z":
-            found.append(int(stat.parent.name))
-    return found
+    return live_processes(2, pgid)
