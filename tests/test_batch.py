@@ -156,29 +156,43 @@ def _free_port():
         return s.getsockname()[1]
 
 
-@pytest.fixture
-def dask_cluster():
-    """A real Dask scheduler and two workers on this machine (`dask scheduler`, `dask worker`)."""
+def _dask(workers: int = 2, nanny: bool = True):
+    """A real Dask scheduler and ``workers`` workers on this machine (`dask scheduler`, `dask worker`):
+    yields (address, the worker processes)."""
     pytest.importorskip("distributed")
     dask = Path(sys.executable).parent / "dask"
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
     procs = [subprocess.Popen([str(dask), "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
-    for _ in range(2):
+    for _ in range(workers):
         procs.append(subprocess.Popen([str(dask), "worker", address, "--nworkers", "1", "--nthreads", "1",
-                                       "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+                                       "--no-dashboard", *([] if nanny else ["--no-nanny"])],
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
     from distributed import Client
 
     try:
         with Client(address, timeout=30) as client:
-            client.wait_for_workers(2, timeout=60)
-        yield address
+            client.wait_for_workers(workers, timeout=60)
+        yield address, procs[1:]
     finally:
         for p in procs[::-1]:
             p.terminate()
         for p in procs:
             p.wait(timeout=30)
+
+
+@pytest.fixture
+def dask_cluster():
+    """The address of a real Dask scheduler with two workers (:func:`_dask`)."""
+    for address, _ in _dask():
+        yield address
+
+
+@pytest.fixture
+def dask_workers():
+    """A real Dask scheduler with two workers without nannies (killing one ends it): (address, workers)."""
+    yield from _dask(nanny=False)
 
 
 def test_batch_on_a_dask_cluster_equals_the_local_pool(specimens, tmp_path, cli, dask_cluster):
@@ -333,6 +347,16 @@ def test_a_layout_that_would_nest_one_set_in_another_is_refused_before_computing
 # --- processes left behind --------------------------------------------------------------------------------
 
 
+def _copies(tmp_path, n: int, frames: int = 2000) -> Path:
+    """A folder of ``n`` copies of one specimen (cheaper to make than ``n`` specimens)."""
+    import shutil
+
+    write_ankle_specimen(tmp_path / "one", seed=0, frames=frames)
+    for i in range(n):
+        shutil.copytree(tmp_path / "one", tmp_path / "many" / f"S{i:02d}")
+    return tmp_path / "many"
+
+
 def _alive(pid: int) -> bool:
     return bool(live_processes(0, pid))
 
@@ -343,9 +367,7 @@ def test_killing_the_batch_parent_alone_ends_its_workers(tmp_path, how):
     """SIGKILL to the parent only (not its group): its pool workers notice and exit, so the pipes a caller
     reads reach EOF (were: reparented, idle for good, holding them open). `polling`: without prctl (as off
     Linux), the workers' watch of their parent's pid does it alone."""
-    root = tmp_path / "many"
-    for i in range(8):
-        write_ankle_specimen(root / f"S{i:02d}", seed=i, frames=2000)
+    root = _copies(tmp_path, 8)
     no_prctl = "import ctypes; ctypes.CDLL = lambda *a, **k: (_ for _ in ()).throw(OSError('no prctl')); "
     code = ((no_prctl if how == "polling" else "") +
             "import sys; from ankle_kin.cli import main; sys.argv = ['ankle-kin'] + sys.argv[1:]; main()")
@@ -374,3 +396,35 @@ def test_killing_the_batch_parent_alone_ends_its_workers(tmp_path, how):
                 os.kill(w, signal.SIGKILL)
         if proc.poll() is None:
             proc.kill()
+
+
+def test_a_dask_batch_with_no_worker_left_ends(tmp_path, dask_workers):
+    """Every worker of the cluster killed during a batch: once the cluster has had none for --worker-wait
+    seconds, the specimens not done fail saying so and batch exits 1 (was: it waited for good)."""
+    address, workers = dask_workers
+    root = _copies(tmp_path, 16)
+    out = tmp_path / "o"
+    proc = subprocess.Popen([sys.executable, "-m", "ankle_kin.cli", "batch", str(root), "--out-root", str(out),
+                             "--scheduler", address, "--worker-wait", "2"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while not list(out.glob("*/run.json")) and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.01)
+        for w in workers:
+            w.kill()
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 1 and "Traceback" not in stderr, stderr
+    rows = read_summary(out / "batch_summary.csv")
+    assert {r["session"] for r in rows} == {str(p) for p in root.glob("S*/session.yaml")}
+    done = {str(p.parent) for p in out.glob("*/run.json")}
+    lost = [r for r in rows if r["status"] == "failed"]
+    assert lost and all(f"not done: the Dask cluster at {address} has had no worker for 2 s (--worker-wait)" in r["error"]
+                        for r in lost), lost
+    assert all(r["status"] == "ok" for r in rows if r not in lost)
+    assert {r["session"] for r in rows if r["status"] == "ok"} <= {str(root / Path(d).name / "session.yaml")
+                                                                    for d in done}  # (a lost result: failed)
+    assert "failed, 0 not run, of 16 specimens" in stdout

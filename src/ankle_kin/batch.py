@@ -18,6 +18,8 @@ from .errors import AnkleKinError
 
 SUMMARY_COLUMNS = ["specimen", "session", "trial", "frames", "valid_frac", "status", "error", "warnings", "seconds"]
 STATUSES = ("ok", "skipped", "failed")
+WORKER_WAIT_S = 60.0  # --worker-wait: how long a Dask batch waits for a worker when it has none left
+WORKER_POLL_S = 0.5  # how often it looks, while no task finishes
 
 
 def find_sessions(paths: list[Path]) -> list[Path]:
@@ -202,7 +204,7 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
               skip_existing: bool = False, fail_fast: bool = False,
               on_result: Callable[[dict, BatchOutcome], None] | None = None,
               folders: dict[str, Path] | None = None, summary_name: str = "batch_summary.csv",
-              scheduler: str | None = None) -> BatchOutcome:
+              scheduler: str | None = None, worker_wait: float = WORKER_WAIT_S) -> BatchOutcome:
     """Every session in a process pool, then ``batch_summary.csv`` (in ``out_root``, else the current folder).
 
     ``on_result(result, outcome)`` is called in the parent for each finished specimen. ``folders``: session ->
@@ -210,7 +212,8 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
     batch's); ``summary_name``: the summary file's name (each shard writes its own). ``scheduler``: run each
     specimen as a task on a Dask distributed cluster at that address (``tcp://HOST:PORT``), or on a
     ``LocalCluster`` started here (``local``), instead of the process pool; the input and output folders must
-    be on storage every worker reaches under the same paths. Ctrl-C stops handing
+    be on storage every worker reaches under the same paths; once the cluster has had no worker for
+    ``worker_wait`` seconds, the specimens not yet done fail (:class:`NoWorkerLeft`). Ctrl-C stops handing
     out work: specimens already running finish whole (workers ignore the signal), the summary lists what
     finished, and ``outcome.interrupted`` is set. With ``fail_fast`` the first failure stops the same way.
     """
@@ -229,12 +232,12 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
     runnable = [] if (fail_fast and refused) else [s for s in sessions if str(s) not in refused]
     started = time.perf_counter()
     if scheduler is not None:
-        submit, as_done, close, workers = _dask_executor(scheduler, workers)
+        submit, as_done, close, workers = _dask_executor(scheduler, workers, worker_wait)
         outcome.workers = workers
     else:
         preload()  # import the pipeline once here: forked workers inherit it instead of importing it each
         pool = _pool(workers)
-        submit, as_done = pool.submit, cf.as_completed
+        submit, as_done = pool.submit, lambda fs: ((f, f) for f in cf.as_completed(fs))
         close = lambda: pool.shutdown(wait=True, cancel_futures=True)  # noqa: E731 (twice is harmless)
     futures: list = []
     chunk_of: dict = {}
@@ -247,11 +250,11 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
             chunk_of[fut] = jobs_list[i : i + per_task]
         stop = False
         broken: list[tuple] = []  # jobs of tasks whose worker died (the local pool is broken for all of them)
-        for fut in as_done(futures):
+        for fut, done in as_done(futures):  # (done: the finished future, or its result where Dask gathered it)
             if scheduler is None and _worker_died(fut):
                 broken += chunk_of[fut]
                 continue
-            for r in _task_results(fut, chunk_of[fut]):
+            for r in _task_results(done, chunk_of[fut]):
                 outcome.results.append(r)
                 stop = stop or (fail_fast and r["status"] == "failed")
                 if on_result is not None:
@@ -268,6 +271,14 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
                     on_result(r, outcome)
         elif broken:
             outcome.results.extend(_died(job, "the worker running it failed") for job in broken)
+    except NoWorkerLeft as err:  # nothing will run what is left: fail it, rather than wait for good
+        seen = {r["session"] for r in outcome.results}
+        for f in futures:
+            f.cancel()  # (a result not gathered yet is on a worker that is gone)
+            for r in [_died(job, str(err)) for job in chunk_of[f] if job[0] not in seen]:
+                outcome.results.append(r)
+                if on_result is not None:
+                    on_result(r, outcome)
     except KeyboardInterrupt:
         outcome.interrupted = True
         for f in futures:
@@ -277,7 +288,8 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
     seen = {r["session"] for r in outcome.results}
     for f in futures:  # specimens that were running at Ctrl-C or --fail-fast finished whole: keep them
         if f.done() and not f.cancelled():
-            outcome.results.extend(r for r in _task_results(f, chunk_of[f]) if r["session"] not in seen)
+            if any(job[0] not in seen for job in chunk_of[f]):
+                outcome.results.extend(r for r in _task_results(f, chunk_of[f]) if r["session"] not in seen)
     order = {str(s): i for i, s in enumerate(sessions)}
     outcome.results.sort(key=lambda r: order.get(r["session"], 0))
     outcome.summary_path = summary
@@ -401,8 +413,14 @@ def _task_results(future, jobs: list[tuple]) -> list[dict]:
         return [_died(job, f"the worker running it failed ({type(err).__name__}: {detail})") for job in jobs]
 
 
-def _dask_executor(scheduler: str, workers: int):
-    """(submit, as_completed, close, workers) on a Dask distributed cluster.
+class NoWorkerLeft(Exception):
+    """The Dask cluster has had no worker for the batch's whole ``worker_wait``: what is not done cannot run."""
+
+
+def _dask_executor(scheduler: str, workers: int, worker_wait: float = WORKER_WAIT_S):
+    """(submit, as_completed, close, workers) on a Dask distributed cluster; the as_completed raises
+    :class:`NoWorkerLeft` once the cluster has had no worker for ``worker_wait`` seconds (a scheduler keeps the
+    tasks of dead workers waiting for new ones, for good).
 
     Raises
     ------
@@ -437,7 +455,44 @@ def _dask_executor(scheduler: str, workers: int):
         if cluster is not None:
             cluster.close()
 
-    return (lambda fn, arg: client.submit(fn, arg, pure=False)), as_completed, close, n
+    def as_done(futures):  # (future, a concurrent future holding its result): gathered as each finishes, so that
+        ready = as_completed(futures, with_results=True, raise_errors=False)  # a dead worker cannot take it along
+        looked, alone_since = 0.0, None  # when the cluster was first seen without a worker
+        while not ready.is_empty():
+            batch = ready.next_batch(block=False)
+            yield from (_resolved(f, value) for f, value in batch)
+            now = time.monotonic()
+            if batch or now - looked < WORKER_POLL_S:
+                time.sleep(0 if batch else 0.02)
+                continue
+            looked = now
+            try:
+                has_workers = bool(client.nthreads())
+            except Exception:  # (the scheduler is gone: the futures fail by themselves)
+                has_workers = True
+            alone_since = None if has_workers else alone_since or now
+            if alone_since is not None and now - alone_since >= worker_wait:
+                yield from (_resolved(f, value) for f, value in ready.next_batch(block=False))
+                raise NoWorkerLeft(f"not done: the Dask cluster at {scheduler} has had no worker for "
+                                   f"{worker_wait:g} s (--worker-wait); start workers (dask worker {scheduler}) "
+                                   "and run the batch again (--skip-existing skips what finished)")
+
+    return (lambda fn, arg: client.submit(fn, arg, pure=False)), as_done, close, n
+
+
+def _resolved(future, value) -> tuple:
+    """(a Dask future, a finished concurrent future with what :class:`distributed.as_completed` gathered for it:
+    its result, or its error, given as (type, error, traceback), or its CancelledError)."""
+    import concurrent.futures as cf
+
+    done: cf.Future = cf.Future()
+    if future.status == "error":
+        done.set_exception(value[1])
+    elif isinstance(value, BaseException):
+        done.set_exception(value)
+    else:
+        done.set_result(value)
+    return future, done
 
 
 def summary_rows(results: list[dict]) -> list[dict]:

@@ -11,6 +11,8 @@ from typing import Optional
 
 import typer
 
+from .batch import WORKER_WAIT_S  # (batch's top imports only the standard library)
+
 FLAG = " "  # on/off options show no "<bool>" value placeholder in --help
 
 app = typer.Typer(
@@ -347,6 +349,9 @@ def batch(
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="tcp://HOST:PORT: run each specimen as a task "
                                             "on that Dask distributed cluster (shared storage needed); `local`: "
                                             "start a LocalCluster. Default: the process pool."),
+    worker_wait: float = typer.Option(WORKER_WAIT_S, "--worker-wait", min=0, metavar="SECONDS", help="With --scheduler: once "
+                                      "the cluster has had no worker for this long, the specimens not yet done fail "
+                                      "and batch exits 1 (a scheduler would wait for new workers for good)."),
 ) -> None:
     """Process many specimens in a process pool; one bad specimen never stops the others (unless --fail-fast).
 
@@ -382,6 +387,7 @@ def batch(
 
         outcome = _guarded(lambda: run_batch(sessions, out_root, jobs, fmt.value, skip_existing, fail_fast,
                                              on_result=show, folders=folders, scheduler=scheduler,
+                                             worker_wait=worker_wait,
                                              summary_name=f"batch_summary_{shard_spec.replace('/', 'of')}.csv"
                                              if shard_spec else "batch_summary.csv"))
     counts = outcome.counts
