@@ -1,5 +1,6 @@
 """ankle-kin batch: pool, failures, summary, --skip-existing, --fail-fast, Ctrl-C."""
 
+import contextlib
 import csv
 import json
 import os
@@ -156,9 +157,10 @@ def _free_port():
         return s.getsockname()[1]
 
 
+@contextlib.contextmanager
 def _dask(workers: int = 2, nanny: bool = True):
     """A real Dask scheduler and ``workers`` workers on this machine (`dask scheduler`, `dask worker`):
-    yields (address, the worker processes)."""
+    (address, the worker processes)."""
     pytest.importorskip("distributed")
     dask = Path(sys.executable).parent / "dask"
     port = _free_port()
@@ -185,14 +187,15 @@ def _dask(workers: int = 2, nanny: bool = True):
 @pytest.fixture
 def dask_cluster():
     """The address of a real Dask scheduler with two workers (:func:`_dask`)."""
-    for address, _ in _dask():
+    with _dask() as (address, _):
         yield address
 
 
 @pytest.fixture
 def dask_workers():
     """A real Dask scheduler with two workers without nannies (killing one ends it): (address, workers)."""
-    yield from _dask(nanny=False)
+    with _dask(nanny=False) as cluster:
+        yield cluster
 
 
 def test_batch_on_a_dask_cluster_equals_the_local_pool(specimens, tmp_path, cli, dask_cluster):

@@ -349,9 +349,10 @@ def batch(
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="tcp://HOST:PORT: run each specimen as a task "
                                             "on that Dask distributed cluster (shared storage needed); `local`: "
                                             "start a LocalCluster. Default: the process pool."),
-    worker_wait: float = typer.Option(WORKER_WAIT_S, "--worker-wait", min=0, metavar="SECONDS", help="With --scheduler: once "
-                                      "the cluster has had no worker for this long, the specimens not yet done fail "
-                                      "and batch exits 1 (a scheduler would wait for new workers for good)."),
+    worker_wait: float = typer.Option(WORKER_WAIT_S, "--worker-wait", min=0, metavar="SECONDS",
+                                      help="With --scheduler: once the cluster has had no worker for this long, the "
+                                      "specimens not yet done fail and batch exits 1 (a scheduler would wait for new "
+                                      "workers for good)."),
 ) -> None:
     """Process many specimens in a process pool; one bad specimen never stops the others (unless --fail-fast).
 
