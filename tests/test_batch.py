@@ -1,6 +1,8 @@
 """ankle-kin batch: pool, failures, summary, --skip-existing, --fail-fast, Ctrl-C."""
 
+import contextlib
 import csv
+import json
 import os
 import signal
 import subprocess
@@ -9,6 +11,8 @@ import time
 from pathlib import Path
 
 import pytest
+
+from conftest import edit_session, live_processes
 
 from ankle_kin.batch import find_sessions, output_folder, run_one
 from ankle_kin.simulate import write_ankle_specimen
@@ -153,29 +157,45 @@ def _free_port():
         return s.getsockname()[1]
 
 
-@pytest.fixture
-def dask_cluster():
-    """A real Dask scheduler and two workers on this machine (`dask scheduler`, `dask worker`)."""
+@contextlib.contextmanager
+def _dask(workers: int = 2, nanny: bool = True):
+    """A real Dask scheduler and ``workers`` workers on this machine (`dask scheduler`, `dask worker`):
+    (address, the worker processes)."""
     pytest.importorskip("distributed")
     dask = Path(sys.executable).parent / "dask"
     port = _free_port()
     address = f"tcp://127.0.0.1:{port}"
     procs = [subprocess.Popen([str(dask), "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
-    for _ in range(2):
+    for _ in range(workers):
         procs.append(subprocess.Popen([str(dask), "worker", address, "--nworkers", "1", "--nthreads", "1",
-                                       "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+                                       "--no-dashboard", *([] if nanny else ["--no-nanny"])],
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
     from distributed import Client
 
     try:
         with Client(address, timeout=30) as client:
-            client.wait_for_workers(2, timeout=60)
-        yield address
+            client.wait_for_workers(workers, timeout=60)
+        yield address, procs[1:]
     finally:
         for p in procs[::-1]:
             p.terminate()
         for p in procs:
             p.wait(timeout=30)
+
+
+@pytest.fixture
+def dask_cluster():
+    """The address of a real Dask scheduler with two workers (:func:`_dask`)."""
+    with _dask() as (address, _):
+        yield address
+
+
+@pytest.fixture
+def dask_workers():
+    """A real Dask scheduler with two workers without nannies (killing one ends it): (address, workers)."""
+    with _dask(nanny=False) as cluster:
+        yield cluster
 
 
 def test_batch_on_a_dask_cluster_equals_the_local_pool(specimens, tmp_path, cli, dask_cluster):
@@ -238,3 +258,180 @@ def test_a_worker_that_dies_fails_only_its_own_specimen(specimens, tmp_path, die
     else:
         assert proc.returncode == 1 and rows["S01"]["status"] == "failed"
         assert "its worker died while running it, twice" in rows["S01"]["error"]
+
+
+# --- batch-level outputs and the --out-root layout --------------------------------------------------------
+
+
+def _files(folder):
+    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def _as_joint(session, name):
+    """``session``'s one joint as ``joints: {name: ...}`` (its tables then go to OUT/<name>/)."""
+    import yaml
+
+    data = yaml.safe_load(session.read_text())
+    data["joints"] = {name: {k: data.pop(k) for k in ("reference", "moving", "virtual_points")}}
+    session.write_text(yaml.safe_dump(data))
+
+
+def test_the_batch_summary_never_replaces_an_input(tmp_path, cli):
+    """A trial, or the session file itself, named batch_summary.csv where the summary goes: refused before any
+    work, in one line, the input untouched (was: overwritten, exit 0)."""
+    spec = tmp_path / "S"
+    write_ankle_specimen(spec, seed=0, frames=60)
+    (spec / "walk_02.csv").rename(spec / "batch_summary.csv")
+    edit_session(spec / "session.yaml", trials=["walk_01.c3d", "batch_summary.csv"])
+    before = _files(spec)
+    rc, out, err = cli("batch", spec / "session.yaml", cwd=spec)  # the summary goes to ./batch_summary.csv
+    assert rc == 1 and "Traceback" not in err
+    assert [line for line in err.splitlines() if line.startswith("Error:")] == [
+        f"Error: batch_summary.csv: writing the batch summary there would replace an input of {spec / 'session.yaml'}; "
+        "choose another --out-root (or run batch from another folder)"]
+    assert _files(spec) == before  # nothing computed: no output folder either
+    (spec / "batch_summary.csv").unlink()
+    (spec / "session.yaml").rename(spec / "batch_summary.csv")  # now the session file (YAML) has that name
+    edit_session(spec / "batch_summary.csv", trials=["walk_01.c3d"])
+    before = _files(spec)
+    rc, _, err = cli("batch", spec / "batch_summary.csv", "--out-root", spec)
+    assert rc == 1 and f"{spec / 'batch_summary.csv'}: writing the batch summary there would replace an input of" in err
+    assert _files(spec) == before
+
+
+def test_out_root_gives_a_session_in_the_common_folder_a_folder_of_its_own(tmp_path, cli):
+    """The issue's layout: TOP's session in the sessions' common folder, with a joint named like its sibling's
+    folder (`sub`) and a trial named `batch_summary`; SUB in `sub/`. Each set equals that specimen processed
+    alone (was: TOP wrote into the out-root itself, so R/sub/walk_01.csv, listed in TOP's run.json, held SUB's
+    table, and TOP's `batch_summary` table was replaced by the batch summary)."""
+    from ankle_kin.compare import compare_dirs
+
+    top, sub = tmp_path / "spec", tmp_path / "spec" / "sub"
+    write_ankle_specimen(top, seed=0, frames=60)
+    write_ankle_specimen(sub, seed=1, frames=60)
+    (top / "walk_01.c3d").rename(top / "batch_summary.c3d")
+    edit_session(top / "session.yaml", trials=["batch_summary.c3d", "walk_02.csv"])
+    _as_joint(top / "session.yaml", "sub")
+    for folder in (top, sub):
+        assert cli("process", folder / "session.yaml", "--out", tmp_path / "alone" / folder.name)[0] == 0
+    out = tmp_path / "R"
+    rc, stdout, err = cli("batch", top, "--out-root", out, "--jobs", "1")
+    assert rc == 0, err
+    folders = {p.parent for p in out.rglob("run.json")}
+    assert len(folders) == 2 and out not in folders
+    for folder in folders:
+        assert not [p for p in folders if folder in p.parents]  # no set inside another
+    for name, folder in (("spec", top), ("sub", sub)):
+        mine = next(f for f in folders if json.loads((f / "run.json").read_text())["session"]["file"] == str(folder / "session.yaml"))
+        diffs = compare_dirs(tmp_path / "alone" / name, mine, atol_deg=0)
+        assert diffs and all(d.ok and not d.presence for d in diffs), [(d.trial, d.problems, d.presence) for d in diffs]
+    assert {r["session"] for r in read_summary(out / "batch_summary.csv")} == {str(top / "session.yaml"),
+                                                                               str(sub / "session.yaml")}
+
+
+def test_a_layout_that_would_nest_one_set_in_another_is_refused_before_computing(tmp_path, cli):
+    """Folders that still nest (a session `A/S1.yaml` beside `A/S1/b/session.yaml`; sessions whose `output`s lie
+    one in the other, or hold the summary): the later specimen is refused in one line, before computing."""
+    root = tmp_path / "A"
+    write_ankle_specimen(root, seed=0, frames=60)
+    (root / "session.yaml").rename(root / "S1.yaml")
+    write_ankle_specimen(root / "S1" / "b", seed=1, frames=60)
+    rc, stdout, err = cli("batch", root, "--out-root", tmp_path / "R", "--jobs", "1")
+    assert rc == 1 and "1 processed, 0 skipped, 1 failed" in stdout
+    assert (f"failed: {root / 'S1' / 'b' / 'session.yaml'}: {tmp_path / 'R' / 'S1' / 'b'}: this folder lies inside "
+            f"the output folder of {root / 'S1.yaml'}; give each specimen a folder of its own") in err
+    assert not (tmp_path / "R" / "S1" / "b").exists()
+    edit_session(root / "S1.yaml", output=str(tmp_path / "own" / "x"))
+    edit_session(root / "S1" / "b" / "session.yaml", output=str(tmp_path / "own"))
+    rc, stdout, err = cli("batch", root, "--jobs", "1", cwd=tmp_path)
+    assert rc == 1 and "this folder holds the output folder of" in err and not (tmp_path / "own" / "run.json").exists()
+    edit_session(root / "S1.yaml", output=str(tmp_path))  # where ./batch_summary.csv goes
+    rc, stdout, err = cli("batch", root / "S1.yaml", "--jobs", "1", cwd=tmp_path)
+    assert rc == 1 and "the batch summary goes into this folder, among this specimen's outputs" in err
+    assert not (tmp_path / "run.json").exists()
+
+
+# --- processes left behind --------------------------------------------------------------------------------
+
+
+def _copies(tmp_path, n: int, frames: int = 2000) -> Path:
+    """A folder of ``n`` copies of one specimen (cheaper to make than ``n`` specimens)."""
+    import shutil
+
+    write_ankle_specimen(tmp_path / "one", seed=0, frames=frames)
+    for i in range(n):
+        shutil.copytree(tmp_path / "one", tmp_path / "many" / f"S{i:02d}")
+    return tmp_path / "many"
+
+
+def _alive(pid: int) -> bool:
+    return bool(live_processes(0, pid))
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs /proc to list the workers")
+@pytest.mark.parametrize("how", ["pdeathsig", "polling"])
+def test_killing_the_batch_parent_alone_ends_its_workers(tmp_path, how):
+    """SIGKILL to the parent only (not its group): its pool workers notice and exit, so the pipes a caller
+    reads reach EOF (were: reparented, idle for good, holding them open). `polling`: without prctl (as off
+    Linux), the workers' watch of their parent's pid does it alone."""
+    root = _copies(tmp_path, 8)
+    no_prctl = "import ctypes; ctypes.CDLL = lambda *a, **k: (_ for _ in ()).throw(OSError('no prctl')); "
+    code = ((no_prctl if how == "polling" else "") +
+            "import sys; from ankle_kin.cli import main; sys.argv = ['ankle-kin'] + sys.argv[1:]; main()")
+    proc = subprocess.Popen([sys.executable, "-c", code, "batch", str(root), "--out-root", str(tmp_path / "o"),
+                             "--jobs", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, start_new_session=True)
+    workers: list[int] = []
+    try:
+        deadline = time.monotonic() + 60
+        while len(workers) < 2 and time.monotonic() < deadline and proc.poll() is None:
+            workers = live_processes(1, proc.pid)
+            time.sleep(0.01)
+        assert len(workers) == 2, "the pool's workers did not start"
+        os.kill(proc.pid, signal.SIGKILL)  # the parent alone
+        try:
+            proc.communicate(timeout=30)  # returns once every holder of the pipes is gone
+        except subprocess.TimeoutExpired:
+            pytest.fail(f"the pipes stayed open: workers {[w for w in workers if _alive(w)]} outlived the parent")
+        assert proc.returncode == -signal.SIGKILL
+        deadline = time.monotonic() + 30
+        while any(_alive(w) for w in workers) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not [w for w in workers if _alive(w)]
+    finally:
+        for w in workers:  # (only if the test failed: the orphans it started)
+            if _alive(w):
+                os.kill(w, signal.SIGKILL)
+        if proc.poll() is None:
+            proc.kill()
+
+
+def test_a_dask_batch_with_no_worker_left_ends(tmp_path, dask_workers):
+    """Every worker of the cluster killed during a batch: once the cluster has had none for --worker-wait
+    seconds, the specimens not done fail saying so and batch exits 1 (was: it waited for good)."""
+    address, workers = dask_workers
+    root = _copies(tmp_path, 16)
+    out = tmp_path / "o"
+    proc = subprocess.Popen([sys.executable, "-m", "ankle_kin.cli", "batch", str(root), "--out-root", str(out),
+                             "--scheduler", address, "--worker-wait", "2"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while not list(out.glob("*/run.json")) and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.01)
+        for w in workers:
+            w.kill()
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 1 and "Traceback" not in stderr, stderr
+    rows = read_summary(out / "batch_summary.csv")
+    assert {r["session"] for r in rows} == {str(p) for p in root.glob("S*/session.yaml")}
+    done = {str(p.parent) for p in out.glob("*/run.json")}
+    lost = [r for r in rows if r["status"] == "failed"]
+    assert lost and all(f"not done: the Dask cluster at {address} has had no worker for 2 s (--worker-wait)" in r["error"]
+                        for r in lost), lost
+    assert all(r["status"] == "ok" for r in rows if r not in lost)
+    assert {r["session"] for r in rows if r["status"] == "ok"} <= {str(root / Path(d).name / "session.yaml")
+                                                                    for d in done}  # (a lost result: failed)
+    assert "failed, 0 not run, of 16 specimens" in stdout

@@ -18,6 +18,8 @@ from .errors import AnkleKinError
 
 SUMMARY_COLUMNS = ["specimen", "session", "trial", "frames", "valid_frac", "status", "error", "warnings", "seconds"]
 STATUSES = ("ok", "skipped", "failed")
+WORKER_WAIT_S = 60.0  # --worker-wait: how long a Dask batch waits for a worker when it has none left
+WORKER_POLL_S = 0.5  # how often it looks, while no task finishes
 
 
 def find_sessions(paths: list[Path]) -> list[Path]:
@@ -76,14 +78,51 @@ def shard(sessions: list[Path], spec: str | None) -> list[Path]:
 
 
 def output_folder(session: Path, sessions: list[Path], out_root: Path | None) -> Path | None:
-    """Where a specimen's outputs go under ``--out-root``: its session's folder relative to the sessions'
-    common folder, plus the session's stem unless that is ``session``. None: the session's own ``output``."""
-    if out_root is None:
-        return None
+    """One specimen's folder of :func:`output_folders`; None without ``out_root`` (the session's own ``output``)."""
+    return None if out_root is None else output_folders(sessions, out_root)[str(session)]
+
+
+def output_folders(sessions: list[Path], out_root: Path) -> dict[str, Path]:
+    """Where each specimen's outputs go under ``--out-root`` (session -> folder): its session's folder relative
+    to the sessions' common folder, plus the session's stem unless that is ``session`` and no other session of
+    the batch lies in that folder or below it, so that no specimen's folder is, or holds, another's (or the
+    out-root itself, where the batch summary goes)."""
+    from collections import Counter
+
     parents = [s.resolve().parent for s in sessions]
     common = Path(os.path.commonpath([str(p) for p in parents])) if len(parents) > 1 else parents[0].parent
-    rel = session.resolve().parent.relative_to(common)
-    return out_root / rel if session.stem == "session" else out_root / rel / session.stem
+    below = Counter(folder for p in parents for folder in [p, *p.parents])  # folder -> sessions in it or under it
+    return {str(s): out_root / p.relative_to(common) if s.stem == "session" and below[p] == 1
+            else out_root / p.relative_to(common) / s.stem for s, p in zip(sessions, parents)}
+
+
+def nested_folders(folders: dict[str, Path], summary_dir: Path) -> dict[str, str]:
+    """Specimens whose output folder is, lies inside or holds an earlier specimen's folder, or holds the batch
+    summary's folder (session -> the error): one specimen's outputs (a joint's subfolder, a trial named like
+    the summary) would fall into another's set. ``folders``: session -> output folder, in batch order."""
+    claimed: dict[Path, str] = {}  # real folder -> the session writing there
+    holders: dict[Path, str] = {}  # every folder above a claimed one -> that session
+    summary = Path(os.path.realpath(summary_dir))
+    errors: dict[str, str] = {}
+    fix = "give each specimen a folder of its own (its session's `output`, or its own session folder under --out-root)"
+    for session, target in folders.items():
+        real = Path(os.path.realpath(target))
+        inside = next((p for p in real.parents if p in claimed), None)
+        if real in claimed:
+            errors[session] = (f"{target}: {claimed[real]} writes into this folder too; give one of them an `output` "
+                               "of its own (or name the session files apart)")
+        elif inside is not None:
+            errors[session] = f"{target}: this folder lies inside the output folder of {claimed[inside]}; {fix}"
+        elif real in holders:
+            errors[session] = f"{target}: this folder holds the output folder of {holders[real]}; {fix}"
+        elif real == summary or real in summary.parents:
+            errors[session] = (f"{target}: the batch summary goes into this folder, among this specimen's outputs; "
+                               f"{fix}")
+        else:
+            claimed[real] = session
+            for p in real.parents:
+                holders.setdefault(p, session)
+    return errors
 
 
 def run_one(session_path: str, out_dir: str | None, fmt: str = "csv", skip_existing: bool = False) -> dict:
@@ -165,7 +204,7 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
               skip_existing: bool = False, fail_fast: bool = False,
               on_result: Callable[[dict, BatchOutcome], None] | None = None,
               folders: dict[str, Path] | None = None, summary_name: str = "batch_summary.csv",
-              scheduler: str | None = None) -> BatchOutcome:
+              scheduler: str | None = None, worker_wait: float = WORKER_WAIT_S) -> BatchOutcome:
     """Every session in a process pool, then ``batch_summary.csv`` (in ``out_root``, else the current folder).
 
     ``on_result(result, outcome)`` is called in the parent for each finished specimen. ``folders``: session ->
@@ -173,7 +212,8 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
     batch's); ``summary_name``: the summary file's name (each shard writes its own). ``scheduler``: run each
     specimen as a task on a Dask distributed cluster at that address (``tcp://HOST:PORT``), or on a
     ``LocalCluster`` started here (``local``), instead of the process pool; the input and output folders must
-    be on storage every worker reaches under the same paths. Ctrl-C stops handing
+    be on storage every worker reaches under the same paths; once the cluster has had no worker for
+    ``worker_wait`` seconds, the specimens not yet done fail (:class:`NoWorkerLeft`). Ctrl-C stops handing
     out work: specimens already running finish whole (workers ignore the signal), the summary lists what
     finished, and ``outcome.interrupted`` is set. With ``fail_fast`` the first failure stops the same way.
     """
@@ -181,12 +221,10 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
 
     workers = max(1, min(jobs or os.cpu_count() or 1, len(sessions)))  # never more workers than specimens
     outcome = BatchOutcome(list(sessions), workers=workers)
-    def target(s: Path) -> Path | None:
-        if out_root is None:
-            return None
-        return folders[str(s)] if folders is not None else output_folder(s, sessions, out_root)
-
-    refused = refuse_collisions(sessions, out_root, fmt, target)
+    if out_root is not None and folders is None:
+        folders = output_folders(sessions, out_root)
+    summary = (out_root or Path(".")) / summary_name
+    refused = refuse_collisions(sessions, folders, fmt, summary, [Path(s) for s in folders] if folders else None)
     for r in refused.values():
         outcome.results.append(r)
         if on_result is not None:
@@ -194,17 +232,17 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
     runnable = [] if (fail_fast and refused) else [s for s in sessions if str(s) not in refused]
     started = time.perf_counter()
     if scheduler is not None:
-        submit, as_done, close, workers = _dask_executor(scheduler, workers)
+        submit, as_done, close, workers = _dask_executor(scheduler, workers, worker_wait)
         outcome.workers = workers
     else:
         preload()  # import the pipeline once here: forked workers inherit it instead of importing it each
         pool = _pool(workers)
-        submit, as_done = pool.submit, cf.as_completed
+        submit, as_done = pool.submit, lambda fs: ((f, f) for f in cf.as_completed(fs))
         close = lambda: pool.shutdown(wait=True, cancel_futures=True)  # noqa: E731 (twice is harmless)
     futures: list = []
     chunk_of: dict = {}
     try:
-        jobs_list = [(str(s), None if out_root is None else str(target(s)), fmt, skip_existing) for s in runnable]
+        jobs_list = [(str(s), None if folders is None else str(folders[str(s)]), fmt, skip_existing) for s in runnable]
         per_task = 1 if fail_fast else max(1, min(2, len(jobs_list) // (8 * workers)))  # small: even ends
         for i in range(0, len(jobs_list), per_task):
             fut = submit(run_many, jobs_list[i : i + per_task])
@@ -212,11 +250,11 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
             chunk_of[fut] = jobs_list[i : i + per_task]
         stop = False
         broken: list[tuple] = []  # jobs of tasks whose worker died (the local pool is broken for all of them)
-        for fut in as_done(futures):
+        for fut, done in as_done(futures):  # (done: the finished future, or its result where Dask gathered it)
             if scheduler is None and _worker_died(fut):
                 broken += chunk_of[fut]
                 continue
-            for r in _task_results(fut, chunk_of[fut]):
+            for r in _task_results(done, chunk_of[fut]):
                 outcome.results.append(r)
                 stop = stop or (fail_fast and r["status"] == "failed")
                 if on_result is not None:
@@ -233,6 +271,14 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
                     on_result(r, outcome)
         elif broken:
             outcome.results.extend(_died(job, "the worker running it failed") for job in broken)
+    except NoWorkerLeft as err:  # nothing will run what is left: fail it, rather than wait for good
+        seen = {r["session"] for r in outcome.results}
+        for f in futures:
+            f.cancel()  # (a result not gathered yet is on a worker that is gone)
+            for r in [_died(job, str(err)) for job in chunk_of[f] if job[0] not in seen]:
+                outcome.results.append(r)
+                if on_result is not None:
+                    on_result(r, outcome)
     except KeyboardInterrupt:
         outcome.interrupted = True
         for f in futures:
@@ -242,10 +288,11 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
     seen = {r["session"] for r in outcome.results}
     for f in futures:  # specimens that were running at Ctrl-C or --fail-fast finished whole: keep them
         if f.done() and not f.cancelled():
-            outcome.results.extend(r for r in _task_results(f, chunk_of[f]) if r["session"] not in seen)
+            if any(job[0] not in seen for job in chunk_of[f]):
+                outcome.results.extend(r for r in _task_results(f, chunk_of[f]) if r["session"] not in seen)
     order = {str(s): i for i, s in enumerate(sessions)}
     outcome.results.sort(key=lambda r: order.get(r["session"], 0))
-    outcome.summary_path = (out_root or Path(".")) / summary_name
+    outcome.summary_path = summary
     try:
         write_summary(outcome.summary_path, outcome.results)
     except OSError as err:
@@ -255,44 +302,51 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
     return outcome
 
 
-def refuse_collisions(sessions: list[Path], out_root: Path | None, fmt: str = "csv", target=None) -> dict[str, dict]:
+def refuse_collisions(sessions: list[Path], folders: dict[str, Path] | None, fmt: str = "csv",
+                      summary: Path = Path("batch_summary.csv"), every: list[Path] | None = None) -> dict[str, dict]:
     """Specimens that must not run, as failed results: one whose outputs would replace a file that any
-    session of the batch reads, or one that would write into the same folder as an earlier specimen.
-    Sessions that do not load are left to :func:`run_one` (it reports them)."""
+    session of the batch reads, or whose folder is, lies inside or holds another specimen's folder or the
+    summary's (:func:`nested_folders`). ``folders``: session -> output folder (``--out-root``; None: each
+    session's ``output``); ``every``: the whole batch's sessions when ``sessions`` are one shard of it (so that
+    every shard judges the same layout). Sessions that do not load are left to :func:`run_one` (it reports them).
+
+    Raises
+    ------
+    AnkleKinError
+        The batch summary would replace a file that a session reads (its session file, a trial, a .rig file).
+    """
     import warnings
 
     from .config import load_session
-    from .pipeline import files_read, replaced_input
+    from .pipeline import files_read, landing_on, replaced_input
 
-    loaded: dict[Path, tuple] = {}
-    for path in sessions:
+    loaded: dict[Path, Any] = {}
+    for path in every or sessions:
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                s = load_session(path)
+                loaded[path] = load_session(path)
         except AnkleKinError:
             continue
-        folder = target(path) if target is not None and out_root is not None else None
-        if folder is None:
-            folder = output_folder(path, sessions, out_root) if out_root is not None else s.output
-        loaded[path] = (s, folder)
-    reads: dict[Path, Path] = {}  # every input of every session -> the session that reads it
-    for path, (s, _) in loaded.items():
+    reads: dict[Path, Path] = {Path(os.path.realpath(p)): p for p in every or sessions}  # input -> its session
+    for path, s in loaded.items():
         for real in files_read(s):
             reads.setdefault(real, path)
+    hit = landing_on([summary], reads)
+    if hit is not None:
+        raise AnkleKinError(f"{summary}: writing the batch summary there would replace an input of {hit[1]}; "
+                            "choose another --out-root (or run batch from another folder)")
+    targets = {str(p): folders[str(p)] if folders is not None else s.output for p, s in loaded.items()}
+    layout = nested_folders(targets, summary.parent)
     refused: dict[str, dict] = {}
-    folders: dict[Path, Path] = {}
-    for path, (s, target) in loaded.items():
-        folder = Path(os.path.realpath(target))
-        error = ""
-        if folder in folders:
-            error = (f"{target}: {folders[folder]} writes into this folder too; give one of them an `output` of its "
-                     "own (or name the session files apart)")
-        else:
-            folders[folder] = path
-            hit = replaced_input(s, Path(target), reads, fmt)
-            if hit is not None:
-                error = f"{target}: writing {hit[0]} there would replace an input of {hit[1]}; choose another --out-root"
+    for path in sessions:
+        if path not in loaded:
+            continue
+        s, target = loaded[path], targets[str(path)]
+        error = layout.get(str(path), "")
+        hit = None if error else replaced_input(s, Path(target), reads, fmt)
+        if hit is not None:
+            error = f"{target}: writing {hit[0]} there would replace an input of {hit[1]}; choose another --out-root"
         if error:
             refused[str(path)] = {"session": str(path), "specimen": s.specimen, "status": "failed", "error": error,
                                   "trials": [], "out": str(target), "warnings": [], "seconds": 0.0}
@@ -316,7 +370,8 @@ def _pool(workers: int):
     """The local process pool: forked workers (they inherit the preloaded pipeline) that ignore Ctrl-C."""
     import concurrent.futures as cf
 
-    return cf.ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint, mp_context=_fork_context())
+    return cf.ProcessPoolExecutor(max_workers=workers, initializer=_worker_start, initargs=(os.getpid(),),
+                                  mp_context=_fork_context())
 
 
 def _run_again(jobs: list[tuple], workers: int) -> list[dict]:
@@ -358,8 +413,14 @@ def _task_results(future, jobs: list[tuple]) -> list[dict]:
         return [_died(job, f"the worker running it failed ({type(err).__name__}: {detail})") for job in jobs]
 
 
-def _dask_executor(scheduler: str, workers: int):
-    """(submit, as_completed, close, workers) on a Dask distributed cluster.
+class NoWorkerLeft(Exception):
+    """The Dask cluster has had no worker for the batch's whole ``worker_wait``: what is not done cannot run."""
+
+
+def _dask_executor(scheduler: str, workers: int, worker_wait: float = WORKER_WAIT_S):
+    """(submit, as_completed, close, workers) on a Dask distributed cluster; the as_completed raises
+    :class:`NoWorkerLeft` once the cluster has had no worker for ``worker_wait`` seconds (a scheduler keeps the
+    tasks of dead workers waiting for new ones, for good).
 
     Raises
     ------
@@ -395,7 +456,44 @@ def _dask_executor(scheduler: str, workers: int):
         if cluster is not None:
             cluster.close()
 
-    return (lambda fn, arg: client.submit(fn, arg, pure=False)), as_completed, close, n
+    def as_done(futures):  # (future, a concurrent future holding its result): gathered as each finishes, so that
+        ready = as_completed(futures, with_results=True, raise_errors=False)  # a dead worker cannot take it along
+        looked, alone_since = 0.0, None  # when the cluster was first seen without a worker
+        while not ready.is_empty():
+            batch = ready.next_batch(block=False)
+            yield from (_resolved(f, value) for f, value in batch)
+            now = time.monotonic()
+            if batch or now - looked < WORKER_POLL_S:
+                time.sleep(0 if batch else 0.02)
+                continue
+            looked = now
+            try:
+                has_workers = bool(client.nthreads())
+            except Exception:  # (the scheduler is gone: the futures fail by themselves)
+                has_workers = True
+            alone_since = None if has_workers else alone_since or now
+            if alone_since is not None and now - alone_since >= worker_wait:
+                yield from (_resolved(f, value) for f, value in ready.next_batch(block=False))
+                raise NoWorkerLeft(f"not done: the Dask cluster at {scheduler} has had no worker for "
+                                   f"{worker_wait:g} s (--worker-wait); start workers (dask worker {scheduler}) "
+                                   "and run the batch again (--skip-existing skips what finished)")
+
+    return (lambda fn, arg: client.submit(fn, arg, pure=False)), as_done, close, n
+
+
+def _resolved(future, value) -> tuple:
+    """(a Dask future, a finished concurrent future with what :class:`distributed.as_completed` gathered for it:
+    its result, or its error, given as (type, error, traceback), or its CancelledError)."""
+    import concurrent.futures as cf
+
+    done: cf.Future = cf.Future()
+    if future.status == "error":
+        done.set_exception(value[1])
+    elif isinstance(value, BaseException):
+        done.set_exception(value)
+    else:
+        done.set_result(value)
+    return future, done
 
 
 CONNECT_TIMEOUT_S = 3.0  # for a TCP connection to a scheduler (the handshake then has distributed's 10 s)
@@ -444,11 +542,42 @@ def write_summary(path: Path, results: list[dict]) -> None:
         staged.commit()
 
 
-def _ignore_sigint() -> None:
-    """Workers ignore Ctrl-C: the parent stops handing out work and lets running specimens finish whole."""
+PARENT_POLL_S = 0.5  # how often a pool worker checks that the batch that started it is still there
+
+
+def _worker_start(parent_pid: int) -> None:
+    """A pool worker's start: it ignores Ctrl-C (the parent stops handing out work and lets running specimens
+    finish whole), and ends when its parent is gone (killed alone, even with SIGKILL): an orphaned worker
+    would sit idle for good, holding the parent's stdout and stderr, so that a caller reading them never
+    sees them close. On Linux the kernel sends SIGTERM when the parent dies (``PR_SET_PDEATHSIG``);
+    everywhere, a thread polls the parent's pid (:data:`PARENT_POLL_S`) and does the same. SIGTERM has its
+    default action in workers: a specimen being written is abandoned (its temporaries are removed by the next
+    run into that folder), a commit under way finishes first."""
     import signal
+    import sys
+    import threading
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM), 0, 0, 0)  # 1: PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+    threading.Thread(target=_end_with_parent, args=(parent_pid,), name="ankle-kin-parent-watch", daemon=True).start()
+
+
+def _end_with_parent(parent_pid: int) -> None:
+    """Poll until the parent is gone (this process was reparented), then SIGTERM this process; if a handler
+    keeps it alive, exit for good a few seconds later."""
+    import signal
+
+    while os.getppid() == parent_pid:
+        time.sleep(PARENT_POLL_S)
+    os.kill(os.getpid(), signal.SIGTERM)
+    time.sleep(10)
+    os._exit(143)
 
 
 def preload() -> None:

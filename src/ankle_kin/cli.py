@@ -11,6 +11,8 @@ from typing import Optional
 
 import typer
 
+from .batch import WORKER_WAIT_S  # (batch's top imports only the standard library)
+
 FLAG = " "  # on/off options show no "<bool>" value placeholder in --help
 
 app = typer.Typer(
@@ -362,6 +364,10 @@ def batch(
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="tcp://HOST:PORT: run each specimen as a task "
                                             "on that Dask distributed cluster (shared storage needed); `local`: "
                                             "start a LocalCluster. Default: the process pool."),
+    worker_wait: float = typer.Option(WORKER_WAIT_S, "--worker-wait", min=0, metavar="SECONDS",
+                                      help="With --scheduler: once the cluster has had no worker for this long, the "
+                                      "specimens not yet done fail and batch exits 1 (a scheduler would wait for new "
+                                      "workers for good)."),
     quiet: bool = QUIET_OPT,
 ) -> None:
     """Process many specimens in a process pool; one bad specimen never stops the others (unless --fail-fast).
@@ -372,7 +378,7 @@ def batch(
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
-    from .batch import output_folder, run_batch, sessions_to_run, shard
+    from .batch import output_folders, run_batch, sessions_to_run, shard
 
     every = _guarded(lambda: sessions_to_run(paths))
     sessions = _guarded(lambda: shard(every, shard_spec))
@@ -380,7 +386,7 @@ def batch(
         typer.echo(f"shard {shard_spec}: no specimens (of {len(every)}); nothing to do")
         return
     if shard_spec is not None and out_root is not None:  # the folders the whole batch would use
-        folders = {str(s): output_folder(s, every, out_root) for s in every}
+        folders = output_folders(every, out_root)
     else:
         folders = None
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
@@ -399,6 +405,7 @@ def batch(
 
         outcome = _guarded(lambda: run_batch(sessions, out_root, jobs, fmt.value, skip_existing, fail_fast,
                                              on_result=show, folders=folders, scheduler=scheduler,
+                                             worker_wait=worker_wait,
                                              summary_name=f"batch_summary_{shard_spec.replace('/', 'of')}.csv"
                                              if shard_spec else "batch_summary.csv"))
     counts = outcome.counts
