@@ -433,8 +433,11 @@ def _joints(c: _Checker, value: Any, key: str) -> dict[str, JointSpec] | None:
         if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_-]*", str(name)):
             raise c.fail(here, f"{name!r} names the joint's output folder; use letters, digits, _ and - "
                                "(e.g. talocrural)")
-        if str(name) in RESERVED_JOINTS:
+        if str(name).casefold() in RESERVED_JOINTS:
             raise c.fail(here, f"a joint named {name!r} would collide with the report's folder; rename the joint")
+        if any(str(name).casefold() == other.casefold() for other in joints):
+            raise c.fail(here, f"joints {next(o for o in joints if o.casefold() == str(name).casefold())!r} and "
+                               f"{name!r} would share an output folder (names compared ignoring case); rename one")
         spec = c.mapping(spec, here, set(JOINT_KEYS))
         for k in ("reference", "moving", "virtual_points"):
             if k not in spec:
@@ -518,13 +521,16 @@ def _trials(c: _Checker, value: Any, key: str) -> list[TrialSpec]:
                 names = c.marker_names(entry["marker_names"], f"{here}.marker_names")
             entry = entry["file"]
         trials.append(TrialSpec(c.resolve(c.string(entry, here)), nominal, names))
-    stems = [t.name for t in trials]
-    for reserved in RESERVED_TABLES:
-        if reserved in stems:
-            raise c.fail(key, f"a trial named {reserved!r} would collide with the output's {reserved} table; rename the file")
-    dup = sorted({s for s in stems if stems.count(s) > 1})
+    stems = [t.name.casefold() for t in trials]  # output names collide ignoring case on macOS and Windows
+    for reserved, trial in ((r, t) for r in RESERVED_TABLES for t in trials):
+        if trial.name.casefold() == reserved:
+            raise c.fail(key, f"a trial named {trial.name!r} would collide with the output's {reserved} table "
+                              "(names compared ignoring case); rename the file")
+    dup = [t.name for t in trials if stems.count(t.name.casefold()) > 1]
     if dup:
-        raise c.fail(key, f"two trials share the file stem {dup[0]!r}, so their output tables would collide; rename one")
+        same = " and ".join(repr(n) for n in dict.fromkeys(n for n in dup if n.casefold() == dup[0].casefold()))
+        raise c.fail(key, f"two trials share the file stem {same} (names compared ignoring case), so their output "
+                          "tables would collide; rename one")
     return trials
 
 

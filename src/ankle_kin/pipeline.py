@@ -419,6 +419,7 @@ def check_target(session: Session, target: Path, fmt: str = "csv", report: bool 
     ------
     ConfigError
     """
+    _check_names(session, target, fmt, report, extra)
     resolved = files_read(session)
     hit = replaced_input(session, target, resolved, fmt, report, extra)
     if hit is not None:
@@ -430,6 +431,37 @@ def check_target(session: Session, target: Path, fmt: str = "csv", report: bool 
             if figures in out.parents:
                 raise ConfigError(f"{target}: the report's figures would go beside {p}, which the session reads; "
                                   "choose another output folder")
+
+
+NAME_MAX = 255  # bytes in one path component (ext4, APFS, NTFS, most network file systems)
+
+
+def _check_names(session: Session, target: Path, fmt: str, report: bool, extra: list[str] | None) -> None:
+    """Refuse, before anything is written, an ``extra`` name that is not a plain ``.csv``/``.parquet`` file name
+    inside the folder or that names one of the set's own outputs (compared case-insensitively, as macOS and
+    Windows do), and any output name longer than NAME_MAX bytes.
+
+    Raises
+    ------
+    ConfigError
+    """
+    own = planned_outputs(session, fmt, report)
+    taken = {n.split("/")[0].casefold(): n for n in own + (["report/"] if report else [])}
+    for name in extra or []:
+        if not isinstance(name, str) or not name or any(ch in name for ch in "/\\\0") or name.startswith(".") \
+                or not name.lower().endswith((".csv", ".parquet")):
+            raise ConfigError(f"{target}: extra output {name!r} is not a plain file name ending in .csv or .parquet "
+                              "(no folders, no leading dot); name a file inside the output folder")
+        if name.casefold() in taken:
+            raise ConfigError(f"{target}: extra output {name!r} would replace the set's own {taken[name.casefold()]}"
+                              " (names compared ignoring case); choose another name")
+        taken[name.casefold()] = name
+    for name in own + list(extra or []):
+        for part in name.split("/"):
+            size = len(part.encode("utf-8", "surrogateescape"))
+            if size > NAME_MAX:
+                raise ConfigError(f"{target}: the output name {part[:24]}...{part[-12:]} is {size} bytes, more than a "
+                                  f"file name may have ({NAME_MAX}); rename the trial file (or choose another --format)")
 
 
 @contextmanager

@@ -15,9 +15,12 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import signal
+import socket
+import time
 from pathlib import Path
 from typing import Any
 
@@ -29,8 +32,59 @@ def summary_name(fmt: str) -> str:
     """The summary table's file name for a table format (OpenSim formats hold time series: the summary is CSV)."""
     return f"summary.{'csv' if fmt in MOTION_FORMATS else fmt}"
 JOURNAL_NAME = ".ankle-kin-commit.json"
-STAGING_PREFIX = ".ankle-kin-staging-"  # + PID + .json: the temporaries a run has staged, until it commits
+STAGING_PREFIX = ".ankle-kin-staging-"  # + PID-HOST + .json: the temporaries a run has staged, until it commits
+LOCK_NAME = ".ankle-kin-lock.json"  # where flock fails: who holds the folder (created exclusively)
 RECORD_NAME = "run.json"
+HOST = socket.gethostname()
+FOREIGN_STALE_S = 24 * 3600  # another host's journal, staging list, lock file or temporary: stale only after this
+LONG_NAME = 100  # bytes: a longer output name is staged under a hash of it (the temporary stays under 255 bytes)
+
+
+def _host_tag(host: str = HOST) -> str:
+    """A short, file-name-safe tag of a host name (in temporaries' names)."""
+    return hashlib.sha1(host.encode("utf-8", "surrogatepass")).hexdigest()[:8]
+
+
+def _owner() -> str:
+    """``PID-HOSTTAG``: whose a temporary is (PIDs are only unique on one host)."""
+    return f"{os.getpid()}-{_host_tag()}"
+
+
+def temp_name(name: str, kind: str = "tmp", owner: str | None = None) -> str:
+    """The name an output ``name`` is staged (``tmp``) or backed up (``bak``) under beside it:
+    ``.NAME.tmp-PID-HOSTTAG``, or for a name longer than LONG_NAME bytes ``.ak~HASH.tmp-PID-HOSTTAG``, so that
+    any legal output name has a legal temporary."""
+    base = name if len(name.encode("utf-8", "surrogateescape")) <= LONG_NAME else \
+        "ak~" + hashlib.sha1(name.encode("utf-8", "surrogateescape")).hexdigest()[:16]
+    return f".{base}.{kind}-{owner or _owner()}"
+
+
+def _owner_of(name: str) -> tuple[int, str] | None:
+    """(PID, host tag) of a temporary named by :func:`temp_name` (an older ``...-PID``: this host), or None."""
+    parts = name.rsplit(".", 1)[-1].split("-")
+    if len(parts) not in (2, 3) or parts[0] not in ("tmp", "bak") or not parts[1].isdigit() or len(parts[1]) > 10:
+        return None
+    return int(parts[1]), parts[2] if len(parts) == 3 else _host_tag()
+
+
+def _stale(pid: int, host_tag: str, path: Path) -> bool:
+    """Whether the work of process ``pid`` on the host tagged ``host_tag`` (found as ``path``) is over: on this
+    host, when that process no longer runs; on another host (shared storage), only when ``path`` has not
+    changed for FOREIGN_STALE_S (its process cannot be asked)."""
+    if host_tag == _host_tag():
+        return pid != os.getpid() and not _alive(pid)
+    try:
+        return time.time() - path.stat().st_mtime > FOREIGN_STALE_S
+    except OSError:
+        return False
+
+
+def _warn(message: str) -> None:
+    import warnings
+
+    from ..errors import AnkleKinWarning
+
+    warnings.warn(message, AnkleKinWarning, stacklevel=3)
 
 
 class FolderInUseError(OSError):
@@ -77,7 +131,12 @@ class terminate_as_interrupt:
 
 
 class OutputLock:
-    """An exclusive ``flock`` on the output folder (re-entrant within one process)."""
+    """An exclusive ``flock`` on the output folder (re-entrant within one process).
+
+    Where ``flock`` fails (a file system without it), the lock is the file LOCK_NAME, created exclusively and
+    naming its host and PID: a lock file of a process that no longer runs on this host is taken over; another
+    host's only once it is FOREIGN_STALE_S old. A live lock file is honoured under an ``flock`` too (a host
+    without ``flock`` may hold the folder)."""
 
     _held: dict[Path, int] = {}
 
@@ -85,6 +144,7 @@ class OutputLock:
         self.folder = Path(folder)
         self.key = self.folder.resolve()
         self.fd: int | None = None
+        self._file: Path | None = None
 
     def __enter__(self) -> "OutputLock":
         import fcntl
@@ -94,19 +154,55 @@ class OutputLock:
         self.folder.mkdir(parents=True, exist_ok=True)
         fd = os.open(self.folder, os.O_RDONLY)
         try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                flocked = True
+            except BlockingIOError:
+                raise FolderInUseError("another ankle-kin run is writing into this folder") from None
+            except OSError:  # a file system without flock (some network mounts)
+                flocked = False
+            self._check_lock_file(take=not flocked)
+        except BaseException:
             os.close(fd)
-            raise FolderInUseError("another ankle-kin run is writing into this folder") from None
-        except OSError:  # a file system without flock (some network mounts): the set is still committed whole
-            pass
+            raise
         self.fd = fd
         OutputLock._held[self.key] = fd
         return self
 
+    def _check_lock_file(self, take: bool) -> None:
+        """Refuse a live lock file; with ``take``, create ours (replacing a stale one once)."""
+        path = self.folder / LOCK_NAME
+        for _ in range(2):
+            try:
+                owner = json.loads(path.read_text())
+                pid, host = int(owner["pid"]), str(owner["host"])
+            except FileNotFoundError:
+                owner = None
+            except (OSError, ValueError, KeyError, TypeError, OverflowError):
+                owner, pid, host = {}, -1, HOST  # not ours to trust: stale
+            if owner is not None and not _stale(pid, _host_tag(host), path):
+                raise FolderInUseError(f"another ankle-kin run (pid {pid} on host {host}) is writing into this "
+                                       f"folder (its lock {LOCK_NAME})")
+            if owner is not None:
+                path.unlink(missing_ok=True)
+            if not take:
+                return
+            try:
+                fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+            except FileExistsError:  # another run took it just now: look again
+                continue
+            with os.fdopen(fd, "w") as fh:
+                fh.write(json.dumps({"pid": os.getpid(), "host": HOST, "started": time.time()}))
+            self._file = path
+            return
+        raise FolderInUseError(f"another ankle-kin run is writing into this folder (its lock {LOCK_NAME})")
+
     def __exit__(self, *exc) -> None:
         if self.fd is not None:
             OutputLock._held.pop(self.key, None)
+            if self._file is not None:
+                self._file.unlink(missing_ok=True)
+                self._file = None
             os.close(self.fd)  # releases the flock
             self.fd = None
 
@@ -154,7 +250,7 @@ class StagedOutputs:
     @property
     def _listing(self) -> Path:
         """This run's staging list (:func:`remove_killed_staging` reads it if the run is killed)."""
-        return self.folder / f"{STAGING_PREFIX}{os.getpid()}.json"
+        return self.folder / f"{STAGING_PREFIX}{_owner()}.json"
 
     def path_for(self, name: str) -> Path:
         """A temporary path to write ``name`` to; it becomes ``folder/name`` on commit."""
@@ -162,11 +258,11 @@ class StagedOutputs:
         missing = [p for p in [final.parent, *final.parent.parents] if not p.exists()]
         final.parent.mkdir(parents=True, exist_ok=True)
         self._made += missing  # deepest first
-        tmp = final.with_name(f".{final.name}.tmp-{os.getpid()}")
+        tmp = final.with_name(temp_name(final.name))
         self._staged.append((tmp, final))
         if self.managed:  # what to remove if this process is killed before it commits or discards (a hint: no fsync)
-            self._listing.write_text(json.dumps(
-                [t.relative_to(self.folder).as_posix() for t, _ in self._staged]))
+            self._listing.write_text(json.dumps({"host": HOST, "pid": os.getpid(), "files": [
+                t.relative_to(self.folder).as_posix() for t, _ in self._staged]}))
         return tmp
 
     def staged_path(self, name: str) -> Path:
@@ -209,7 +305,7 @@ class StagedOutputs:
         try:
             rel = lambda p: p.relative_to(self.folder).as_posix()  # noqa: E731 (a moved folder still recovers)
             _write_atomically(journal, json.dumps({
-                "pid": os.getpid(), "renames": [[rel(t), rel(f)] for t, f in staged], "remove": [rel(f) for f in stale],
+                "pid": os.getpid(), "host": HOST, "renames": [[rel(t), rel(f)] for t, f in staged], "remove": [rel(f) for f in stale],
             }))
             backups: list[tuple[Path, Path]] = []  # (final, its backup) for the finals replaced so far
             created: list[Path] = []  # finals that did not exist before
@@ -248,7 +344,7 @@ class StagedOutputs:
         for tmp, _ in self._staged:
             try:
                 tmp.unlink()
-            except FileNotFoundError:
+            except OSError:  # never written (or cannot be: the failure being cleaned up)
                 pass
         self._staged = []
         if self.managed:
@@ -262,7 +358,7 @@ class StagedOutputs:
 
 
 def _backup(final: Path, move: bool = False) -> Path:
-    bak = final.with_name(f".{final.name}.bak-{os.getpid()}")
+    bak = final.with_name(temp_name(final.name, "bak"))
     bak.unlink(missing_ok=True)
     if move:
         os.replace(final, bak)
@@ -308,7 +404,10 @@ def _previous_outputs(folder: Path) -> list[Path]:
 
 
 def recover(folder: Path) -> None:
-    """Finish a commit that a killed run left half-done (its journal names a process that no longer runs)."""
+    """Finish a commit that a killed run left half-done (its journal names a process that no longer runs).
+
+    A journal of another host is left alone (its run may be live: FolderInUseError) until it is
+    FOREIGN_STALE_S old; a journal not written by this tool (a PID that is not one) is removed, with a warning."""
     journal = folder / JOURNAL_NAME
     try:
         entry = json.loads(journal.read_text())
@@ -317,24 +416,39 @@ def recover(folder: Path) -> None:
     except (OSError, ValueError):
         journal.unlink(missing_ok=True)
         return
-    pid = int(entry.get("pid", -1))
-    if pid == os.getpid() or _alive(pid):
+    try:
+        pid, host = entry["pid"], str(entry.get("host", HOST))
+        renames = [(str(t), str(f)) for t, f in entry.get("renames", [])]
+        removes = [str(f) for f in entry.get("remove", [])]
+        if type(pid) is not int or not 0 < pid < 2**31:
+            raise ValueError(pid)
+    except (KeyError, TypeError, ValueError, AttributeError) as err:
+        journal.unlink(missing_ok=True)
+        _warn(f"{journal}: not a commit journal this tool wrote ({type(err).__name__}: {err}); removed it, so the "
+              "folder's files are as they were")
         return
+    if not _stale(pid, _host_tag(host), journal):
+        if host == HOST:  # a live process (we hold the lock, so not one committing here)
+            return
+        raise FolderInUseError(f"a commit by pid {pid} on host {host} is under way or was cut off; run ankle-kin into "
+                               f"this folder on {host} to finish it (or here, once its journal {JOURNAL_NAME} is "
+                               f"{FOREIGN_STALE_S // 3600} h old)")
+    owner = str(pid) if "host" not in entry else f"{pid}-{_host_tag(host)}"
+
     def inside(name: str) -> Path | None:  # only paths inside the folder (a journal cannot point elsewhere)
         p = folder / name
         try:
             p.resolve().relative_to(folder.resolve())
-        except ValueError:
+        except (ValueError, OSError, RuntimeError):
             return None
         return p
 
-    for tmp, final in entry.get("renames", []):
+    for tmp, final in renames:
         t, f = inside(tmp), inside(final)
         if t is not None and f is not None and t.exists():
             os.replace(t, f)
-            bak = f.with_name(f".{f.name}.bak-{pid}")
-            bak.unlink(missing_ok=True)
-    for name in entry.get("remove", []):
+            f.with_name(temp_name(f.name, "bak", owner)).unlink(missing_ok=True)
+    for name in removes:
         f = inside(name)
         if f is not None:
             f.unlink(missing_ok=True)
@@ -354,7 +468,7 @@ def _alive(pid: int) -> bool:
 
 
 def _write_atomically(path: Path, text: str) -> None:
-    tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}")
+    tmp = path.with_name(f"{path.name}.tmp-{_owner()}")
     with open(tmp, "w") as fh:
         fh.write(text)
         fh.flush()
@@ -572,25 +686,29 @@ def _quoting(table, arrow, pa) -> str:
 
 def remove_killed_staging(folder: Path) -> None:
     """Delete what runs that were killed before committing had staged (their staging lists name the files;
-    the PID in each name no longer runs), and the lists; also a half-written journal's temporary."""
+    the PID in each name no longer runs on this host, or the list is another host's and FOREIGN_STALE_S old),
+    and the lists; also a half-written journal's temporary. Another host's recent lists are left, with a warning."""
     for listing in folder.glob(f"{STAGING_PREFIX}*.json"):
-        try:
-            pid = int(listing.name[len(STAGING_PREFIX):-len(".json")])
-        except ValueError:
+        owner = _owner_of("tmp-" + listing.name[len(STAGING_PREFIX):-len(".json")])
+        if owner is None:
             continue
-        if pid == os.getpid() or _alive(pid):
+        if not _stale(*owner, listing):
+            if owner[1] != _host_tag():
+                _warn(f"{listing}: a run on another host (pid {owner[0]}) has files staged in this folder; left them "
+                      f"(they count as stale after {FOREIGN_STALE_S // 3600} h)")
             continue
         try:
-            names = json.loads(listing.read_text())
+            entry = json.loads(listing.read_text())
         except (OSError, ValueError):
-            names = []
+            entry = []
+        names = entry.get("files", []) if isinstance(entry, dict) else entry  # (a list: the older form)
         for name in names if isinstance(names, list) else []:
             p = folder / str(name)
             try:  # only our own temporaries inside the folder
                 p.resolve().relative_to(folder.resolve())
-            except ValueError:
+            except (ValueError, OSError, RuntimeError):
                 continue
-            if p.name.endswith(f".tmp-{pid}"):
+            if _owner_of(p.name) == owner:
                 p.unlink(missing_ok=True)
                 try:
                     p.parent.rmdir() if p.parent != folder else None  # a joint folder it made, if now empty
@@ -602,19 +720,16 @@ def remove_killed_staging(folder: Path) -> None:
 
 
 def _remove_if_orphaned(tmp: Path) -> None:
-    """Delete ``tmp`` (``NAME.tmp-PID`` or ``NAME.bak-PID``) if the process PID no longer runs."""
-    try:
-        pid = int(tmp.name.rsplit("-", 1)[1])
-    except ValueError:
-        return
-    if pid != os.getpid() and not _alive(pid):
+    """Delete ``tmp`` (a :func:`temp_name`) if its process's work is over (:func:`_stale`)."""
+    owner = _owner_of(tmp.name)
+    if owner is not None and _stale(*owner, tmp):
         tmp.unlink(missing_ok=True)
 
 
 def remove_stale_temporaries(folder: Path, finals: list[Path]) -> None:
-    """Delete the ``.NAME.tmp-PID`` and ``.NAME.bak-PID`` files that a killed run (its PID no longer runs) left
+    """Delete the temporaries and backups (:func:`temp_name`) that a killed run (:func:`_stale`) left
     beside ``finals`` (this run's outputs and the earlier run's): never anything else, a user's files included."""
     for final in dict.fromkeys(finals):
-        for pattern in (f".{final.name}.tmp-*", f".{final.name}.bak-*"):
+        for pattern in (temp_name(final.name, "tmp", "*"), temp_name(final.name, "bak", "*")):
             for tmp in final.parent.glob(pattern):
                 _remove_if_orphaned(tmp)

@@ -1,0 +1,271 @@
+"""The output transaction (io/writers.py, pipeline's checks) under adversarial use, second round (issue 17):
+extra outputs, long names, several hosts on shared storage, names that differ only in case, signals and
+one-line errors. Each test failed on the code before the fix it guards."""
+
+from __future__ import annotations
+
+import errno
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+
+import pytest
+import yaml
+
+import ankle_kin as ak
+from ankle_kin.errors import AnkleKinError
+from ankle_kin.io import writers
+from ankle_kin.simulate import write_ankle_specimen
+
+from conftest import edit_session
+
+OTHER_HOST = "elsewhere.example.org"
+assert OTHER_HOST != writers.HOST
+
+
+def one_error(err: str) -> str:
+    lines = [line for line in err.splitlines() if line.startswith("Error:")]
+    assert len(lines) == 1 and "Traceback" not in err, err
+    return lines[0]
+
+
+def snapshot(folder):
+    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def hidden(folder):
+    return sorted(p.relative_to(folder).as_posix() for p in folder.rglob(".*"))
+
+
+def dead_pid() -> int:
+    proc = subprocess.Popen(["true"])
+    proc.wait()
+    return proc.pid
+
+
+def tag(host: str) -> str:  # the host tag, written out (sha1 of the name, 8 hex digits)
+    import hashlib
+
+    return hashlib.sha1(host.encode()).hexdigest()[:8]
+
+
+def age(path, hours: float) -> None:
+    then = time.time() - hours * 3600
+    os.utime(path, (then, then))
+
+
+@pytest.fixture
+def short(tmp_path):
+    """A small specimen (60 frames a trial)."""
+    write_ankle_specimen(tmp_path / "spec", seed=1, frames=60)
+    return tmp_path / "spec"
+
+
+# --- 17.3: extra outputs are plain names inside the folder that collide with nothing ------------------------
+
+@pytest.mark.parametrize("name,why", [
+    ("walk_01.csv", "would replace the set's own walk_01.csv"),
+    ("WALK_01.CSV", "would replace the set's own walk_01.csv"),
+    ("Summary.csv", "would replace the set's own summary.csv"),
+    ("../escaped.csv", "is not a plain file name"),
+    ("sub/x.csv", "is not a plain file name"),
+    (".hidden.csv", "is not a plain file name"),
+    ("run.json", "is not a plain file name"),
+])
+def test_extra_names_are_refused_before_anything_is_written(short, tmp_path, name, why):
+    result = ak.process(short / "session.yaml")
+    out = tmp_path / "out" / "set"
+    result.write(out)  # an earlier complete set
+    before = snapshot(out.parent)
+    with pytest.raises(AnkleKinError) as info:
+        result.write(out, extra={name: result.summary_table})
+    assert str(info.value).startswith(f"{out}: extra output {name!r} ") and why in str(info.value)
+    assert snapshot(out.parent) == before and not (tmp_path / "out" / "escaped.csv").exists()
+    assert sorted(json.loads((out / "run.json").read_text())["outputs"]) == [k.split("/", 1)[1] for k in before]
+
+
+def test_a_plain_extra_is_written_with_the_set(short, tmp_path):
+    result = ak.process(short / "session.yaml")
+    result.write(tmp_path / "o", extra={"uncertainty.csv": result.summary_table})
+    assert "uncertainty.csv" in json.loads((tmp_path / "o" / "run.json").read_text())["outputs"]
+
+
+# --- 17.4: a legal output name has a legal temporary; a failed run leaves no staging list ---------------------
+
+STEM = "w" * 250
+
+
+@pytest.fixture
+def long_stem(short):
+    os.replace(short / "walk_01.c3d", short / f"{STEM}.c3d")
+    return edit_session(short, trials=[f"{STEM}.c3d"])
+
+
+@pytest.mark.parametrize("fmt", ["csv", "parquet", "mot", "sto", "c3d"])
+def test_a_250_character_stem_in_every_format(long_stem, tmp_path, cli, fmt):
+    out = tmp_path / "o"
+    rc, _, err = cli("process", long_stem, "--out", out, "--format", fmt)
+    name = f"{STEM}.{fmt}"
+    if len(name) <= 255:
+        assert rc == 0, err
+        assert (out / name).is_file() and hidden(out) == []
+        assert name in json.loads((out / "run.json").read_text())["outputs"]
+    else:  # .parquet: the output name itself is too long; refused before computing, nothing left
+        assert rc == 1
+        assert one_error(err) == (f"Error: {out}: the output name {'w' * 24}...{'w' * 4}.parquet is 258 bytes, more "
+                                  "than a file name may have (255); rename the trial file (or choose another --format)")
+        assert not out.exists()
+
+
+def test_a_failed_run_leaves_no_staging_list(short, tmp_path, monkeypatch):
+    """A temporary that cannot even be created (so that removing it fails too) used to stop the cleanup
+    before the staging list was removed."""
+    monkeypatch.setattr(writers, "temp_name", lambda name, kind="tmp", owner=None: "x" * 300)
+    out = tmp_path / "o"
+    with pytest.raises(AnkleKinError, match="File name too long"):
+        ak.process(short / "session.yaml").write(out)
+    assert hidden(out) == []
+
+
+# --- 17.15: several hosts, no flock, names that differ in case ------------------------------------------------
+
+def test_another_hosts_recent_staging_is_left_and_an_old_one_removed(short, tmp_path):
+    out = tmp_path / "o"
+    out.mkdir()
+    pid = dead_pid()  # dead here; on the other host it may well run
+    owner = f"{pid}-{tag(OTHER_HOST)}"
+    temp = out / f".walk_01.csv.tmp-{owner}"
+    temp.write_text("theirs")
+    listing = out / f"{writers.STAGING_PREFIX}{owner}.json"
+    listing.write_text(json.dumps({"host": OTHER_HOST, "pid": pid, "files": [temp.name]}))
+    with pytest.warns(ak.AnkleKinWarning, match=f"a run on another host \\(pid {pid}\\) has files staged"):
+        ak.process(short / "session.yaml").write(out)
+    assert temp.exists() and listing.exists()  # (also beside an output of ours: not removed)
+    for p in (temp, listing):
+        age(p, 25)
+    ak.process(short / "session.yaml").write(out)
+    assert not temp.exists() and not listing.exists()
+
+
+def test_another_hosts_journal_is_not_replayed_until_it_is_old(short, tmp_path, cli):
+    out = tmp_path / "o"
+    ak.process(short / "session.yaml").write(out)
+    owner = f"{dead_pid()}-{tag(OTHER_HOST)}"
+    staged = out / f".walk_01.csv.tmp-{owner}"
+    staged.write_text("theirs")
+    journal = out / writers.JOURNAL_NAME
+    journal.write_text(json.dumps({"pid": int(owner.split("-")[0]), "host": OTHER_HOST,
+                                   "renames": [[staged.name, "walk_01.csv"]], "remove": []}))
+    before = snapshot(out)
+    rc, _, err = cli("process", short / "session.yaml", "--out", out)
+    assert rc == 1
+    assert one_error(err) == (f"Error: {out}: a commit by pid {owner.split('-')[0]} on host {OTHER_HOST} is under way "
+                              f"or was cut off; run ankle-kin into this folder on {OTHER_HOST} to finish it (or here, "
+                              f"once its journal {writers.JOURNAL_NAME} is 24 h old); wait for it to finish or choose "
+                              "another folder")
+    assert snapshot(out) == before
+    age(journal, 25)
+    rc, _, err = cli("process", short / "session.yaml", "--out", out)
+    assert rc == 0, err
+    assert not journal.exists() and not staged.exists() and hidden(out) == []
+
+
+def test_journals_staging_lists_and_temporaries_name_their_host(short, tmp_path, monkeypatch):
+    seen = {}
+    real = writers._write_atomically
+
+    def spy(path, text):
+        seen["journal"] = json.loads(text)
+        seen["listing"] = json.loads(next(path.parent.glob(f"{writers.STAGING_PREFIX}*.json")).read_text())
+        seen["temps"] = sorted(p.name for p in path.parent.glob(".*.tmp-*"))
+        return real(path, text)
+
+    monkeypatch.setattr(writers, "_write_atomically", spy)
+    ak.process(short / "session.yaml").write(tmp_path / "o")
+    me = f"{os.getpid()}-{tag(writers.HOST)}"
+    assert seen["journal"]["host"] == writers.HOST and seen["journal"]["pid"] == os.getpid()
+    assert seen["listing"]["host"] == writers.HOST and seen["listing"]["pid"] == os.getpid()
+    assert seen["temps"] and all(n.endswith(f".tmp-{me}") for n in seen["temps"])
+
+
+def no_flock(monkeypatch):
+    import fcntl
+
+    def refuse(fd, op):
+        raise OSError(errno.ENOLCK, "No locks available")
+
+    monkeypatch.setattr(fcntl, "flock", refuse)
+
+
+def test_without_flock_a_lock_file_keeps_a_second_run_out(short, tmp_path, monkeypatch, cli):
+    no_flock(monkeypatch)
+    out = tmp_path / "o"
+    held = {}
+    real = writers.StagedOutputs.commit
+
+    def commit(self):
+        held["lock"] = json.loads((self.folder / writers.LOCK_NAME).read_text())
+        return real(self)
+
+    monkeypatch.setattr(writers.StagedOutputs, "commit", commit)
+    ak.process(short / "session.yaml").write(out)
+    assert held["lock"]["host"] == writers.HOST and held["lock"]["pid"] == os.getpid()
+    assert not (out / writers.LOCK_NAME).exists()  # released
+    lock = out / writers.LOCK_NAME
+    for host, pid, hours, refused in [(OTHER_HOST, dead_pid(), 0, True), (writers.HOST, os.getppid(), 0, True),
+                                      (writers.HOST, dead_pid(), 0, False), (OTHER_HOST, dead_pid(), 25, False)]:
+        lock.write_text(json.dumps({"host": host, "pid": pid, "started": 0}))
+        age(lock, hours)
+        before = snapshot(out)
+        rc, _, err = cli("process", short / "session.yaml", "--out", out)
+        if refused:
+            assert rc == 1 and one_error(err) == (
+                f"Error: {out}: another ankle-kin run (pid {pid} on host {host}) is writing into this folder (its "
+                f"lock {writers.LOCK_NAME}); wait for it to finish or choose another folder")
+            assert snapshot(out) == before
+        else:
+            assert rc == 0, err
+            assert not lock.exists()
+
+
+def test_a_live_lock_file_is_honoured_under_flock_too(short, tmp_path, cli):
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / writers.LOCK_NAME).write_text(json.dumps({"host": OTHER_HOST, "pid": 12, "started": 0}))
+    rc, _, err = cli("process", short / "session.yaml", "--out", out)
+    assert rc == 1 and "another ankle-kin run (pid 12 on host elsewhere.example.org)" in one_error(err)
+
+
+@pytest.mark.parametrize("renames,message", [
+    ({"walk_02.csv": "Summary.csv"}, "a trial named 'Summary' would collide with the output's summary table"),
+    ({"walk_01.c3d": "SUMMARY.c3d"}, "a trial named 'SUMMARY' would collide with the output's summary table"),
+    ({"walk_01.c3d": "Walk.c3d", "walk_02.csv": "walk.csv"}, "two trials share the file stem 'Walk' and 'walk'"),
+    ({"walk_01.c3d": "UNCERTAINTY.c3d"}, "a trial named 'UNCERTAINTY' would collide with the output's uncertainty"),
+])
+def test_trial_names_that_differ_only_in_case_collide(short, cli, renames, message):
+    data = yaml.safe_load((short / "session.yaml").read_text())
+    for old, new in renames.items():
+        os.replace(short / old, short / new)
+        data["trials"] = [new if t == old else t for t in data["trials"]]
+    path = edit_session(short, trials=data["trials"])
+    rc, _, err = cli("process", path, "--out", short.parent / "o")
+    assert rc == 1
+    line = one_error(err)
+    assert line.startswith(f"Error: {path}: at key trials: {message}") and "ignoring case" in line
+    assert not (short.parent / "o").exists()
+
+
+@pytest.mark.parametrize("joints,message", [
+    (["Report"], "a joint named 'Report' would collide with the report's folder"),
+    (["ankle", "ANKLE"], "joints 'ankle' and 'ANKLE' would share an output folder"),
+])
+def test_joint_names_that_differ_only_in_case_collide(short, cli, joints, message):
+    data = yaml.safe_load((short / "session.yaml").read_text())
+    joint = {k: data.pop(k) for k in ("reference", "moving", "virtual_points") if k in data}
+    data["joints"] = {name: joint for name in joints}
+    (short / "session.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
+    rc, _, err = cli("process", short / "session.yaml")
+    assert rc == 1 and message in one_error(err)
