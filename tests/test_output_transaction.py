@@ -7,7 +7,7 @@ from __future__ import annotations
 import errno
 import json
 import os
-import shutil
+import socket
 import subprocess
 import sys
 import time
@@ -22,8 +22,10 @@ from ankle_kin.simulate import write_ankle_specimen
 
 from conftest import edit_session
 
+HOST = socket.gethostname()
 OTHER_HOST = "elsewhere.example.org"
-assert OTHER_HOST != writers.HOST
+assert OTHER_HOST != HOST
+LOCK = ".ankle-kin-lock.json"  # where flock fails
 
 
 def one_error(err: str) -> str:
@@ -185,9 +187,9 @@ def test_journals_staging_lists_and_temporaries_name_their_host(short, tmp_path,
 
     monkeypatch.setattr(writers, "_write_atomically", spy)
     ak.process(short / "session.yaml").write(tmp_path / "o")
-    me = f"{os.getpid()}-{tag(writers.HOST)}"
-    assert seen["journal"]["host"] == writers.HOST and seen["journal"]["pid"] == os.getpid()
-    assert seen["listing"]["host"] == writers.HOST and seen["listing"]["pid"] == os.getpid()
+    me = f"{os.getpid()}-{tag(HOST)}"
+    assert seen["journal"]["host"] == HOST and seen["journal"]["pid"] == os.getpid()
+    assert seen["listing"]["host"] == HOST and seen["listing"]["pid"] == os.getpid()
     assert seen["temps"] and all(n.endswith(f".tmp-{me}") for n in seen["temps"])
 
 
@@ -207,16 +209,16 @@ def test_without_flock_a_lock_file_keeps_a_second_run_out(short, tmp_path, monke
     real = writers.StagedOutputs.commit
 
     def commit(self):
-        held["lock"] = json.loads((self.folder / writers.LOCK_NAME).read_text())
+        held["lock"] = json.loads((self.folder / LOCK).read_text())
         return real(self)
 
     monkeypatch.setattr(writers.StagedOutputs, "commit", commit)
     ak.process(short / "session.yaml").write(out)
-    assert held["lock"]["host"] == writers.HOST and held["lock"]["pid"] == os.getpid()
-    assert not (out / writers.LOCK_NAME).exists()  # released
-    lock = out / writers.LOCK_NAME
-    for host, pid, hours, refused in [(OTHER_HOST, dead_pid(), 0, True), (writers.HOST, os.getppid(), 0, True),
-                                      (writers.HOST, dead_pid(), 0, False), (OTHER_HOST, dead_pid(), 25, False)]:
+    assert held["lock"]["host"] == HOST and held["lock"]["pid"] == os.getpid()
+    assert not (out / LOCK).exists()  # released
+    lock = out / LOCK
+    for host, pid, hours, refused in [(OTHER_HOST, dead_pid(), 0, True), (HOST, os.getppid(), 0, True),
+                                      (HOST, dead_pid(), 0, False), (OTHER_HOST, dead_pid(), 25, False)]:
         lock.write_text(json.dumps({"host": host, "pid": pid, "started": 0}))
         age(lock, hours)
         before = snapshot(out)
@@ -224,7 +226,7 @@ def test_without_flock_a_lock_file_keeps_a_second_run_out(short, tmp_path, monke
         if refused:
             assert rc == 1 and one_error(err) == (
                 f"Error: {out}: another ankle-kin run (pid {pid} on host {host}) is writing into this folder (its "
-                f"lock {writers.LOCK_NAME}); wait for it to finish or choose another folder")
+                f"lock {LOCK}); wait for it to finish or choose another folder")
             assert snapshot(out) == before
         else:
             assert rc == 0, err
@@ -234,7 +236,7 @@ def test_without_flock_a_lock_file_keeps_a_second_run_out(short, tmp_path, monke
 def test_a_live_lock_file_is_honoured_under_flock_too(short, tmp_path, cli):
     out = tmp_path / "o"
     out.mkdir()
-    (out / writers.LOCK_NAME).write_text(json.dumps({"host": OTHER_HOST, "pid": 12, "started": 0}))
+    (out / LOCK).write_text(json.dumps({"host": OTHER_HOST, "pid": 12, "started": 0}))
     rc, _, err = cli("process", short / "session.yaml", "--out", out)
     assert rc == 1 and "another ankle-kin run (pid 12 on host elsewhere.example.org)" in one_error(err)
 
