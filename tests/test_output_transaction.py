@@ -271,3 +271,90 @@ def test_joint_names_that_differ_only_in_case_collide(short, cli, joints, messag
     (short / "session.yaml").write_text(yaml.safe_dump(data, sort_keys=False))
     rc, _, err = cli("process", short / "session.yaml")
     assert rc == 1 and message in one_error(err)
+
+
+# --- 17.13: one line, not a traceback --------------------------------------------------------------------------
+
+def test_output_folders_no_file_system_can_hold_are_one_line(short, tmp_path, cli):
+    (tmp_path / "loopA").symlink_to(tmp_path / "loopB")
+    (tmp_path / "loopB").symlink_to(tmp_path / "loopA")
+    long_name, deep = "a" * 300, "/".join(["d" * 200] * 25)
+    cases = [
+        (tmp_path / "loopA" / "x", "a symbolic link loop in the path; fix the links or choose another output folder"),
+        (tmp_path / long_name, f"the folder name {'a' * 24}...{'a' * 12} is 300 bytes, more than a file name may have "
+                               "(255); choose a shorter output folder"),
+        (tmp_path / deep, f"the output folder's path is {len(str(tmp_path / deep).encode())} bytes, too deep for "
+                          "outputs below it (paths end at 4096 bytes); choose a shorter output folder"),
+        (short / "session.yaml" / "x", "cannot be the output folder (Not a directory); fix the path or choose another "
+                                       "output folder"),
+    ]
+    for out, message in cases:
+        rc, _, err = cli("process", short / "session.yaml", "--out", out)
+        text = str(out) if len(str(out)) <= 80 else f"{str(out)[:40]}...{str(out)[-36:]}"
+        assert rc == 1 and one_error(err) == f"Error: {text}: {message}"
+
+
+def test_a_session_file_name_over_255_bytes_is_one_line(tmp_path, cli):
+    path = tmp_path / ("s" * 300 + ".yaml")
+    rc, _, err = cli("process", path)
+    assert rc == 1 and one_error(err) == f"Error: {path}: cannot read the session file (File name too long); check the path"
+
+
+def test_a_tls_scheduler_without_tls_settings_is_one_line(short, cli):
+    pytest.importorskip("distributed")
+    rc, _, err = cli("batch", short / "session.yaml", "--scheduler", "tls://127.0.0.1:1", "--out-root", short.parent / "o")
+    assert rc == 1 and one_error(err) == (
+        "Error: tls://127.0.0.1:1: a TLS address needs Dask's TLS settings (distributed.comm.tls: the CA file and the "
+        "client's certificate and key, in the Dask config); set them, or give a tcp:// address")
+
+
+def test_a_session_written_by_json_dumps_with_an_emoji(short, tmp_path, cli):
+    data = yaml.safe_load((short / "session.yaml").read_text())
+    data["specimen"] = "ankle \N{GRINNING FACE}"
+    path = short / "emoji.yaml"
+    path.write_text(json.dumps(data))  # "\ud83d\ude00": YAML reads the two halves as two lone surrogates
+    assert "\\ud83d\\ude00" in path.read_text()
+    rc, _, err = cli("process", path, "--out", tmp_path / "o", "--format", "mot")
+    assert rc == 0, err
+    assert (tmp_path / "o" / "walk_01.mot").read_text(encoding="utf-8").startswith("ankle \N{GRINNING FACE} walk_01\n")
+    path.write_text(json.dumps(data).replace("\\ude00", ""))  # half a character
+    rc, _, err = cli("process", path, "--out", tmp_path / "o2")
+    assert rc == 1 and one_error(err) == (f"Error: {path}: at key specimen: 'ankle \\ud83d' holds an unpaired surrogate "
+                                          "(\\ud83d, half of an escaped character); write the character itself")
+
+
+@pytest.mark.parametrize("pid", ["abc", 10**30, "12abc", None])
+def test_a_journal_with_a_pid_that_is_not_one_leaves_the_folder_usable(short, tmp_path, cli, pid):
+    out = tmp_path / "o"
+    ak.process(short / "session.yaml").write(out)
+    journal = out / writers.JOURNAL_NAME
+    journal.write_text(json.dumps({"pid": pid, "renames": [], "remove": []}))
+    for _ in range(2):
+        rc, _, err = cli("process", short / "session.yaml", "--out", out)
+        assert rc == 0 and "Traceback" not in err, err
+    assert not journal.exists()
+    assert sorted(json.loads((out / "run.json").read_text())["outputs"]) == sorted(snapshot(out))
+
+
+def test_a_journal_with_a_pid_that_is_not_one_is_named_in_a_warning(short, tmp_path, cli):
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / writers.JOURNAL_NAME).write_text(json.dumps({"pid": "abc", "renames": [], "remove": []}))
+    rc, _, err = cli("process", short / "session.yaml", "--out", out)
+    assert rc == 0
+    assert (f"Warning: {out / writers.JOURNAL_NAME}: not a commit journal this tool wrote (ValueError: abc); removed "
+            "it, so the folder's files are as they were") in err.splitlines()
+
+
+def test_a_session_nested_3000_deep_from_python_is_refused_like_yaml(short):
+    data = yaml.safe_load((short / "session.yaml").read_text())
+    deep = node = []
+    for _ in range(3000):
+        node.append([])
+        node = node[0]
+    data["specimen"] = deep
+    with pytest.raises(ak.AnkleKinError) as info:
+        ak.Session.from_dict(data, base_dir=short)
+    where = "specimen" + "[0]" * 64
+    assert str(info.value) == (f"session: at key {where[:56]}...: nested deeper than 64 levels; a session is a "
+                               "shallow mapping")

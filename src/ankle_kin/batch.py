@@ -382,6 +382,10 @@ def _dask_executor(scheduler: str, workers: int):
             cluster.close()
         raise AnkleKinError(f"{scheduler}: cannot reach a Dask scheduler there ({err}); start one (dask scheduler) "
                             "or check the address") from err
+    except TypeError as err:  # distributed's way of saying that a tls:// address has no TLS settings
+        raise AnkleKinError(f"{scheduler}: a TLS address needs Dask's TLS settings (distributed.comm.tls: the CA "
+                            "file and the client's certificate and key, in the Dask config); set them, or give a "
+                            "tcp:// address") from err
     n = max(len(client.scheduler_info().get("workers", {})), 1)
 
     closed = []

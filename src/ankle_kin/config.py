@@ -304,6 +304,29 @@ def _finite(value) -> bool:
         return False
 
 
+def _plain_data(c: "_Checker", data: Any, where: str = "", inside: frozenset = frozenset()) -> Any:
+    """``data`` with the UTF-16 surrogate pairs of its strings joined (``json.dumps`` writes an emoji as two
+    ``\\u`` escapes, which YAML reads as two lone surrogates); refuses nesting deeper than MAX_DEPTH (as the YAML
+    reader does: a mapping built in Python is checked here) and a string with an unpaired surrogate."""
+    if len(inside) > MAX_DEPTH:
+        raise c.fail(where if len(where) < 60 else f"{where[:56]}...", f"nested deeper than {MAX_DEPTH} levels; a "
+                     "session is a shallow mapping")
+    if isinstance(data, str):
+        try:
+            return data.encode("utf-16", "surrogatepass").decode("utf-16")
+        except UnicodeDecodeError:
+            bad = next(ch for ch in data if 0xD800 <= ord(ch) <= 0xDFFF)
+            raise c.fail(where or "(top)", f"{data[:40]!r} holds an unpaired surrogate (\\u{ord(bad):04x}, half of "
+                                           "an escaped character); write the character itself") from None
+    if not isinstance(data, (dict, list)) or id(data) in inside:  # (a value that contains itself: _check_numbers)
+        return data
+    inside = inside | {id(data)}
+    if isinstance(data, list):
+        return [_plain_data(c, v, f"{where}[{i}]", inside) for i, v in enumerate(data)]
+    return {_plain_data(c, k, where, inside): _plain_data(c, v, f"{where}.{k}" if where else str(k), inside)
+            for k, v in data.items()}
+
+
 def _check_numbers(c: "_Checker", data: Any, where: str = "", inside: frozenset = frozenset()) -> None:
     """Non-finite or overflowing numbers have no meaning anywhere in a session; nor has a value that contains
     itself (a recursive YAML anchor)."""
@@ -699,6 +722,7 @@ def _parse_quietly(data: Any, path: Path | None, base: Path) -> Session:
     if not isinstance(data, dict):
         raise ConfigError(f"{label}: a session file must be a YAML mapping of keys (specimen, rigid_bodies, ...)")
     c = _Checker(label, base, path.stem if path is not None else "session", has_joints=data.get("joints") is not None)
+    data = _plain_data(c, data)
     c.unknown(data, set(KEYS), "")
     _check_numbers(c, data)
     for key in SCHEMA:
@@ -818,7 +842,11 @@ def load_session(path: str | Path) -> Session:
     import yaml
 
     path = Path(path)
-    if not path.is_file():
+    try:
+        found = path.is_file()
+    except OSError as err:  # a name too long, ...
+        raise ConfigError(f"{path}: cannot read the session file ({err.strerror or err}); check the path") from err
+    if not found:
         raise ConfigError(f"{path}: session file not found; give the path to a session .yaml file")
     try:
         size = path.stat().st_size

@@ -5,6 +5,7 @@ each trial, record what was done. No printing and no exit codes (the CLI's job);
 
 from __future__ import annotations
 
+import errno
 import os
 import stat
 import warnings
@@ -419,6 +420,7 @@ def check_target(session: Session, target: Path, fmt: str = "csv", report: bool 
     ------
     ConfigError
     """
+    check_folder(target)
     _check_names(session, target, fmt, report, extra)
     resolved = files_read(session)
     hit = replaced_input(session, target, resolved, fmt, report, extra)
@@ -434,6 +436,44 @@ def check_target(session: Session, target: Path, fmt: str = "csv", report: bool 
 
 
 NAME_MAX = 255  # bytes in one path component (ext4, APFS, NTFS, most network file systems)
+PATH_MAX = 4096  # bytes in a path (Linux)
+
+
+def _shown(path: Path) -> str:
+    """A path for a message, its middle cut out when it is long."""
+    text = str(path)
+    return text if len(text) <= 80 else f"{text[:40]}...{text[-36:]}"
+
+
+def check_folder(target: Path) -> None:
+    """Refuse an output folder no file system can hold, in one line and before any work: a name in its path
+    longer than NAME_MAX bytes, a path longer than PATH_MAX, a symbolic link loop, a file where a folder goes.
+
+    Raises
+    ------
+    ConfigError
+    """
+    for part in Path(target).parts:
+        size = len(os.fsencode(part))
+        if size > NAME_MAX:
+            raise ConfigError(f"{_shown(target)}: the folder name {part[:24]}...{part[-12:]} is {size} bytes, more than "
+                              f"a file name may have ({NAME_MAX}); choose a shorter output folder")
+    size = len(os.fsencode(os.path.abspath(target)))
+    if size + NAME_MAX + 64 > PATH_MAX:  # room for an output name and its temporary below it
+        raise ConfigError(f"{_shown(target)}: the output folder's path is {size} bytes, too deep for outputs below it "
+                          f"(paths end at {PATH_MAX} bytes); choose a shorter output folder")
+    try:
+        Path(target).resolve()
+        os.stat(target)
+    except FileNotFoundError:
+        pass
+    except RuntimeError as err:  # (Python before 3.13: a loop while resolving)
+        raise ConfigError(f"{_shown(target)}: a symbolic link loop in the path; fix the links or choose another "
+                          "output folder") from err
+    except OSError as err:
+        what = "a symbolic link loop in the path" if err.errno == errno.ELOOP else err.strerror or str(err)
+        raise ConfigError(f"{_shown(target)}: cannot be the output folder ({what}); fix the path or choose another "
+                          "output folder") from err
 
 
 def _check_names(session: Session, target: Path, fmt: str, report: bool, extra: list[str] | None) -> None:
