@@ -358,3 +358,91 @@ def test_a_session_nested_3000_deep_from_python_is_refused_like_yaml(short):
     where = "specimen" + "[0]" * 64
     assert str(info.value) == (f"session: at key {where[:56]}...: nested deeper than 64 levels; a session is a "
                                "shallow mapping")
+
+
+# --- 17.7: Ctrl-C and SIGTERM, from the first moment to the last --------------------------------------------
+
+SLOW_IMPORT = """
+import importlib.abc, runpy, sys, time
+class Slow(importlib.abc.MetaPathFinder):  # the command line's own imports take long (a busy machine)
+    def find_spec(self, name, path, target=None):
+        if name == "typer":
+            time.sleep(30)
+sys.meta_path.insert(0, Slow())
+sys.argv = ["ankle-kin"] + sys.argv[1:]
+runpy.run_module("ankle_kin", run_name="__main__", alter_sys=True)
+"""
+
+
+def catches(pid: int, sig: int) -> bool:
+    """Whether process ``pid`` has a handler for ``sig`` (Linux: the SigCgt mask in /proc/PID/status)."""
+    try:
+        text = open(f"/proc/{pid}/status").read()
+    except OSError:
+        return False
+    mask = int(next(line for line in text.splitlines() if line.startswith("SigCgt:")).split()[1], 16)
+    return bool(mask >> (sig - 1) & 1)
+
+
+def started(args, cwd=None, code=None):
+    """``python -m ankle_kin ARGS`` (or ``code``) in a subprocess, once it handles SIGTERM (the signal policy is
+    in place), or once it has ended."""
+    import signal
+
+    if not os.path.exists("/proc/self/status"):
+        pytest.skip("needs /proc")
+    cmd = [sys.executable, *(["-c", code] if code else ["-m", "ankle_kin"]), *map(str, args)]
+    proc = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 20
+    while proc.poll() is None and not catches(proc.pid, signal.SIGTERM) and time.monotonic() < deadline:
+        time.sleep(0.002)
+    return proc
+
+
+@pytest.mark.parametrize("name,code,message", [("SIGTERM", 143, "terminated"), ("SIGINT", 130, "interrupted")])
+def test_a_signal_while_the_command_line_starts_is_one_line(short, tmp_path, name, code, message):
+    """Before: SIGTERM in the first ~0.2 s (the imports) killed the run with -15 and no message; Ctrl-C there
+    printed a KeyboardInterrupt traceback (-2)."""
+    import signal
+
+    proc = started(["process", short / "session.yaml", "--out", tmp_path / "o"], code=SLOW_IMPORT)
+    proc.send_signal(getattr(signal, name))  # (inside the 30 s import)
+    _, err = proc.communicate(timeout=60)
+    assert (proc.returncode, err) == (code, f"Error: {message}\n")
+    assert not (tmp_path / "o").exists()
+
+
+def test_ctrl_c_at_random_moments_always_exits_130(tmp_path):
+    """Ctrl-C at seeded random moments through a 15,000-frame run: exit 130 and the message every time (before:
+    now and then SIGSEGV in the interpreter's shutdown after "interrupted", or a traceback while importing),
+    and the folder holds nothing or a whole set."""
+    import random
+    import signal
+
+    write_ankle_specimen(tmp_path / "spec", seed=3, frames=15000)
+    rng = random.Random(7)
+    codes = []
+    for i in range(6):
+        out = tmp_path / f"o{i}"
+        proc = started(["process", tmp_path / "spec" / "session.yaml", "--out", out, "-q"])
+        time.sleep(rng.uniform(0, 1.2))
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+        codes.append(proc.returncode)
+        if proc.returncode == 0:  # finished before the signal came: a whole set
+            assert sorted(json.loads((out / "run.json").read_text())["outputs"]) == sorted(snapshot(out))
+            continue
+        assert proc.returncode == 130, err
+        lines = err.splitlines()
+        assert lines[-1].startswith("Error: interrupted") and "Traceback" not in err
+        assert not out.exists() or sorted(json.loads((out / "run.json").read_text())["outputs"]) == sorted(snapshot(out))
+    assert 130 in codes
+
+
+def test_the_console_script_enters_through_the_signal_policy():
+    import tomllib
+
+    from conftest import ROOT
+
+    scripts = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
+    assert scripts == {"ankle-kin": "ankle_kin.__main__:main"}

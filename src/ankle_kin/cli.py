@@ -55,6 +55,9 @@ OUT_OPT = typer.Option(None, "--out", "-o", help="Output folder; default: the se
 QUIET_OPT = typer.Option(False, "--quiet", "-q", metavar=FLAG, help="Print nothing but errors and warnings.")
 
 
+_LEAVE: list[int] = []  # the exit code of a run stopped by a signal and cleaned up: main() leaves at once
+
+
 def _guarded(job):
     """Run ``job()``; print its warnings as ``Warning: ...`` and a user-facing error as one ``Error:`` line."""
     import warnings
@@ -73,14 +76,11 @@ def _guarded(job):
         except AnkleKinError as err:
             flush(caught)
             _fail(str(err))
-        except KeyboardInterrupt as err:  # Ctrl-C, or SIGTERM while outputs were staged (io.writers.Terminated)
+        except KeyboardInterrupt as err:  # Ctrl-C, or SIGTERM (io.writers.Terminated): cleaned up by now
             flush(caught)
             how, code = ("terminated", 143) if type(err).__name__ == "Terminated" else ("interrupted", 130)
             typer.echo(f"Error: {how}; an output folder holds the earlier set or the new one, never a mix", err=True)
-            if code == 143:  # everything is closed and cleaned up: leave now, not through an interpreter shutdown
-                sys.stdout.flush()  # that a signal-interrupted pyarrow can crash (seen: 1 in 40 SIGTERMs)
-                sys.stderr.flush()
-                os._exit(code)
+            _LEAVE.append(code)
             raise typer.Exit(code=code) from None
     flush(caught)
     return value
@@ -353,6 +353,7 @@ def batch(
     Writes batch_summary.csv (specimen, session, trial, frames, valid_frac, status, error, seconds) and exits 1
     if any specimen failed. Ctrl-C stops cleanly: finished specimens are kept whole, nothing is half-written.
     """
+    _default_signals()
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
@@ -396,12 +397,38 @@ def batch(
 
 
 def main() -> None:
-    """Console-script entry point; Ctrl-C while starting up is one line and exit code 130, as during a run."""
-    try:
-        app()
-    except KeyboardInterrupt:
-        typer.echo("Error: interrupted", err=True)
-        sys.exit(130)
+    """The command line (the console script enters through :mod:`ankle_kin.__main__`, which installs the
+    signal policy before importing this module). From here on SIGTERM is handled like Ctrl-C, and either signal only once
+    (io.writers.terminate_as_interrupt); an interrupted run, once cleaned up, leaves through ``os._exit`` with
+    130 (Ctrl-C) or 143 (SIGTERM): an interpreter shutdown while pyarrow's or numpy's threads still run can
+    crash (seen: SIGSEGV after "interrupted" in 6 of 25 Ctrl-C on a 40,000-frame trial)."""
+    from .signals import terminate_as_interrupt
+
+    code: int | str | None = 0
+    with terminate_as_interrupt(sigint=True):
+        try:
+            app()
+        except SystemExit as err:
+            code = err.code
+        except KeyboardInterrupt as err:  # while starting up, or in a command without _guarded
+            terminated = type(err).__name__ == "Terminated"
+            typer.echo(f"Error: {'terminated' if terminated else 'interrupted'}", err=True)
+            _LEAVE.append(143 if terminated else 130)
+        if _LEAVE:
+            sys.stdout.flush()
+            sys.stderr.flush()
+            os._exit(_LEAVE[0])
+    sys.exit(code)
+
+
+def _default_signals() -> None:
+    """Python's own Ctrl-C and the default SIGTERM, instead of main()'s (batch handles them itself:
+    :func:`ankle_kin.batch.run_batch`)."""
+    import signal
+
+    if getattr(signal.getsignal(signal.SIGTERM), "_ankle_kin", False):
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 if __name__ == "__main__":  # pragma: no cover

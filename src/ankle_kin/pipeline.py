@@ -514,7 +514,8 @@ def reserved_output(session: Session, target: Path, fmt: str = "csv", report: bo
     ------
     AnkleKinError
     """
-    from .io.writers import OutputLock, terminate_as_interrupt
+    from .io.writers import OutputLock
+    from .signals import terminate_as_interrupt
 
     check_target(session, target, fmt, report, extra)
     new_dirs = [p for p in [target, *target.parents] if not p.exists()]  # made for the lock: gone if the run fails

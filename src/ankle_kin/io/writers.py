@@ -3,7 +3,7 @@
 - a lock (an ``flock`` on the folder itself, which the kernel drops when the process dies, so a killed run
   cannot leave it stuck) keeps a second run out of a folder in use;
 - every file is staged under a temporary name; only when all are written are they renamed into place, with
-  SIGINT/SIGTERM held back meanwhile, the earlier run's ``run.json`` moved aside first and the new one
+  SIGINT/SIGTERM held back meanwhile (:mod:`ankle_kin.signals`), the earlier run's ``run.json`` moved aside first and the new one
   renamed last (a folder with ``run.json`` and no commit journal is complete);
 - a journal (``.ankle-kin-commit.json``) lists the renames; if the process is killed mid-commit, the next run
   into the folder finishes them (every staged file was complete before the journal was written);
@@ -18,11 +18,12 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import signal
 import socket
 import time
 from pathlib import Path
 from typing import Any
+
+from ..signals import Terminated, hold_signals, release_signals, terminate_as_interrupt  # noqa: F401
 
 TABLE_FORMATS = ("csv", "parquet", "mot", "sto", "c3d")
 MOTION_FORMATS = ("mot", "sto", "c3d")  # time series of the angles only (C3D: one file per trial, all joints)
@@ -89,45 +90,6 @@ def _warn(message: str) -> None:
 
 class FolderInUseError(OSError):
     """Another live process holds the output folder's lock."""
-
-
-class Terminated(KeyboardInterrupt):
-    """SIGTERM arrived while outputs were staged: raised like Ctrl-C, so that the staged files are removed
-    (the default action would kill the process and leave them)."""
-
-
-class terminate_as_interrupt:
-    """While active, SIGTERM raises :class:`Terminated` (once: a second SIGTERM during the cleanup is ignored).
-    Only in the main thread of a process that is not a worker of a pool (a batch's workers keep the default
-    action, so that a batch stopped with SIGTERM stops, and one killed worker is one failed specimen)."""
-
-    def __init__(self):
-        self._old = None
-
-    def __enter__(self) -> "terminate_as_interrupt":
-        import multiprocessing
-        import threading
-
-        if multiprocessing.parent_process() is not None or threading.current_thread() is not threading.main_thread():
-            return self
-        current = signal.getsignal(signal.SIGTERM)
-        if getattr(current, "_ankle_kin", False):  # an outer one is active
-            return self
-        fired = []
-
-        def handler(signum, frame):
-            if not fired:
-                fired.append(signum)
-                raise Terminated()
-
-        handler._ankle_kin = True
-        self._old = signal.signal(signal.SIGTERM, handler)
-        return self
-
-    def __exit__(self, *exc) -> None:
-        if self._old is not None:
-            signal.signal(signal.SIGTERM, self._old)
-            self._old = None
 
 
 class OutputLock:
@@ -301,7 +263,7 @@ class StagedOutputs:
         stale = [f for f in previous if f not in {final for _, final in staged}]
         remove_stale_temporaries(self.folder, [final for _, final in staged] + previous + [self.folder / JOURNAL_NAME])
         journal = self.folder / JOURNAL_NAME
-        blocked = _hold_signals()
+        blocked = hold_signals()
         try:
             rel = lambda p: p.relative_to(self.folder).as_posix()  # noqa: E731 (a moved folder still recovers)
             _write_atomically(journal, json.dumps({
@@ -335,7 +297,7 @@ class StagedOutputs:
                 bak.unlink(missing_ok=True)
             journal.unlink(missing_ok=True)
         finally:
-            _release_signals(blocked)
+            release_signals(blocked)
         done, self._staged = [final for _, final in staged], []
         self._listing.unlink(missing_ok=True)
         return done
@@ -474,31 +436,6 @@ def _write_atomically(path: Path, text: str) -> None:
         fh.flush()
         os.fsync(fh.fileno())
     os.replace(tmp, path)
-
-
-def _hold_signals():
-    """Hold SIGINT/SIGTERM back while a commit runs, so that Ctrl-C never leaves it half-done.
-
-    The Python-level handlers are swapped for ones that only note the signal (a thread mask would not do:
-    pyarrow's threads would take the signal); :func:`_release_signals` restores them and then acts on what
-    came. Main thread only (elsewhere signals cannot be handled anyway)."""
-    received: list[int] = []
-    try:
-        old = {sig: signal.signal(sig, lambda signum, frame: received.append(signum))
-               for sig in (signal.SIGINT, signal.SIGTERM)}
-    except ValueError:  # not the main thread
-        return None
-    return old, received
-
-
-def _release_signals(held) -> None:
-    if held is None:
-        return
-    old, received = held
-    for sig, handler in old.items():
-        signal.signal(sig, handler)
-    if received:  # now act on it, as if it had come just after the commit
-        os.kill(os.getpid(), received[0])
 
 
 def write_motion(path: Path, table, name: str) -> None:
