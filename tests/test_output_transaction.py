@@ -432,11 +432,11 @@ def test_ctrl_c_at_random_moments_always_exits_130(tmp_path):
         if proc.returncode == 0:  # finished before the signal came: a whole set
             assert sorted(json.loads((out / "run.json").read_text())["outputs"]) == sorted(snapshot(out))
             continue
-        assert proc.returncode == 130, err
+        assert proc.returncode == 130, (codes, err)
         lines = err.splitlines()
         assert lines[-1].startswith("Error: interrupted") and "Traceback" not in err
         assert not out.exists() or sorted(json.loads((out / "run.json").read_text())["outputs"]) == sorted(snapshot(out))
-    assert 130 in codes
+    assert 130 in codes, codes
 
 
 def test_the_console_script_enters_through_the_signal_policy():
@@ -446,3 +446,24 @@ def test_the_console_script_enters_through_the_signal_policy():
 
     scripts = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
     assert scripts == {"ankle-kin": "ankle_kin.__main__:main"}
+
+
+def test_an_output_that_differs_from_an_input_only_in_case_is_refused(short, cli):
+    """On macOS and Windows STATIC.c3d is static.c3d (the neutral trial): refused as the same file."""
+    os.replace(short / "walk_02.csv", short / "STATIC.csv")
+    path = edit_session(short, trials=["STATIC.csv"])
+    before = snapshot(short)
+    rc, _, err = cli("process", path, "--out", short, "--format", "c3d")
+    assert rc == 1
+    assert one_error(err) == (f"Error: {short}: writing STATIC.c3d there would replace {short / 'static.c3d'}, which "
+                              "the session reads; choose another output folder (--out, or the session's `output`)")
+    assert snapshot(short) == before
+
+
+def test_under_flock_this_hosts_lock_file_is_a_dead_runs(short, tmp_path):
+    """(A live run on this host would hold the flock.)"""
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / LOCK).write_text(json.dumps({"host": HOST, "pid": os.getppid(), "started": 0}))
+    ak.process(short / "session.yaml").write(out)
+    assert not (out / LOCK).exists() and (out / "run.json").exists()

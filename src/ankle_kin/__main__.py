@@ -1,6 +1,6 @@
 """``ankle-kin`` and ``python -m ankle_kin``: the signal policy first (:mod:`ankle_kin.signals`: SIGTERM
 handled like Ctrl-C, each once, from the first moment, before the command line's own imports), then
-:func:`ankle_kin.cli.main`."""
+:func:`ankle_kin.cli.main`, which keeps it to the end."""
 
 from __future__ import annotations
 
@@ -12,10 +12,10 @@ def main() -> None:
     try:
         from .signals import terminate_as_interrupt
 
-        with terminate_as_interrupt(sigint=True):
-            from .cli import main as run
+        terminate_as_interrupt(sigint=True).__enter__()  # for the whole run (cli.main ends it)
+        from .cli import main as run
 
-            run()  # (leaves through sys.exit or os._exit)
+        run()  # (leaves through sys.exit or os._exit)
     except KeyboardInterrupt as err:  # while importing: nothing started yet, nothing to clean up
         terminated = type(err).__name__ == "Terminated"
         sys.stderr.write(f"Error: {'terminated' if terminated else 'interrupted'}\n")

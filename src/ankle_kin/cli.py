@@ -398,26 +398,34 @@ def batch(
 
 def main() -> None:
     """The command line (the console script enters through :mod:`ankle_kin.__main__`, which installs the
-    signal policy before importing this module). From here on SIGTERM is handled like Ctrl-C, and either signal only once
-    (io.writers.terminate_as_interrupt); an interrupted run, once cleaned up, leaves through ``os._exit`` with
-    130 (Ctrl-C) or 143 (SIGTERM): an interpreter shutdown while pyarrow's or numpy's threads still run can
-    crash (seen: SIGSEGV after "interrupted" in 6 of 25 Ctrl-C on a 40,000-frame trial)."""
+    signal policy before importing this module). From here on SIGTERM is handled like Ctrl-C, and either signal
+    only once (:class:`ankle_kin.signals.terminate_as_interrupt`), and once the command is over, both are
+    ignored (a late one, during the interpreter's shutdown, would kill the process with -2 and no message). An
+    interrupted run, once cleaned up, leaves through ``os._exit`` with 130 (Ctrl-C) or 143 (SIGTERM): an
+    interpreter shutdown while pyarrow's or numpy's threads still run can crash (seen: SIGSEGV after
+    "interrupted" in 6 of 25 Ctrl-C on a 40,000-frame trial)."""
+    import signal
+
     from .signals import terminate_as_interrupt
 
+    terminate_as_interrupt(sigint=True).__enter__()  # for the whole run (not restored: see the end)
     code: int | str | None = 0
-    with terminate_as_interrupt(sigint=True):
+    try:
         try:
             app()
         except SystemExit as err:
             code = err.code
-        except KeyboardInterrupt as err:  # while starting up, or in a command without _guarded
-            terminated = type(err).__name__ == "Terminated"
-            typer.echo(f"Error: {'terminated' if terminated else 'interrupted'}", err=True)
-            _LEAVE.append(143 if terminated else 130)
-        if _LEAVE:
-            sys.stdout.flush()
-            sys.stderr.flush()
-            os._exit(_LEAVE[0])
+    except KeyboardInterrupt as err:  # while starting up, or in a command without _guarded
+        terminated = type(err).__name__ == "Terminated"
+        typer.echo(f"Error: {'terminated' if terminated else 'interrupted'}", err=True)
+        _LEAVE.append(143 if terminated else 130)
+    finally:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, signal.SIG_IGN)
+    if _LEAVE:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(_LEAVE[0])
     sys.exit(code)
 
 

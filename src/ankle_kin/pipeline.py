@@ -404,11 +404,13 @@ def files_read(session: Session) -> dict[Path, Path]:
 def replaced_input(session: Session, target: Path, reads: dict[Path, Any], fmt: str = "csv", report: bool = False,
                    extra: list[str] | None = None) -> tuple[str, Any] | None:
     """The first output of ``session`` in ``target`` that would land on one of ``reads`` (real path -> what to
-    name it), as (output name, that entry), or None."""
+    name it), as (output name, that entry), or None. Paths are compared ignoring case (as macOS and Windows
+    do: ``Walk.csv`` would replace ``walk.csv`` there)."""
+    folded = {str(p).casefold(): entry for p, entry in reads.items()}
     for name in planned_outputs(session, fmt, report, extra):
-        out = Path(os.path.realpath(target / name))
-        if out in reads:
-            return name, reads[out]
+        out = str(Path(os.path.realpath(target / name))).casefold()
+        if out in folded:
+            return name, folded[out]
     return None
 
 

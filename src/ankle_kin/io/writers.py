@@ -123,7 +123,7 @@ class OutputLock:
                 raise FolderInUseError("another ankle-kin run is writing into this folder") from None
             except OSError:  # a file system without flock (some network mounts)
                 flocked = False
-            self._check_lock_file(take=not flocked)
+            self._check_lock_file(flocked)
         except BaseException:
             os.close(fd)
             raise
@@ -131,9 +131,10 @@ class OutputLock:
         OutputLock._held[self.key] = fd
         return self
 
-    def _check_lock_file(self, take: bool) -> None:
-        """Refuse a live lock file; with ``take``, create ours (replacing a stale one once)."""
-        path = self.folder / LOCK_NAME
+    def _check_lock_file(self, flocked: bool) -> None:
+        """Refuse a live lock file (under an ``flock``, only another host's can be); without the ``flock``,
+        create ours (replacing a stale one once)."""
+        path, take = self.folder / LOCK_NAME, not flocked
         for _ in range(2):
             try:
                 owner = json.loads(path.read_text())
@@ -142,7 +143,7 @@ class OutputLock:
                 owner = None
             except (OSError, ValueError, KeyError, TypeError, OverflowError):
                 owner, pid, host = {}, -1, HOST  # not ours to trust: stale
-            if owner is not None and not _stale(pid, _host_tag(host), path):
+            if owner is not None and not (flocked and host == HOST) and not _stale(pid, _host_tag(host), path):
                 raise FolderInUseError(f"another ankle-kin run (pid {pid} on host {host}) is writing into this "
                                        f"folder (its lock {LOCK_NAME})")
             if owner is not None:
