@@ -319,6 +319,29 @@ def _finite(value) -> bool:
         return False
 
 
+def _plain_data(c: "_Checker", data: Any, where: str = "", inside: frozenset = frozenset()) -> Any:
+    """``data`` with the UTF-16 surrogate pairs of its strings joined (``json.dumps`` writes an emoji as two
+    ``\\u`` escapes, which YAML reads as two lone surrogates); refuses nesting deeper than MAX_DEPTH (as the YAML
+    reader does: a mapping built in Python is checked here) and a string with an unpaired surrogate."""
+    if len(inside) > MAX_DEPTH:
+        raise c.fail(where if len(where) < 60 else f"{where[:56]}...", f"nested deeper than {MAX_DEPTH} levels; a "
+                     "session is a shallow mapping")
+    if isinstance(data, str):
+        try:
+            return data.encode("utf-16", "surrogatepass").decode("utf-16")
+        except UnicodeDecodeError:
+            bad = next(ch for ch in data if 0xD800 <= ord(ch) <= 0xDFFF)
+            raise c.fail(where or "(top)", f"{data[:40]!r} holds an unpaired surrogate (\\u{ord(bad):04x}, half of "
+                                           "an escaped character); write the character itself") from None
+    if not isinstance(data, (dict, list)) or id(data) in inside:  # (a value that contains itself: _check_numbers)
+        return data
+    inside = inside | {id(data)}
+    if isinstance(data, list):
+        return [_plain_data(c, v, f"{where}[{i}]", inside) for i, v in enumerate(data)]
+    return {_plain_data(c, k, where, inside): _plain_data(c, v, f"{where}.{k}" if where else str(k), inside)
+            for k, v in data.items()}
+
+
 def _check_numbers(c: "_Checker", data: Any, where: str = "", inside: frozenset = frozenset()) -> None:
     """Non-finite or overflowing numbers have no meaning anywhere in a session; nor has a value that contains
     itself (a recursive YAML anchor)."""
@@ -460,8 +483,11 @@ def _joints(c: _Checker, value: Any, key: str) -> dict[str, JointSpec] | None:
         if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_-]*", str(name)):
             raise c.fail(here, f"{name!r} names the joint's output folder; use letters, digits, _ and - "
                                "(e.g. talocrural)")
-        if str(name) in RESERVED_JOINTS:
+        if str(name).casefold() in RESERVED_JOINTS:
             raise c.fail(here, f"a joint named {name!r} would collide with the report's folder; rename the joint")
+        if any(str(name).casefold() == other.casefold() for other in joints):
+            raise c.fail(here, f"joints {next(o for o in joints if o.casefold() == str(name).casefold())!r} and "
+                               f"{name!r} would share an output folder (names compared ignoring case); rename one")
         spec = c.mapping(spec, here, set(JOINT_KEYS))
         for k in ("reference", "moving", "virtual_points"):
             if k not in spec:
@@ -545,13 +571,16 @@ def _trials(c: _Checker, value: Any, key: str) -> list[TrialSpec]:
                 names = c.marker_names(entry["marker_names"], f"{here}.marker_names")
             entry = entry["file"]
         trials.append(TrialSpec(c.resolve(c.string(entry, here)), nominal, names))
-    stems = [t.name for t in trials]
-    for reserved in RESERVED_TABLES:
-        if reserved in stems:
-            raise c.fail(key, f"a trial named {reserved!r} would collide with the output's {reserved} table; rename the file")
-    dup = sorted({s for s in stems if stems.count(s) > 1})
+    stems = [t.name.casefold() for t in trials]  # output names collide ignoring case on macOS and Windows
+    for reserved, trial in ((r, t) for r in RESERVED_TABLES for t in trials):
+        if trial.name.casefold() == reserved:
+            raise c.fail(key, f"a trial named {trial.name!r} would collide with the output's {reserved} table "
+                              "(names compared ignoring case); rename the file")
+    dup = [t.name for t in trials if stems.count(t.name.casefold()) > 1]
     if dup:
-        raise c.fail(key, f"two trials share the file stem {dup[0]!r}, so their output tables would collide; rename one")
+        same = " and ".join(repr(n) for n in dict.fromkeys(n for n in dup if n.casefold() == dup[0].casefold()))
+        raise c.fail(key, f"two trials share the file stem {same} (names compared ignoring case), so their output "
+                          "tables would collide; rename one")
     return trials
 
 
@@ -742,6 +771,7 @@ def _parse_quietly(data: Any, path: Path | None, base: Path) -> Session:
     if not isinstance(data, dict):
         raise ConfigError(f"{label}: a session file must be a YAML mapping of keys (specimen, rigid_bodies, ...)")
     c = _Checker(label, base, path.stem if path is not None else "session", has_joints=data.get("joints") is not None)
+    data = _plain_data(c, data)
     c.unknown(data, set(KEYS), "")
     _check_numbers(c, data)
     for key in SCHEMA:
@@ -879,10 +909,14 @@ def load_session(path: str | Path) -> Session:
     import yaml
 
     path = Path(path)
-    if path.is_dir():
+    try:
+        is_dir, found = path.is_dir(), path.is_file()
+    except OSError as err:  # a name too long, ...
+        raise ConfigError(f"{path}: cannot read the session file ({err.strerror or err}); check the path") from err
+    if is_dir:
         raise ConfigError(f"{path}: is a folder, not a session file; give the session .yaml in it, or run "
                           f"`ankle-kin batch {path}` to process every session under it")
-    if not path.is_file():
+    if not found:
         raise ConfigError(f"{path}: session file not found; give the path to a session .yaml file")
     _refuse_a_trial(path)
     try:

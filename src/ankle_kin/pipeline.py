@@ -5,6 +5,7 @@ each trial, record what was done. No printing and no exit codes (the CLI's job);
 
 from __future__ import annotations
 
+import errno
 import os
 import stat
 import warnings
@@ -490,11 +491,13 @@ def replaced_input(session: Session, target: Path, reads: dict[Path, Any], fmt: 
 
 def landing_on(outputs: list[Path], reads: dict[Path, Any]) -> tuple[int, Any] | None:
     """The first of ``outputs`` that is (through links) one of ``reads`` (real path -> what to name it), as
-    (its index, that entry), or None: the check of every output, a run's or a batch's, against the inputs."""
+    (its index, that entry), or None: the check of every output, a run's or a batch's, against the inputs.
+    Paths are compared ignoring case (as macOS and Windows do: ``Walk.csv`` would replace ``walk.csv`` there)."""
+    folded = {str(p).casefold(): entry for p, entry in reads.items()}
     for i, out in enumerate(outputs):
-        real = Path(os.path.realpath(out))
-        if real in reads:
-            return i, reads[real]
+        real = str(Path(os.path.realpath(out))).casefold()
+        if real in folded:
+            return i, folded[real]
     return None
 
 
@@ -506,6 +509,8 @@ def check_target(session: Session, target: Path, fmt: str = "csv", report: bool 
     ------
     ConfigError
     """
+    check_folder(target)
+    _check_names(session, target, fmt, report, extra)
     resolved = files_read(session)
     hit = replaced_input(session, target, resolved, fmt, report, extra)
     if hit is not None:
@@ -519,6 +524,75 @@ def check_target(session: Session, target: Path, fmt: str = "csv", report: bool 
                                   "choose another output folder")
 
 
+NAME_MAX = 255  # bytes in one path component (ext4, APFS, NTFS, most network file systems)
+PATH_MAX = 4096  # bytes in a path (Linux)
+
+
+def _shown(path: Path) -> str:
+    """A path for a message, its middle cut out when it is long."""
+    text = str(path)
+    return text if len(text) <= 80 else f"{text[:40]}...{text[-36:]}"
+
+
+def check_folder(target: Path) -> None:
+    """Refuse an output folder no file system can hold, in one line and before any work: a name in its path
+    longer than NAME_MAX bytes, a path longer than PATH_MAX, a symbolic link loop, a file where a folder goes.
+
+    Raises
+    ------
+    ConfigError
+    """
+    for part in Path(target).parts:
+        size = len(os.fsencode(part))
+        if size > NAME_MAX:
+            raise ConfigError(f"{_shown(target)}: the folder name {part[:24]}...{part[-12:]} is {size} bytes, more than "
+                              f"a file name may have ({NAME_MAX}); choose a shorter output folder")
+    size = len(os.fsencode(os.path.abspath(target)))
+    if size + NAME_MAX + 64 > PATH_MAX:  # room for an output name and its temporary below it
+        raise ConfigError(f"{_shown(target)}: the output folder's path is {size} bytes, too deep for outputs below it "
+                          f"(paths end at {PATH_MAX} bytes); choose a shorter output folder")
+    try:
+        Path(target).resolve()
+        os.stat(target)
+    except FileNotFoundError:
+        pass
+    except RuntimeError as err:  # (Python before 3.13: a loop while resolving)
+        raise ConfigError(f"{_shown(target)}: a symbolic link loop in the path; fix the links or choose another "
+                          "output folder") from err
+    except OSError as err:
+        what = "a symbolic link loop in the path" if err.errno == errno.ELOOP else err.strerror or str(err)
+        raise ConfigError(f"{_shown(target)}: cannot be the output folder ({what}); fix the path or choose another "
+                          "output folder") from err
+
+
+def _check_names(session: Session, target: Path, fmt: str, report: bool, extra: list[str] | None) -> None:
+    """Refuse, before anything is written, an ``extra`` name that is not a plain ``.csv``/``.parquet`` file name
+    inside the folder or that names one of the set's own outputs (compared case-insensitively, as macOS and
+    Windows do), and any output name longer than NAME_MAX bytes.
+
+    Raises
+    ------
+    ConfigError
+    """
+    own = planned_outputs(session, fmt, report)
+    taken = {n.split("/")[0].casefold(): n for n in own + (["report/"] if report else [])}
+    for name in extra or []:
+        if not isinstance(name, str) or not name or any(ch in name for ch in "/\\\0") or name.startswith(".") \
+                or not name.lower().endswith((".csv", ".parquet")):
+            raise ConfigError(f"{target}: extra output {name!r} is not a plain file name ending in .csv or .parquet "
+                              "(no folders, no leading dot); name a file inside the output folder")
+        if name.casefold() in taken:
+            raise ConfigError(f"{target}: extra output {name!r} would replace the set's own {taken[name.casefold()]}"
+                              " (names compared ignoring case); choose another name")
+        taken[name.casefold()] = name
+    for name in own + list(extra or []):
+        for part in name.split("/"):
+            size = len(part.encode("utf-8", "surrogateescape"))
+            if size > NAME_MAX:
+                raise ConfigError(f"{target}: the output name {part[:24]}...{part[-12:]} is {size} bytes, more than a "
+                                  f"file name may have ({NAME_MAX}); rename the trial file (or choose another --format)")
+
+
 @contextmanager
 def reserved_output(session: Session, target: Path, fmt: str = "csv", report: bool = False,
                     extra: list[str] | None = None):
@@ -529,7 +603,8 @@ def reserved_output(session: Session, target: Path, fmt: str = "csv", report: bo
     ------
     AnkleKinError
     """
-    from .io.writers import OutputLock, terminate_as_interrupt
+    from .io.writers import OutputLock
+    from .signals import terminate_as_interrupt
 
     check_target(session, target, fmt, report, extra)
     new_dirs = [p for p in [target, *target.parents] if not p.exists()]  # made for the lock: gone if the run fails

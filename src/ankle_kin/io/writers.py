@@ -3,7 +3,7 @@
 - a lock (an ``flock`` on the folder itself, which the kernel drops when the process dies, so a killed run
   cannot leave it stuck) keeps a second run out of a folder in use;
 - every file is staged under a temporary name; only when all are written are they renamed into place, with
-  SIGINT/SIGTERM held back meanwhile, the earlier run's ``run.json`` moved aside first and the new one
+  SIGINT/SIGTERM held back meanwhile (:mod:`ankle_kin.signals`), the earlier run's ``run.json`` moved aside first and the new one
   renamed last (a folder with ``run.json`` and no commit journal is complete);
 - a journal (``.ankle-kin-commit.json``) lists the renames; if the process is killed mid-commit, the next run
   into the folder finishes them (every staged file was complete before the journal was written);
@@ -16,11 +16,15 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
-import signal
+import socket
+import time
 from pathlib import Path
 from typing import Any
+
+from ..signals import Terminated, hold_signals, release_signals, terminate_as_interrupt  # noqa: F401
 
 TABLE_FORMATS = ("csv", "parquet", "mot", "sto", "c3d")
 MOTION_FORMATS = ("mot", "sto", "c3d")  # time series of the angles only (C3D: one file per trial, all joints)
@@ -30,55 +34,72 @@ def summary_name(fmt: str) -> str:
     """The summary table's file name for a table format (OpenSim formats hold time series: the summary is CSV)."""
     return f"summary.{'csv' if fmt in MOTION_FORMATS else fmt}"
 JOURNAL_NAME = ".ankle-kin-commit.json"
-STAGING_PREFIX = ".ankle-kin-staging-"  # + PID + .json: the temporaries a run has staged, until it commits
+STAGING_PREFIX = ".ankle-kin-staging-"  # + PID-HOST + .json: the temporaries a run has staged, until it commits
+LOCK_NAME = ".ankle-kin-lock.json"  # where flock fails: who holds the folder (created exclusively)
 RECORD_NAME = "run.json"
+HOST = socket.gethostname()
+FOREIGN_STALE_S = 24 * 3600  # another host's journal, staging list, lock file or temporary: stale only after this
+LONG_NAME = 100  # bytes: a longer output name is staged under a hash of it (the temporary stays under 255 bytes)
+
+
+def _host_tag(host: str = HOST) -> str:
+    """A short, file-name-safe tag of a host name (in temporaries' names)."""
+    return hashlib.sha1(host.encode("utf-8", "surrogatepass")).hexdigest()[:8]
+
+
+def _owner() -> str:
+    """``PID-HOSTTAG``: whose a temporary is (PIDs are only unique on one host)."""
+    return f"{os.getpid()}-{_host_tag()}"
+
+
+def temp_name(name: str, kind: str = "tmp", owner: str | None = None) -> str:
+    """The name an output ``name`` is staged (``tmp``) or backed up (``bak``) under beside it:
+    ``.NAME.tmp-PID-HOSTTAG``, or for a name longer than LONG_NAME bytes ``.ak~HASH.tmp-PID-HOSTTAG``, so that
+    any legal output name has a legal temporary."""
+    base = name if len(name.encode("utf-8", "surrogateescape")) <= LONG_NAME else \
+        "ak~" + hashlib.sha1(name.encode("utf-8", "surrogateescape")).hexdigest()[:16]
+    return f".{base}.{kind}-{owner or _owner()}"
+
+
+def _owner_of(name: str) -> tuple[int, str] | None:
+    """(PID, host tag) of a temporary named by :func:`temp_name` (an older ``...-PID``: this host), or None."""
+    parts = name.rsplit(".", 1)[-1].split("-")
+    if len(parts) not in (2, 3) or parts[0] not in ("tmp", "bak") or not parts[1].isdigit() or len(parts[1]) > 10:
+        return None
+    return int(parts[1]), parts[2] if len(parts) == 3 else _host_tag()
+
+
+def _stale(pid: int, host_tag: str, path: Path) -> bool:
+    """Whether the work of process ``pid`` on the host tagged ``host_tag`` (found as ``path``) is over: on this
+    host, when that process no longer runs; on another host (shared storage), only when ``path`` has not
+    changed for FOREIGN_STALE_S (its process cannot be asked)."""
+    if host_tag == _host_tag():
+        return pid != os.getpid() and not _alive(pid)
+    try:
+        return time.time() - path.stat().st_mtime > FOREIGN_STALE_S
+    except OSError:
+        return False
+
+
+def _warn(message: str) -> None:
+    import warnings
+
+    from ..errors import AnkleKinWarning
+
+    warnings.warn(message, AnkleKinWarning, stacklevel=3)
 
 
 class FolderInUseError(OSError):
     """Another live process holds the output folder's lock."""
 
 
-class Terminated(KeyboardInterrupt):
-    """SIGTERM arrived while outputs were staged: raised like Ctrl-C, so that the staged files are removed
-    (the default action would kill the process and leave them)."""
-
-
-class terminate_as_interrupt:
-    """While active, SIGTERM raises :class:`Terminated` (once: a second SIGTERM during the cleanup is ignored).
-    Only in the main thread of a process that is not a worker of a pool (a batch's workers keep the default
-    action, so that a batch stopped with SIGTERM stops, and one killed worker is one failed specimen)."""
-
-    def __init__(self):
-        self._old = None
-
-    def __enter__(self) -> "terminate_as_interrupt":
-        import multiprocessing
-        import threading
-
-        if multiprocessing.parent_process() is not None or threading.current_thread() is not threading.main_thread():
-            return self
-        current = signal.getsignal(signal.SIGTERM)
-        if getattr(current, "_ankle_kin", False):  # an outer one is active
-            return self
-        fired = []
-
-        def handler(signum, frame):
-            if not fired:
-                fired.append(signum)
-                raise Terminated()
-
-        handler._ankle_kin = True
-        self._old = signal.signal(signal.SIGTERM, handler)
-        return self
-
-    def __exit__(self, *exc) -> None:
-        if self._old is not None:
-            signal.signal(signal.SIGTERM, self._old)
-            self._old = None
-
-
 class OutputLock:
-    """An exclusive ``flock`` on the output folder (re-entrant within one process)."""
+    """An exclusive ``flock`` on the output folder (re-entrant within one process).
+
+    Where ``flock`` fails (a file system without it), the lock is the file LOCK_NAME, created exclusively and
+    naming its host and PID: a lock file of a process that no longer runs on this host is taken over; another
+    host's only once it is FOREIGN_STALE_S old. A live lock file is honoured under an ``flock`` too (a host
+    without ``flock`` may hold the folder)."""
 
     _held: dict[Path, int] = {}
 
@@ -86,6 +107,7 @@ class OutputLock:
         self.folder = Path(folder)
         self.key = self.folder.resolve()
         self.fd: int | None = None
+        self._file: Path | None = None
 
     def __enter__(self) -> "OutputLock":
         import fcntl
@@ -95,19 +117,56 @@ class OutputLock:
         self.folder.mkdir(parents=True, exist_ok=True)
         fd = os.open(self.folder, os.O_RDONLY)
         try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                flocked = True
+            except BlockingIOError:
+                raise FolderInUseError("another ankle-kin run is writing into this folder") from None
+            except OSError:  # a file system without flock (some network mounts)
+                flocked = False
+            self._check_lock_file(flocked)
+        except BaseException:
             os.close(fd)
-            raise FolderInUseError("another ankle-kin run is writing into this folder") from None
-        except OSError:  # a file system without flock (some network mounts): the set is still committed whole
-            pass
+            raise
         self.fd = fd
         OutputLock._held[self.key] = fd
         return self
 
+    def _check_lock_file(self, flocked: bool) -> None:
+        """Refuse a live lock file (under an ``flock``, only another host's can be); without the ``flock``,
+        create ours (replacing a stale one once)."""
+        path, take = self.folder / LOCK_NAME, not flocked
+        for _ in range(2):
+            try:
+                owner = json.loads(path.read_text())
+                pid, host = int(owner["pid"]), str(owner["host"])
+            except FileNotFoundError:
+                owner = None
+            except (OSError, ValueError, KeyError, TypeError, OverflowError):
+                owner, pid, host = {}, -1, HOST  # not ours to trust: stale
+            if owner is not None and not (flocked and host == HOST) and not _stale(pid, _host_tag(host), path):
+                raise FolderInUseError(f"another ankle-kin run (pid {pid} on host {host}) is writing into this "
+                                       f"folder (its lock {LOCK_NAME})")
+            if owner is not None:
+                path.unlink(missing_ok=True)
+            if not take:
+                return
+            try:
+                fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+            except FileExistsError:  # another run took it just now: look again
+                continue
+            with os.fdopen(fd, "w") as fh:
+                fh.write(json.dumps({"pid": os.getpid(), "host": HOST, "started": time.time()}))
+            self._file = path
+            return
+        raise FolderInUseError(f"another ankle-kin run is writing into this folder (its lock {LOCK_NAME})")
+
     def __exit__(self, *exc) -> None:
         if self.fd is not None:
             OutputLock._held.pop(self.key, None)
+            if self._file is not None:
+                self._file.unlink(missing_ok=True)
+                self._file = None
             os.close(self.fd)  # releases the flock
             self.fd = None
 
@@ -156,7 +215,7 @@ class StagedOutputs:
     @property
     def _listing(self) -> Path:
         """This run's staging list (:func:`remove_killed_staging` reads it if the run is killed)."""
-        return self.folder / f"{STAGING_PREFIX}{os.getpid()}.json"
+        return self.folder / f"{STAGING_PREFIX}{_owner()}.json"
 
     def path_for(self, name: str) -> Path:
         """A temporary path to write ``name`` to; it becomes ``folder/name`` on commit."""
@@ -164,11 +223,11 @@ class StagedOutputs:
         missing = [p for p in [final.parent, *final.parent.parents] if not p.exists()]
         final.parent.mkdir(parents=True, exist_ok=True)
         self._made += missing  # deepest first
-        tmp = final.with_name(f".{final.name}.tmp-{os.getpid()}")
+        tmp = final.with_name(temp_name(final.name))
         self._staged.append((tmp, final))
         if self.managed:  # what to remove if this process is killed before it commits or discards (a hint: no fsync)
-            self._listing.write_text(json.dumps(
-                [t.relative_to(self.folder).as_posix() for t, _ in self._staged]))
+            self._listing.write_text(json.dumps({"host": HOST, "pid": os.getpid(), "files": [
+                t.relative_to(self.folder).as_posix() for t, _ in self._staged]}))
         return tmp
 
     def staged_path(self, name: str) -> Path:
@@ -207,11 +266,11 @@ class StagedOutputs:
         stale = [f for f in previous if f not in {final for _, final in staged} and f not in self.kept]
         remove_stale_temporaries(self.folder, [final for _, final in staged] + previous + [self.folder / JOURNAL_NAME])
         journal = self.folder / JOURNAL_NAME
-        blocked = _hold_signals()
+        blocked = hold_signals()
         try:
             rel = lambda p: p.relative_to(self.folder).as_posix()  # noqa: E731 (a moved folder still recovers)
             _write_atomically(journal, json.dumps({
-                "pid": os.getpid(), "renames": [[rel(t), rel(f)] for t, f in staged], "remove": [rel(f) for f in stale],
+                "pid": os.getpid(), "host": HOST, "renames": [[rel(t), rel(f)] for t, f in staged], "remove": [rel(f) for f in stale],
             }))
             backups: list[tuple[Path, Path]] = []  # (final, its backup) for the finals replaced so far
             created: list[Path] = []  # finals that did not exist before
@@ -241,7 +300,7 @@ class StagedOutputs:
                 bak.unlink(missing_ok=True)
             journal.unlink(missing_ok=True)
         finally:
-            _release_signals(blocked)
+            release_signals(blocked)
         done, self._staged = [final for _, final in staged], []
         self._listing.unlink(missing_ok=True)
         return done
@@ -250,7 +309,7 @@ class StagedOutputs:
         for tmp, _ in self._staged:
             try:
                 tmp.unlink()
-            except FileNotFoundError:
+            except OSError:  # never written (or cannot be: the failure being cleaned up)
                 pass
         self._staged = []
         if self.managed:
@@ -264,7 +323,7 @@ class StagedOutputs:
 
 
 def _backup(final: Path, move: bool = False) -> Path:
-    bak = final.with_name(f".{final.name}.bak-{os.getpid()}")
+    bak = final.with_name(temp_name(final.name, "bak"))
     bak.unlink(missing_ok=True)
     if move:
         os.replace(final, bak)
@@ -310,7 +369,10 @@ def _previous_outputs(folder: Path) -> list[Path]:
 
 
 def recover(folder: Path) -> None:
-    """Finish a commit that a killed run left half-done (its journal names a process that no longer runs)."""
+    """Finish a commit that a killed run left half-done (its journal names a process that no longer runs).
+
+    A journal of another host is left alone (its run may be live: FolderInUseError) until it is
+    FOREIGN_STALE_S old; a journal not written by this tool (a PID that is not one) is removed, with a warning."""
     journal = folder / JOURNAL_NAME
     try:
         entry = json.loads(journal.read_text())
@@ -319,24 +381,39 @@ def recover(folder: Path) -> None:
     except (OSError, ValueError):
         journal.unlink(missing_ok=True)
         return
-    pid = int(entry.get("pid", -1))
-    if pid == os.getpid() or _alive(pid):
+    try:
+        pid, host = entry["pid"], str(entry.get("host", HOST))
+        renames = [(str(t), str(f)) for t, f in entry.get("renames", [])]
+        removes = [str(f) for f in entry.get("remove", [])]
+        if type(pid) is not int or not 0 < pid < 2**31:
+            raise ValueError(pid)
+    except (KeyError, TypeError, ValueError, AttributeError) as err:
+        journal.unlink(missing_ok=True)
+        _warn(f"{journal}: not a commit journal this tool wrote ({type(err).__name__}: {err}); removed it, so the "
+              "folder's files are as they were")
         return
+    if not _stale(pid, _host_tag(host), journal):
+        if host == HOST:  # a live process (we hold the lock, so not one committing here)
+            return
+        raise FolderInUseError(f"a commit by pid {pid} on host {host} is under way or was cut off; run ankle-kin into "
+                               f"this folder on {host} to finish it (or here, once its journal {JOURNAL_NAME} is "
+                               f"{FOREIGN_STALE_S // 3600} h old)")
+    owner = str(pid) if "host" not in entry else f"{pid}-{_host_tag(host)}"
+
     def inside(name: str) -> Path | None:  # only paths inside the folder (a journal cannot point elsewhere)
         p = folder / name
         try:
             p.resolve().relative_to(folder.resolve())
-        except ValueError:
+        except (ValueError, OSError, RuntimeError):
             return None
         return p
 
-    for tmp, final in entry.get("renames", []):
+    for tmp, final in renames:
         t, f = inside(tmp), inside(final)
         if t is not None and f is not None and t.exists():
             os.replace(t, f)
-            bak = f.with_name(f".{f.name}.bak-{pid}")
-            bak.unlink(missing_ok=True)
-    for name in entry.get("remove", []):
+            f.with_name(temp_name(f.name, "bak", owner)).unlink(missing_ok=True)
+    for name in removes:
         f = inside(name)
         if f is not None:
             f.unlink(missing_ok=True)
@@ -356,37 +433,12 @@ def _alive(pid: int) -> bool:
 
 
 def _write_atomically(path: Path, text: str) -> None:
-    tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}")
+    tmp = path.with_name(f"{path.name}.tmp-{_owner()}")
     with open(tmp, "w") as fh:
         fh.write(text)
         fh.flush()
         os.fsync(fh.fileno())
     os.replace(tmp, path)
-
-
-def _hold_signals():
-    """Hold SIGINT/SIGTERM back while a commit runs, so that Ctrl-C never leaves it half-done.
-
-    The Python-level handlers are swapped for ones that only note the signal (a thread mask would not do:
-    pyarrow's threads would take the signal); :func:`_release_signals` restores them and then acts on what
-    came. Main thread only (elsewhere signals cannot be handled anyway)."""
-    received: list[int] = []
-    try:
-        old = {sig: signal.signal(sig, lambda signum, frame: received.append(signum))
-               for sig in (signal.SIGINT, signal.SIGTERM)}
-    except ValueError:  # not the main thread
-        return None
-    return old, received
-
-
-def _release_signals(held) -> None:
-    if held is None:
-        return
-    old, received = held
-    for sig, handler in old.items():
-        signal.signal(sig, handler)
-    if received:  # now act on it, as if it had come just after the commit
-        os.kill(os.getpid(), received[0])
 
 
 def write_motion(path: Path, table, name: str) -> None:
@@ -578,25 +630,29 @@ def _quoting(table, arrow, pa) -> str:
 
 def remove_killed_staging(folder: Path) -> None:
     """Delete what runs that were killed before committing had staged (their staging lists name the files;
-    the PID in each name no longer runs), and the lists; also a half-written journal's temporary."""
+    the PID in each name no longer runs on this host, or the list is another host's and FOREIGN_STALE_S old),
+    and the lists; also a half-written journal's temporary. Another host's recent lists are left, with a warning."""
     for listing in folder.glob(f"{STAGING_PREFIX}*.json"):
-        try:
-            pid = int(listing.name[len(STAGING_PREFIX):-len(".json")])
-        except ValueError:
+        owner = _owner_of("tmp-" + listing.name[len(STAGING_PREFIX):-len(".json")])
+        if owner is None:
             continue
-        if pid == os.getpid() or _alive(pid):
+        if not _stale(*owner, listing):
+            if owner[1] != _host_tag():
+                _warn(f"{listing}: a run on another host (pid {owner[0]}) has files staged in this folder; left them "
+                      f"(they count as stale after {FOREIGN_STALE_S // 3600} h)")
             continue
         try:
-            names = json.loads(listing.read_text())
+            entry = json.loads(listing.read_text())
         except (OSError, ValueError):
-            names = []
+            entry = []
+        names = entry.get("files", []) if isinstance(entry, dict) else entry  # (a list: the older form)
         for name in names if isinstance(names, list) else []:
             p = folder / str(name)
             try:  # only our own temporaries inside the folder
                 p.resolve().relative_to(folder.resolve())
-            except ValueError:
+            except (ValueError, OSError, RuntimeError):
                 continue
-            if p.name.endswith(f".tmp-{pid}"):
+            if _owner_of(p.name) == owner:
                 p.unlink(missing_ok=True)
                 try:
                     p.parent.rmdir() if p.parent != folder else None  # a joint folder it made, if now empty
@@ -608,19 +664,16 @@ def remove_killed_staging(folder: Path) -> None:
 
 
 def _remove_if_orphaned(tmp: Path) -> None:
-    """Delete ``tmp`` (``NAME.tmp-PID`` or ``NAME.bak-PID``) if the process PID no longer runs."""
-    try:
-        pid = int(tmp.name.rsplit("-", 1)[1])
-    except ValueError:
-        return
-    if pid != os.getpid() and not _alive(pid):
+    """Delete ``tmp`` (a :func:`temp_name`) if its process's work is over (:func:`_stale`)."""
+    owner = _owner_of(tmp.name)
+    if owner is not None and _stale(*owner, tmp):
         tmp.unlink(missing_ok=True)
 
 
 def remove_stale_temporaries(folder: Path, finals: list[Path]) -> None:
-    """Delete the ``.NAME.tmp-PID`` and ``.NAME.bak-PID`` files that a killed run (its PID no longer runs) left
+    """Delete the temporaries and backups (:func:`temp_name`) that a killed run (:func:`_stale`) left
     beside ``finals`` (this run's outputs and the earlier run's): never anything else, a user's files included."""
     for final in dict.fromkeys(finals):
-        for pattern in (f".{final.name}.tmp-*", f".{final.name}.bak-*"):
+        for pattern in (temp_name(final.name, "tmp", "*"), temp_name(final.name, "bak", "*")):
             for tmp in final.parent.glob(pattern):
                 _remove_if_orphaned(tmp)
