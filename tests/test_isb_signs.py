@@ -175,3 +175,23 @@ def test_a_joint_built_by_hand_checks_its_names_as_a_session_does():
         ak.angles_from_poses(np.eye(3)[None], np.eye(3)[None], np.eye(3), np.eye(3), names={"z": "-2"})
     with pytest.raises(ValueError, match="Expected `side` to be 'right' or 'left', got 'up'"):
         ak.angles_from_poses(np.eye(3)[None], np.eye(3)[None], np.eye(3), np.eye(3), side="up")
+
+
+def test_euler_names_keyed_by_integers_are_used_not_dropped():
+    """`names={1: ..., 3: ...}` (what Python and YAML write for keys 1, 2, 3) names the same columns as
+    `{"1": ..., "3": ...}`, sign included, in `angles_from_poses` and a Joint built by hand (were accepted and
+    silently dropped)."""
+    R_net = Rotation.from_euler("zxz", np.linspace(0.1, 1.0, 6)[:, None] * [20.0, 30.0, 10.0], degrees=True)
+    R_G_A = Rotation.random(6, random_state=1).as_matrix()
+    R_A_V, R_A_B0 = Rotation.random(2, random_state=2).as_matrix()
+    R_G_B = R_G_A @ R_A_V @ R_net.as_matrix() @ R_A_V.T @ R_A_B0
+    expected = R_net.as_euler("zxz", degrees=True)  # scipy: first, second, third rotation
+    cols = ak.angles_from_poses(R_G_A, R_G_B, R_A_V, R_A_B0, "zxz", names={1: "-flex", 3: "twist"})
+    assert list(cols)[3:5] == ["flex_deg", "twist_deg"]
+    np.testing.assert_allclose(cols["flex_deg"], -expected[:, 0], atol=1e-9)
+    np.testing.assert_allclose(cols["twist_deg"], expected[:, 2], atol=1e-9)
+    A = ak.RigidBody.from_points("A", ["a1", "a2", "a3"], SHANK[:3])
+    B = ak.RigidBody.from_points("B", ["b1", "b2", "b3"], FOOT)
+    points = {k: ak.fixed_point(v) for k, v in zip("PQR", LANDMARKS.values())}
+    joint = ak.Joint.build(A, B, points, ak.Neutral(np.eye(3)), decomposition="ZXZ", names={2: "-tilt"})
+    assert "tilt_deg" in joint.columns and joint.named == {"angle2_deg": ("tilt_deg", -1.0)}

@@ -128,9 +128,10 @@ def named_columns(angles: list[str], names: dict[str, str]) -> dict[str, tuple[s
 
     The sign rule: ``{"z": "eversion"}`` gives ``eversion_deg = gamma_deg``; a name written with a leading
     minus, ``{"z": "-inversion"}``, gives ``inversion_deg = -gamma_deg`` (the angle positive the other way
-    round). ``angles`` are the decomposition's :func:`angle_columns`.
+    round). ``angles`` are the decomposition's :func:`angle_columns`. Keys may be ints (``{1: ...}``).
     """
     keys = ("x", "y", "z") if angles[0] == CARDAN_COLUMNS["x"] else ("1", "2", "3")
+    names = {str(k): v for k, v in names.items()}
     out = {}
     for key, col in zip(keys, angles):
         name = names.get(key)
