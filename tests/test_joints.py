@@ -379,3 +379,17 @@ def test_presets_and_sides_ignore_case_and_names_cannot_shadow_columns(specimen)
     assert s.joints["joint"].decomposition == "XZY" and s.joints["joint"].side == "left"
     with pytest.raises(ak.AnkleKinError, match=r"at key names.x: 'theta' would give a column the table already has"):
         ak.load_session(edit_session(specimen, names={"x": "theta"}))
+
+
+def test_the_missing_neutral_warning_names_the_joints_it_concerns(tmp_path):
+    """With `joints:`, where one joint gives its own neutral and the other falls back to `first`, the
+    warning names the joint that falls back (it did not say which)."""
+    path = build(tmp_path, {j: (Rotation.identity(20), np.zeros((20, 3))) for j in ("ankle", "mtp")}, frames=20)
+    session = yaml.safe_load(path.read_text())
+    del session["neutral"]
+    session["joints"]["ankle"]["neutral"] = {"trial": "static.c3d"}
+    path.write_text(yaml.safe_dump(session))
+    with pytest.warns(ak.AnkleKinWarning) as record:
+        ak.load_session(path)
+    messages = [str(w.message) for w in record if "no `neutral` key" in str(w.message)]
+    assert len(messages) == 1 and "joint mtp: no `neutral` key" in messages[0] and "ankle" not in messages[0]

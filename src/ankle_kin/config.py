@@ -768,9 +768,11 @@ def _parse_quietly(data: Any, path: Path | None, base: Path) -> Session:
             raise c.fail(where, f"a static series (trials[].nominal_deg, e.g. {nominal[0].name}) needs one neutral "
                                 f"for all its trials, but {how} zeroes each trial at its own frame; give "
                                 "neutral: {trial: FILE} (the neutral position's trial)")
-    if data.get("neutral") is None and any(j.neutral is p["neutral"] for j in joints.values()):
+    falls_back = [j.name for j in joints.values() if j.neutral is p["neutral"]]
+    if data.get("neutral") is None and falls_back:
+        which = f"joint{'s' if len(falls_back) > 1 else ''} {', '.join(falls_back)}: " if len(joints) > 1 else ""
         warnings.warn(AnkleKinWarning(
-            f"{label}: no `neutral` key: each trial is zeroed at its own first valid frame; give "
+            f"{label}: {which}no `neutral` key: each trial is zeroed at its own first valid frame; give "
             "neutral: {trial: FILE} for a static trial, or say `neutral: first` to keep this"), stacklevel=3)
     return Session(path=path, base_dir=base, raw=data, **{**p, "joints": joints}, joints_given=c.has_joints)
 
