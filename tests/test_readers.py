@@ -289,6 +289,28 @@ def test_point_used_disagreeing_with_the_header_takes_the_count_that_fills_the_d
     assert not any("truncated" in m for m in messages)
 
 
+@pytest.mark.parametrize("stored, used, pad", [(11, 12, True), (12, 11, True), (12, 11, False), (5, 7, True),
+                                               (6, 4, False)])
+@pytest.mark.parametrize("frames", [1, 20])
+def test_a_short_trial_whose_point_counts_both_fill_the_data_reads_the_stored_points(tmp_path, stored, used, pad,
+                                                                                      frames):
+    """A short trial (a digitization of 1 or 20 frames): POINT:USED's and the header's counts both fill the
+    data section's last block, so size alone cannot tell them apart; the larger count would read the last
+    block's zero padding (the smaller is right) or real samples (the larger is right). The stored points are
+    read either way, with a warning naming both counts (the parameter's count was read, silently garbage)."""
+    from c3d_writer import write
+
+    xyz = _walker(stored, frames)
+    write(tmp_path / "u.c3d", [f"M{i}" for i in range(max(stored, used))], xyz, 100.0, param_used=used, pad=pad)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        trial = read_trial(tmp_path / "u.c3d")
+    messages = [str(w.message) for w in caught if issubclass(w.category, AnkleKinWarning)]
+    assert trial.xyz.shape == xyz.shape
+    np.testing.assert_allclose(trial.xyz, xyz, atol=1e-3)
+    assert any(f"POINT:USED says {used} points, the header {stored}" in m for m in messages), messages
+
+
 def test_disagreeing_integer_point_scales_default_to_the_headers(tmp_path):
     """Integer data stored with the header's scale 0.1 beside a POINT:SCALE of 0.04: the header's by default
     (BTK's rule), the parameter's with point_scale='parameter'; the warning gives both scales and the marker

@@ -326,11 +326,25 @@ def point_layout(path: Path, info: C3DFile, point_scale: str = "header") -> tupl
     if used != info.header_points and info.header_points > 0 and header_frames:
         # POINT:USED and the header disagree: the count whose frames fill the data section wins, as for DATA_START
         starts = {data_start, info.header_data_start} - {0, 1}
-        if not any(fills(used, st, candidates) for st in starts) and \
-                any(fills(info.header_points, st, candidates) for st in starts):
+        param_fills = any(fills(used, st, candidates) for st in starts)
+        if not param_fills and any(fills(info.header_points, st, candidates) for st in starts):
             notes.append(f"POINT:USED says {used} points, the header {info.header_points}; only the header's count "
                          f"fills the data section: reading {info.header_points} points")
             used = info.header_points
+        elif param_fills and fills(info.header_points, data_start, candidates):
+            # a short trial: both fill the last block; the larger count's extra bytes are its zero padding
+            # when the smaller count is right, samples when the larger is
+            small, large = sorted((used, info.header_points))
+            a = candidates[-1]
+            end_small = (data_start - 1) * BLOCK + counts[-1] * (4 * small + a) * word
+            with open(path, "rb") as fh:
+                fh.seek(end_small)
+                extra = fh.read(counts[-1] * 4 * (large - small) * word)
+            chosen = small if not any(extra) else large
+            notes.append(f"POINT:USED says {used} points, the header {info.header_points}; both counts fill the "
+                         f"data section (a short trial): reading {chosen} points, as the "
+                         f"{'zeros' if chosen == small else 'samples'} past {small} points' frames say")
+            used = chosen
     if data_start != info.header_data_start and info.header_data_start >= 2:
         # POINT:DATA_START and the header disagree: the start whose frames fill the file (to its last block) wins
         def fits(start: int) -> bool:
