@@ -343,6 +343,26 @@ def test_inspect_of_a_point_less_c3d_says_units_unknown(cli, tmp_path):
     assert rc == 0 and "0 markers" in out and "units unknown" in out and "None" not in out
 
 
+def test_inspect_of_a_frameless_c3d_prints_no_none(cli, tmp_path):
+    """A C3D with markers and no frames: the text says there is no first frame, not 'None'."""
+    from c3d_writer import write
+
+    write(tmp_path / "noframes.c3d", ["A", "B"], np.zeros((0, 2, 3)), 100.0)
+    rc, out, _ = cli("inspect", tmp_path / "noframes.c3d")
+    assert rc == 0 and "0 frames" in out and "None" not in out
+
+
+def test_inspect_of_a_file_without_a_rate_points_at_its_option(cli, tmp_path, specimen):
+    """An NDI text export without a Frequency: line: inspect has no session, so its error names --rate-hz
+    (it said 'set `rate_hz` in the session file'); with --rate-hz the file is shown."""
+    text = (specimen / "walk_02.csv").read_text()
+    (tmp_path / "nofreq.csv").write_text("".join(l for l in text.splitlines(True) if not l.startswith("Frequency")))
+    rc, _, err = cli("inspect", tmp_path / "nofreq.csv")
+    assert rc == 1 and "--rate-hz" in err and "session file" not in err and "Traceback" not in err, err
+    rc, out, _ = cli("inspect", tmp_path / "nofreq.csv", "--rate-hz", "50")
+    assert rc == 0 and "at 50 Hz" in out
+
+
 def test_text_rows_read_text_closes_its_file(tmp_path):
     import gc
     import warnings

@@ -335,7 +335,8 @@ def inspect(
         return
     claimed = f" (the file claims {info['frames_claimed']})" if info["frames_claimed"] not in (None, info["frames"]) else ""
     typer.echo(f"{info['file']}: {info['format']}, {info['frames']} frames{claimed} at {info['rate_hz']:g} Hz, "
-               f"units {info['units']}, first frame {info['first_frame']}, {len(info['labels'])} markers")
+               f"units {info['units']}, first frame {'-' if info['first_frame'] is None else info['first_frame']}, "
+               f"{len(info['labels'])} markers")
     width = max([len(label) for label in info["labels"]] + [6])
     shown = "as stored" if info["units"] == "unknown" else "mm"
     typer.echo(f"{'marker':<{width}}  {'valid':>6}  {'longest gap':>11}  mean position ({shown})")

@@ -24,12 +24,20 @@ def describe(path: str | Path, *, units: str | None = None, rate_hz: float | Non
     ------
     TrialReadError
     """
+    from ..errors import TrialReadError
     from . import read_trial
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", AnkleKinWarning)
-        trial = read_trial(path, units=units, rate_hz=rate_hz, marker_names=marker_names, point_scale=point_scale,
-                           show_unstated=True)
+        try:
+            trial = read_trial(path, units=units, rate_hz=rate_hz, marker_names=marker_names,
+                               point_scale=point_scale, show_unstated=True)
+        except TrialReadError as err:  # inspect has no session: its advice is the option
+            session_advice = "set `rate_hz` in the session file"
+            if not str(err).endswith(session_advice):
+                raise
+            raise TrialReadError(str(err)[: -len(session_advice)] + "give its rate (inspect --rate-hz R; in a "
+                                 "session, `rate_hz`)") from err
     seen = np.isfinite(trial.xyz).all(axis=-1)  # (F, M)
     markers = {}
     for m, label in enumerate(trial.labels):  # a loop over markers; per frame everything is vectorized
