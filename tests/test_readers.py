@@ -420,6 +420,9 @@ def test_inspect_point_scale_option(tmp_path, cli):
     for choice in ("header", "parameter"):
         rc, out, _ = cli("inspect", tmp_path / "s.c3d", "--json", "--point-scale", choice)
         info = json.loads(out)
+        other = "parameter" if choice == "header" else "header"
+        assert any(w.endswith(f"set `point_scale: {other}` in the session (inspect: --point-scale {other})")
+                   for w in info["warnings"]), info["warnings"]  # inspect has no session: its option too
         assert rc == 0 and any(f"(point_scale: {choice})" in w for w in info["warnings"])
         means[choice] = np.array(info["markers"]["M0"]["mean_mm"])
     np.testing.assert_allclose(means["header"], xyz[:, 0].mean(axis=0), atol=0.06)

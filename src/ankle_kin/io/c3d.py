@@ -135,7 +135,8 @@ def _scale_note(path: Path, layout, mm_per: float, unit: str, point_scale: str) 
     return (f"{_SCALE_NAMES[point_scale]} point scale ({layout.scale:.6g}) and {_SCALE_NAMES[other_choice]} "
             f"({layout.other_scale:.6g}) disagree; using {_SCALE_NAMES[point_scale]} (point_scale: {point_scale}): "
             f"the marker cloud spans {size:.0f} {shown} under it, {other:.0f} {shown} under the other; if that "
-            f"size is wrong for the subject, set `point_scale: {other_choice}` in the session")
+            f"size is wrong for the subject, set `point_scale: {other_choice}` in the session (inspect: "
+            f"--point-scale {other_choice})")
 
 
 _SCALE_NAMES = {"header": "the header's", "parameter": "POINT:SCALE's"}
