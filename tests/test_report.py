@@ -183,3 +183,16 @@ def test_joints_with_other_columns_get_a_summary_table_each(tmp_path, cli):
         assert float(cells[col]) == pytest.approx(summary.loc[joint, source], abs=5e-4)
     page = (out / "report.md").read_text()
     assert "### ankle" in page and "### mtp" in page
+
+
+def test_markdown_tables_escape_a_pipe_in_a_cell():
+    """A trial file named `w|1.c3d` (legal on POSIX): its row of report.md keeps as many cells as the header
+    (an unescaped | split it into one more)."""
+    import re
+
+    from ankle_kin.report import PageTable
+
+    lines = PageTable(["trial", "frames"], [["w|1", "400"], ["walk", "3"]]).markdown().splitlines()
+    cells = [re.split(r"(?<!\\)\|", line.strip())[1:-1] for line in lines]
+    assert [len(c) for c in cells] == [2, 2, 2, 2]
+    assert cells[2][0].strip() == r"w\|1"

@@ -131,8 +131,8 @@ class PageTable:
         return cls(list(cols), [[_cell(row[c], c, fmt) for c in cols] for _, row in df.iterrows()])
 
     def markdown(self) -> str:
-        lines = ["| " + " | ".join(self.columns) + " |", "|" + "---|" * len(self.columns)]
-        return "\n".join(lines + ["| " + " | ".join(r) + " |" for r in self.rows])
+        line = lambda cells: "| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |"  # noqa: E731
+        return "\n".join([line(self.columns), "|" + "---|" * len(self.columns)] + [line(r) for r in self.rows])
 
     def html(self) -> str:
         import html
