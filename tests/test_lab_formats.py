@@ -397,6 +397,23 @@ def test_trc_header_rows_are_read_as_opensim_reads_them(tmp_path):
     np.testing.assert_array_equal(trial.xyz, xyz)
 
 
+@pytest.mark.parametrize("empty", ["CameraRate", "DataRate", "Units"])
+def test_a_trc_metadata_cell_left_empty_does_not_shift_the_others(tmp_path, empty):
+    """One cell per key with one of them empty (an exporter that leaves CameraRate blank): the others keep
+    their keys (dropping the empty cell moved CameraRate's value into NumFrames, Units' into ...: 'unknown
+    TRC Units '100.0''); an empty DataRate or Units is then not given (the session's rate or units)."""
+    xyz = np.arange(5 * 3 * 3, dtype=float).reshape(5, 3, 3) + 100
+    path, lines = _trc_lines(tmp_path, xyz)
+    keys, values = lines[1].split("\t"), lines[2].split("\t")
+    values[keys.index(empty)] = ""
+    lines[2] = "\t".join(values)
+    path.write_text("\n".join(lines) + "\n")
+    trial = read_trial(path, units="cm", rate_hz=50.0)
+    assert trial.labels == ["A", "B", "C"] and trial.claimed_frames == 5
+    assert trial.rate_hz == (50.0 if empty == "DataRate" else 100.0)
+    np.testing.assert_array_equal(trial.xyz, xyz * (10.0 if empty == "Units" else 1.0))
+
+
 def test_trc_with_fewer_rows_than_numframes_warns(tmp_path):
     xyz = np.arange(5 * 3 * 3, dtype=float).reshape(5, 3, 3) + 100
     path, lines = _trc_lines(tmp_path, xyz)

@@ -11,7 +11,8 @@ Layout::
     1       0.00  12.3 45.6 78.9 ...                       <- empty cells (or short rows) for gaps
 
 Units ``mm``, ``cm`` or ``m``. The header rows are read as OpenSim's ``TRCFileAdapter`` reads them: empty
-cells (doubled tabs, the empty cells after each name) are dropped; names are then taken in order.
+cells (doubled tabs, the empty cells after each name) are dropped; names are then taken in order. A values row
+with exactly one cell per key keeps its cells in place (an empty cell is a value not given).
 """
 
 from __future__ import annotations
@@ -41,7 +42,10 @@ def read_trc(path: str | Path, *, units: str | None = None, rate_hz: float | Non
     # as OpenSim's TRCFileAdapter: empty cells of the metadata rows and of the names row are dropped (doubled
     # tabs; names written with or without the two empty cells after each)
     keys, values = _cells(lines[1]), _cells(lines[2])
-    meta = {k.lower(): v for k, v in zip(keys, values)}
+    raw_keys, raw_values = lines[1].rstrip().split("\t"), lines[2].rstrip().split("\t")
+    if len(raw_keys) == len(raw_values) == len(keys):  # one cell per key: an empty one is a value not given
+        keys, values = [k.strip() for k in raw_keys], [v.strip() for v in raw_values]
+    meta = {k.lower(): v for k, v in zip(keys, values) if v}
     labels = _cells(lines[3])[2:]  # after Frame# and Time
     if not labels:
         raise TrialReadError(f"{path}: the TRC header names no markers; export it again")
