@@ -393,3 +393,17 @@ def test_the_missing_neutral_warning_names_the_joints_it_concerns(tmp_path):
         ak.load_session(path)
     messages = [str(w.message) for w in record if "no `neutral` key" in str(w.message)]
     assert len(messages) == 1 and "joint mtp: no `neutral` key" in messages[0] and "ankle" not in messages[0]
+
+
+def test_top_level_names_that_do_not_fit_a_joints_sequence_say_which_joint(tmp_path):
+    """Top-level `names: {x: flexion}` and a joint with an Euler sequence (keys 1, 2, 3): the error names the
+    joint and its sequence (it said only 'at key names.x: expected one of 1, 2, 3', under a top-level xyz)."""
+    path = build(tmp_path, {j: (Rotation.identity(10), np.zeros((10, 3))) for j in ("ankle", "mtp")}, frames=10)
+    session = yaml.safe_load(path.read_text())
+    session["names"] = {"x": "flexion"}
+    session["joints"]["mtp"]["decomposition"] = "zxz"
+    path.write_text(yaml.safe_dump(session))
+    with pytest.raises(ak.AnkleKinError) as err:
+        ak.load_session(path)
+    assert "at key names.x: expected one of 1, 2, 3" in str(err.value)
+    assert "joint mtp" in str(err.value) and "zxz" in str(err.value) and "joints.mtp.names" in str(err.value)

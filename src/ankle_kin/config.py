@@ -469,13 +469,19 @@ def _joints(c: _Checker, value: Any, key: str) -> dict[str, JointSpec] | None:
         reference = c.body_name(spec["reference"], f"{here}.reference")
         seq = _decomposition(c, spec["decomposition"], f"{here}.decomposition") if spec.get("decomposition") \
             else c.parsed["decomposition"]
+        try:
+            names = _names(c, spec.get("names") if spec.get("names") is not None else c.parsed["names"],
+                           f"{here}.names" if spec.get("names") is not None else "names", seq)
+        except ConfigError as err:
+            if spec.get("names") is not None:
+                raise
+            raise ConfigError(f"{err} (joint {name} takes the top-level names with its decomposition {seq}; give it "
+                              f"its own joints.{name}.names)") from err
         joints[str(name)] = JointSpec(
             str(name), reference, _moving(c, spec["moving"], f"{here}.moving", reference),
             _virtual_points(c, spec["virtual_points"], f"{here}.virtual_points"),
             _neutral(c, spec["neutral"], f"{here}.neutral") if spec.get("neutral") is not None else c.parsed["neutral"],
-            seq, _side(c, spec["side"], f"{here}.side") if spec.get("side") else c.parsed["side"],
-            _names(c, spec.get("names") if spec.get("names") is not None else c.parsed["names"],
-                   f"{here}.names" if spec.get("names") is not None else "names", seq))
+            seq, _side(c, spec["side"], f"{here}.side") if spec.get("side") else c.parsed["side"], names)
     if not joints:
         raise c.fail(key, "expected at least one joint: {NAME: {reference, moving, virtual_points}}")
     return joints
