@@ -335,6 +335,32 @@ def test_inspect_describes_a_c3d_without_units_and_an_unnamed_n3d(cli, tmp_path)
         read_trial(tmp_path / "t.n3d")
 
 
+def test_inspect_describes_text_files_without_units(cli, tmp_path, specimen):
+    """An NDI text export without its Units: line and a TRC with an empty Units cell: inspect shows them
+    (units 'unknown', the stored numbers, a warning) as it shows a C3D with empty POINT:UNITS (both were
+    refused with 'set `units: mm` in the session file'); reading them to process still refuses."""
+    import json
+
+    text = (specimen / "walk_02.csv").read_text()
+    (tmp_path / "nounits.csv").write_text("".join(l for l in text.splitlines(True) if not l.startswith("Units")))
+    xyz = np.arange(5 * 3 * 3, dtype=float).reshape(5, 3, 3) + 100
+    path, lines = _trc_lines(tmp_path, xyz)
+    keys, values = lines[1].split("\t"), lines[2].split("\t")
+    values[keys.index("Units")] = ""
+    path.write_text("\n".join(lines[:2] + ["\t".join(values)] + lines[3:]) + "\n")
+    stored = {"nounits.csv": read_trial(specimen / "walk_02.csv").xyz[:, 0], "t.trc": xyz[:, 0]}
+    for name, first_marker in stored.items():
+        rc, out, err = cli("inspect", tmp_path / name, "--json")
+        assert rc == 0, err
+        info = json.loads(out)
+        assert info["units"] == "unknown" and any("units unknown, showing the numbers as stored" in w
+                                                  for w in info["warnings"])
+        mean = info["markers"][info["labels"][0]]["mean_mm"]
+        np.testing.assert_allclose(mean, np.nanmean(first_marker, axis=0), atol=1e-3)
+        with pytest.raises(ak.AnkleKinError, match="so the marker units cannot be known"):
+            read_trial(tmp_path / name)
+
+
 def test_inspect_of_a_point_less_c3d_says_units_unknown(cli, tmp_path):
     from c3d_writer import write
 

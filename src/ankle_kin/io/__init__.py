@@ -99,11 +99,12 @@ def _open_trial(path: str | Path, *, units: str | None = None, rate_hz: float | 
     if suffix == ".trc" or is_trc(head):
         from .trc import read_trc
 
-        return _tagged(read_trc(path, units=units, rate_hz=rate_hz), "trc")
+        return _tagged(read_trc(path, units=units, rate_hz=rate_hz, show_unstated=show_unstated), "trc")
     if is_nexus_csv(head):
         from .nexus import read_nexus_csv
 
-        return _tagged(read_nexus_csv(path, units=units, rate_hz=rate_hz), "vicon-nexus-csv")
+        return _tagged(read_nexus_csv(path, units=units, rate_hz=rate_hz, show_unstated=show_unstated),
+                           "vicon-nexus-csv")
 
     if looks_like_ndi_binary(path, head):
         from .ndi_binary import read_ndi_binary
@@ -119,7 +120,8 @@ def _open_trial(path: str | Path, *, units: str | None = None, rate_hz: float | 
                            "ndi-ascii")
         from .ndi_text import open_ndi_text
 
-        return _tagged(open_ndi_text(path, units=units, rate_hz=rate_hz, keep=keep), "ndi-text")
+        return _tagged(open_ndi_text(path, units=units, rate_hz=rate_hz, keep=keep, show_unstated=show_unstated),
+                       "ndi-text")
     raise TrialReadError(
         f"{path}: not a C3D file or an NDI export (unknown type {suffix or 'without suffix'}); "
         "export the trial as .c3d, First Principles .csv/.tsv or NDI .n3d"

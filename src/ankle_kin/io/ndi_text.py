@@ -89,7 +89,7 @@ def _read_header(path: Path, max_lines: int = 200) -> tuple[dict[str, str], str,
 
 
 def read_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
-                  keep: set[str] | None = None) -> Trial:
+                  keep: set[str] | None = None, show_unstated: bool = False) -> Trial:
     """Read an NDI First Principles text export: :func:`open_ndi_text`, read whole (the blocks go straight
     into one preallocated array, so a long trial costs little more memory than its coordinates).
 
@@ -98,11 +98,11 @@ def read_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float 
     Trial
         xyz (F, M, 3) in mm; frames from the Frame column.
     """
-    return open_ndi_text(path, units=units, rate_hz=rate_hz, keep=keep).read()
+    return open_ndi_text(path, units=units, rate_hz=rate_hz, keep=keep, show_unstated=show_unstated).read()
 
 
 def open_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
-                  keep: set[str] | None = None) -> TrialStream:
+                  keep: set[str] | None = None, show_unstated: bool = False) -> TrialStream:
     """Open an NDI First Principles text export: the header now, the rows in blocks.
 
     Parameters
@@ -115,13 +115,15 @@ def open_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float 
     keep : set of str, optional
         Load only these markers (when every one of them is in the file; otherwise all, so that a
         missing marker's error can list the file's markers).
+    show_unstated : bool
+        No ``Units:`` line and no ``units``: the stored numbers, units ``'unknown'``, with a warning (``inspect``).
     """
     path = Path(path)
     with open(path, "rb") as fh:
         bom = fh.read(2)
     if bom in (b"\xff\xfe", b"\xfe\xff"):  # Excel's "Unicode Text": UTF-16 with a BOM, tab-separated
         return TrialStream.of(_read_converted(path, path.read_bytes().decode("utf-16"), units=units, rate_hz=rate_hz,
-                                              keep=keep))
+                                              keep=keep, show_unstated=show_unstated))
     meta, header_line, first_data, offset, encoding = _read_header(path)
     counts = {d: header_line.count(d) for d in _DELIMS}
     delim = max(counts, key=counts.get)
@@ -131,7 +133,8 @@ def open_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float 
         text = path.read_bytes().decode(encoding)
         lines = text.splitlines(keepends=True)
         text = "".join(lines[:first_data]) + "".join(lines[first_data:]).replace(",", ".")
-        return TrialStream.of(_read_converted(path, text, units=units, rate_hz=rate_hz, keep=keep))
+        return TrialStream.of(_read_converted(path, text, units=units, rate_hz=rate_hz, keep=keep,
+                                              show_unstated=show_unstated))
     names = [n.strip().strip('"') for n in header_line.rstrip("\r\n").split(delim)]
     while names and names[-1] == "":
         names.pop()
@@ -176,7 +179,7 @@ def open_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float 
     n_hint = min(max(n_hint, 0), path.stat().st_size // (2 * len(wanted)) + 1)  # never more rows than bytes allow
     unit = meta.get("units")
     scale, unit = resolve_units(path, unit, units, unknown=f"unknown 'Units: {unit}' header",
-                                missing="the file has no 'Units:' line")
+                                missing="the file has no 'Units:' line", show_unstated=show_unstated)
     rate = header_rate(path, meta.get("frequency"), rate_hz)
     claimed = int(meta["number of frames"].split()[0]) if meta.get("number of frames", "").split()[:1] and \
         meta["number of frames"].split()[0].isdigit() else None

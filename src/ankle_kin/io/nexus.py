@@ -31,7 +31,8 @@ def is_nexus_csv(head: bytes) -> bool:
     return first.decode("latin-1") in SECTIONS
 
 
-def read_nexus_csv(path: str | Path, *, units: str | None = None, rate_hz: float | None = None) -> Trial:
+def read_nexus_csv(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
+                   show_unstated: bool = False) -> Trial:
     """Read the Trajectories block: labels, xyz (F, M, 3) in mm (NaN for gaps), Frame, the block's rate."""
     path = Path(path)
     lines = read_text(path).splitlines()
@@ -63,7 +64,7 @@ def read_nexus_csv(path: str | Path, *, units: str | None = None, rate_hz: float
     frames, xyz = marker_rows(path, rows, len(labels), "Trajectories", lead)
     unit = unit_cells[0] if unit_cells else None
     scale, unit = resolve_units(path, unit, units, unknown=f"unknown Trajectories unit {unit!r}",
-                                missing="the Trajectories block gives no units row")
+                                missing="the Trajectories block gives no units row", show_unstated=show_unstated)
     xyz *= scale
     rate = resolve_rate(path, rate, rate_hz, missing="the Trajectories block gives no rate")
     return Trial(labels=labels, xyz=xyz, frames=frames, rate_hz=rate, source=path, source_units=unit)

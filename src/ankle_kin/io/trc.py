@@ -30,7 +30,8 @@ def is_trc(head: bytes) -> bool:
     return head.lstrip(b"\xef\xbb\xbf").startswith(b"PathFileType")
 
 
-def read_trc(path: str | Path, *, units: str | None = None, rate_hz: float | None = None) -> Trial:
+def read_trc(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
+             show_unstated: bool = False) -> Trial:
     """Read a TRC file: labels, xyz (F, M, 3) in mm (NaN for gaps), the Frame# column, DataRate."""
     path = Path(path)
     lines = read_text(path).splitlines()
@@ -62,7 +63,7 @@ def read_trc(path: str | Path, *, units: str | None = None, rate_hz: float | Non
                      "reading those")
         warnings.warn(AnkleKinWarning(f"{path}: {notes[-1]}"), stacklevel=3)
     scale, unit = resolve_units(path, meta.get("units"), units, unknown=f"unknown TRC Units {meta.get('units')!r}",
-                                missing="the TRC header gives no Units")
+                                missing="the TRC header gives no Units", show_unstated=show_unstated)
     xyz *= scale
     try:
         rate = float(meta.get("datarate", "nan"))
