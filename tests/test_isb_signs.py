@@ -195,3 +195,23 @@ def test_euler_names_keyed_by_integers_are_used_not_dropped():
     points = {k: ak.fixed_point(v) for k, v in zip("PQR", LANDMARKS.values())}
     joint = ak.Joint.build(A, B, points, ak.Neutral(np.eye(3)), decomposition="ZXZ", names={2: "-tilt"})
     assert "tilt_deg" in joint.columns and joint.named == {"angle2_deg": ("tilt_deg", -1.0)}
+
+
+@pytest.mark.parametrize("names,message", [
+    ({"x": "time"}, "at key names.x: 'time' would give a column the outputs already have (time, the .mot/.sto "
+                    "time column)"),
+    ({"y": "axis"}, "at key names.y: 'axis' would give a column the outputs already have (axis_deg, "
+                    "uncertainty's helical axis row)"),
+    ({"z": "-theta_sd"}, "at key names.z: '-theta_sd' would give a column the outputs already have "
+                         "(theta_sd_deg, the summary's SD columns end in _sd_deg)"),
+    ({"x": "flexion", "y": "flexion_sd"}, "at key names.y: 'flexion_sd' would give a column the outputs already "
+                                          "have"),
+])
+def test_names_that_collide_with_another_outputs_columns_are_refused(tmp_path, names, message):
+    """A name is a column of every output: `time` replaced the .mot/.sto time column by the angle, `theta_sd`
+    was overwritten in summary.csv by theta's SD, `axis` gave uncertainty.csv two `axis_deg` rows."""
+    path, _ = write_leg(tmp_path, "right", names=names)
+    with pytest.raises(ak.AnkleKinError, match=message.replace("(", r"\(").replace(")", r"\)").replace(".", r"\.")):
+        ak.load_session(path)
+    with pytest.raises(ValueError, match="would give a column the outputs already have"):
+        ak.angles_from_poses(np.eye(3)[None], np.eye(3)[None], np.eye(3), np.eye(3), "jcs", names=names)

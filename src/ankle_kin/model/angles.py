@@ -142,12 +142,15 @@ def named_columns(angles: list[str], names: dict[str, str]) -> dict[str, tuple[s
 
 
 RESERVED_NAMES = ("alpha", "beta", "gamma", "theta", "angle1", "angle2", "angle3")  # columns a table has
+OTHER_OUTPUT_NAMES = {"time": "time, the .mot/.sto time column",  # columns other outputs have
+                      "axis": "axis_deg, uncertainty's helical axis row"}
 
 
 def names_problem(names: dict[str, str], seq: str) -> tuple[str | None, str] | None:
     """What is wrong with ``names`` for sequence ``seq``: (the key, or None for the whole mapping; the words),
     or None. The keys are x, y, z (1, 2, 3 for an Euler sequence); a name is letters, digits and _, after an
-    optional leading ``-`` (the sign rule of :func:`named_columns`)."""
+    optional leading ``-`` (the sign rule of :func:`named_columns`), and is no other output's column
+    (:data:`RESERVED_NAMES`, :data:`OTHER_OUTPUT_NAMES`, nor ending in ``_sd``: the summary's SD columns)."""
     from ..geometry.euler import is_euler
 
     axes = ("1", "2", "3") if is_euler(seq) else ("x", "y", "z")
@@ -162,6 +165,10 @@ def names_problem(names: dict[str, str], seq: str) -> tuple[str | None, str] | N
                                "a leading - to reverse the sign (e.g. -inversion)")
         if bare in RESERVED_NAMES:
             return str(axis), (f"{text!r} would give a column the table already has ({bare}_deg); choose an "
+                               "anatomical name (e.g. dorsiflexion)")
+        if bare in OTHER_OUTPUT_NAMES or bare.endswith("_sd"):
+            where = OTHER_OUTPUT_NAMES.get(bare, f"{bare}_deg, the summary's SD columns end in _sd_deg")
+            return str(axis), (f"{text!r} would give a column the outputs already have ({where}); choose an "
                                "anatomical name (e.g. dorsiflexion)")
     if len({n.lstrip("-") for n in names.values()}) != len(names):
         return None, "two angles share a name; give each its own"
