@@ -229,3 +229,18 @@ def test_sensitivity_is_a_1_mm_move_along_V_axes(base, seq, side):
             got = table.loc[angles, f"sens_{point}_{axis}_deg_per_mm"].to_numpy()
             np.testing.assert_allclose(got, change, rtol=1e-6, atol=1e-9, err_msg=f"{point} along V's {axis}")
     assert (table.loc[angles[:3], "sens_P_z_deg_per_mm"] > 0.01).any()  # a move that matters
+
+
+def test_the_neutral_trial_listed_under_another_spelling_of_its_path_has_no_mean_pose_error(tmp_path, monkeypatch):
+    """The session read through a relative path, the neutral trial listed again by its absolute path: the
+    same file, so its mean-pose SD is 0 (a string comparison of the two paths gave it ~0.07 deg)."""
+    path = write_specimen(tmp_path / "spec", static_frames=50)
+    session = yaml.safe_load(path.read_text())
+    session["trials"] = ["move.csv", str((tmp_path / "spec" / "static.csv").resolve())]
+    path.write_text(yaml.safe_dump(session))
+    monkeypatch.chdir(tmp_path)
+    result = run(Path("spec") / "session.yaml")
+    table = monte_carlo(result, noise_mm=0.1, tip_error_mm=0.0, draws=20).to_pandas().set_index(["trial", "angle"])
+    angles = ["alpha_deg", "beta_deg", "gamma_deg", "theta_deg"]
+    assert (table.loc[[("static", a) for a in angles], "mean_pose_sd_deg"] == 0).all()
+    assert (table.loc[[("move", a) for a in angles], "mean_pose_sd_deg"] > 0.01).all()

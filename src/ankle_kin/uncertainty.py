@@ -169,7 +169,8 @@ def _joint_rows(result, name, joint, noise_mm, tip_error_mm, draws, max_frames, 
         n_valid = int(valid.sum())
         if n_valid > len(idx):
             R_net = _motion(joint, R_A_V_d[:, None], *noisy(A, B, idx, noise_mm * np.sqrt(len(idx) / n_valid)), N_d)[2]
-        if static_ok is not None and str(trial.source) == static.trial and np.array_equal(valid, static_ok):
+        if static_ok is not None and Path(trial.source).resolve() == Path(static.trial).resolve() \
+                and np.array_equal(valid, static_ok):
             m_errs = np.zeros((draws, len(labels)))  # the neutral trial itself: its mean pose is the neutral
         else:
             m_errs = _wrap(_mean_pose(joint, R_net) - _mean_pose(joint, R_net_ideal[None])[0])
