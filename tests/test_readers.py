@@ -311,6 +311,28 @@ def test_a_short_trial_whose_point_counts_both_fill_the_data_reads_the_stored_po
     assert any(f"POINT:USED says {used} points, the header {stored}" in m for m in messages), messages
 
 
+@pytest.mark.parametrize("stored, header_scale, param_scale", [("int", 0.1, -1.0), ("int", 0.1, -0.1),
+                                                               ("float", -1.0, 0.1)])
+def test_point_scales_of_opposite_signs_take_the_storage_that_fills_the_data(tmp_path, stored, header_scale,
+                                                                            param_scale):
+    """The header's scale and POINT:SCALE disagree in sign, i.e. on integer or float samples: the storage whose
+    frames fill the data section is read, with a warning naming both (the parameter's sign was taken: every
+    coordinate garbage, up to 1e38, and only a 'truncated' warning)."""
+    from c3d_writer import write
+
+    xyz = _walker(5, 200)
+    write(tmp_path / "s.c3d", [f"M{i}" for i in range(5)], xyz, 100.0, pad=True, param_scale=param_scale,
+          int_scale=header_scale if stored == "int" else None)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        trial = read_trial(tmp_path / "s.c3d")
+    messages = [str(w.message) for w in caught if issubclass(w.category, AnkleKinWarning)]
+    assert trial.xyz.shape == xyz.shape
+    np.testing.assert_allclose(trial.xyz, xyz, atol=0.051 if stored == "int" else 1e-3)
+    assert any(f"POINT:SCALE is {param_scale:g}" in m and f"the header's {header_scale:g}" in m for m in messages), messages
+    assert not any("truncated" in m for m in messages)
+
+
 def test_disagreeing_integer_point_scales_default_to_the_headers(tmp_path):
     """Integer data stored with the header's scale 0.1 beside a POINT:SCALE of 0.04: the header's by default
     (BTK's rule), the parameter's with point_scale='parameter'; the warning gives both scales and the marker

@@ -323,6 +323,20 @@ def point_layout(path: Path, info: C3DFile, point_scale: str = "header") -> tupl
         return any(0 <= size - (start - 1) * BLOCK - n * (4 * n_used + a) * word < BLOCK
                    for n in counts for a in analogs)
 
+    h_scale = info.header_scale
+    if np.isfinite(h_scale) and h_scale != 0 and (h_scale < 0) != (scale < 0) and header_frames:
+        # the header's scale and POINT:SCALE disagree on float or integer samples: the one whose frames fill
+        # the data section wins, as for the point count
+        starts = {data_start, info.header_data_start} - {0, 1}
+        param_fills = any(fills(used, st, candidates) for st in starts)
+        param_word, word = word, 2 if h_scale > 0 else 4
+        if not param_fills and any(fills(used, st, candidates) for st in starts):
+            notes.append(f"POINT:SCALE is {scale:g} ({'float' if scale < 0 else 'integer'} samples), the header's "
+                         f"{h_scale:g}; only the header's fills the data section: reading "
+                         f"{'float' if h_scale < 0 else 'integer'} samples")
+            scale = h_scale
+        else:
+            word = param_word
     if used != info.header_points and info.header_points > 0 and header_frames:
         # POINT:USED and the header disagree: the count whose frames fill the data section wins, as for DATA_START
         starts = {data_start, info.header_data_start} - {0, 1}
