@@ -283,6 +283,19 @@ def test_a_c3d_under_another_name_is_a_trial_too(specimen, cli, tmp_path):
     assert rc == 1 and f"Error: {odd}: this is a trial, not a session;" in one_error(err)
 
 
+def test_a_session_saved_as_txt_is_a_session(specimen, cli):
+    """Windows' Notepad saves `session.yaml` as `session.yaml.txt`: its content is a session, so it runs
+    (it was refused as 'a trial' by its suffix); an NDI text export under .txt is still a trial."""
+    txt = specimen / "session.yaml.txt"
+    txt.write_text((specimen / "session.yaml").read_text())
+    rc, out, err = cli("process", txt, "--out", specimen / "o", "--quiet")
+    assert rc == 0 and (specimen / "o" / "summary.csv").is_file(), err
+    ndi = specimen / "walk.txt"
+    ndi.write_text((specimen / "walk_02.csv").read_text())
+    rc, _, err = cli("process", ndi)
+    assert rc == 1 and f"Error: {ndi}: this is a trial, not a session;" in one_error(err)
+
+
 def test_pivot_and_trial_marker_errors_do_not_send_to_a_session_file(specimen, cli):
     import ankle_kin as ak
 

@@ -870,6 +870,11 @@ def _refuse_a_trial(path: Path) -> None:
             head = f.read(2)
     except OSError:
         return  # the read below says why
+    if path.suffix.lower() in TEXT_SUFFIXES and head[1:2] != b"\x50":  # a session saved as .txt (Notepad)?
+        with path.open("rb") as f:
+            text = f.read(1 << 16).decode("utf-8", errors="replace")
+        if re.search(r"^(specimen|rigid_bodies|trials)\s*:", text, re.MULTILINE):
+            return
     if path.suffix.lower() in C3D_SUFFIXES | TEXT_SUFFIXES | NDI_BINARY_SUFFIXES or head[1:2] == b"\x50":
         raise ConfigError(f"{path}: this is a trial, not a session; give the session .yaml that lists it under "
                           f"`trials:` (see configs/example_session.yaml), or `ankle-kin inspect {path}` to see "
