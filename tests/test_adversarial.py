@@ -331,8 +331,8 @@ def test_an_invalid_frequency_says_what_is_wrong(tmp_path, cli, value, why):
     """Was "the file gives no 'Frequency:' line" (issue 17.14); with a session rate: used, with a warning."""
     path = _ndi(tmp_path, value)
     rc, _, err = cli("inspect", path)
-    assert (rc, one_error(err)) == (1, f"Error: {path}: 'Frequency: {value}' is not a valid rate ({why}); set "
-                                       "`rate_hz` in the session file")
+    assert (rc, one_error(err)) == (1, f"Error: {path}: 'Frequency: {value}' is not a valid rate ({why}); give "
+                                       "its rate (inspect --rate-hz R; in a session, `rate_hz`)")
     with pytest.warns(ak.AnkleKinWarning) as caught:
         assert read_trial(path, rate_hz=50.0).rate_hz == 50.0
     assert [str(w.message) for w in caught] == [
