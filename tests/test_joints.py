@@ -407,3 +407,19 @@ def test_top_level_names_that_do_not_fit_a_joints_sequence_say_which_joint(tmp_p
         ak.load_session(path)
     assert "at key names.x: expected one of 1, 2, 3" in str(err.value)
     assert "joint mtp" in str(err.value) and "zxz" in str(err.value) and "joints.mtp.names" in str(err.value)
+
+
+def test_a_neutral_frame_without_a_pose_names_the_joint_and_the_body(tmp_path):
+    """Two joints, the toe's cluster broken at frame 6, `neutral: {frame: 6}`: the error says joint mtp's
+    moving body 'toe' cannot be fitted there (it said only 'a body cannot be fitted')."""
+    path = build(tmp_path, {j: (Rotation.identity(12), np.zeros((12, 3))) for j in ("ankle", "mtp")}, frames=12)
+    walk = ak.read_trial(tmp_path / "walk.c3d")
+    xyz = walk.xyz.copy()
+    xyz[5, walk.labels.index("TO2")] += [60.0, 0.0, 0.0]  # frame 6: the toe's markers no longer match its body
+    write_c3d(tmp_path / "walk.c3d", walk.labels, xyz, walk.rate_hz)
+    session = yaml.safe_load(path.read_text())
+    session["neutral"] = {"frame": 6}
+    path.write_text(yaml.safe_dump(session))
+    with pytest.raises(ak.AnkleKinError) as err:
+        ak.process(path)
+    assert "joint mtp: at the neutral frame 6 the moving body 'toe' cannot be fitted" in str(err.value)

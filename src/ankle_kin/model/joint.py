@@ -202,7 +202,7 @@ class Joint:
         if isinstance(self.neutral, Neutral):
             return self.neutral
         used = neutral_in_trial(trial, self.reference, self.moving, self.neutral, self.fit, self.max_residual_mm,
-                                self.max_jump_deg)
+                                self.max_jump_deg, joint=_joint_words(self.name))
         if used is not None and self.neutral == "first" and used.index > 0:
             warnings.warn(AnkleKinWarning(
                 f"{trial.source}: {_joint_words(self.name)}the first frame with both bodies fitted is frame {used.frame} "
@@ -408,7 +408,8 @@ class JointRun:
         if self.neutral is None:
             joint = self.joint
             self.neutral = neutral_in_chunk(chunk.frames, A, B, joint.neutral, self.rows, joint.max_residual_mm,
-                                            self.source, joint.max_jump_deg)
+                                            self.source, joint.max_jump_deg, joint=_joint_words(joint.name),
+                                            bodies=(joint.reference.name, joint.moving.name))
             if self.neutral is not None and self.neutral.kind == "first" and self.neutral.index > 0:
                 warnings.warn(AnkleKinWarning(
                     f"{self.source}: {_joint_words(joint.name)}the first frame with both bodies fitted is frame "

@@ -82,7 +82,8 @@ FIRST_WINDOWS = (0, 64, 4096)  # `first`: frames searched in windows of growing 
 
 
 def neutral_in_trial(trial: Trial, reference: RigidBody, moving: RigidBody, rule: str | int = DEFAULTS.neutral,
-                     fit: str = DEFAULTS.fit, max_residual_mm: float = DEFAULTS.max_residual_mm, max_jump_deg: float = DEFAULTS.max_jump_deg) -> Neutral | None:
+                     fit: str = DEFAULTS.fit, max_residual_mm: float = DEFAULTS.max_residual_mm, max_jump_deg: float = DEFAULTS.max_jump_deg,
+                     joint: str = "") -> Neutral | None:
     """The neutral of one trial: ``rule`` ``"first"`` (the first frame where both bodies are fitted; None when
     there is none) or a source frame number.
 
@@ -116,14 +117,16 @@ def neutral_in_trial(trial: Trial, reference: RigidBody, moving: RigidBody, rule
                                  trial.frames[-1] if trial.n_frames else None)
     i = int(hits[0])
     return neutral_in_chunk(trial.frames[i : i + 1], *fit_rows(slice(i, i + 1)), rule, i, max_residual_mm, trial.source,
-                            max_jump_deg)
+                            max_jump_deg, joint=joint, bodies=(reference.name, moving.name))
 
 
 def neutral_in_chunk(frames: np.ndarray, A: Pose, B: Pose, rule: str | int, row0: int = 0,
-                     max_residual_mm: float = DEFAULTS.max_residual_mm, source=None, max_jump_deg: float = DEFAULTS.max_jump_deg) -> Neutral | None:
+                     max_residual_mm: float = DEFAULTS.max_residual_mm, source=None, max_jump_deg: float = DEFAULTS.max_jump_deg,
+                     joint: str = "", bodies: tuple[str, str] | None = None) -> Neutral | None:
     """The neutral by ``rule`` (``"first"`` or a source frame number) among consecutive rows of a trial:
     ``frames`` (n,) and the two bodies' poses there, the first row being row ``row0`` of the trial; None when
-    these rows do not hold it.
+    these rows do not hold it. ``joint`` (e.g. ``"joint mtp: "``) and ``bodies`` (the two bodies' names) name them
+    in the error.
 
     Raises
     ------
@@ -137,7 +140,7 @@ def neutral_in_chunk(frames: np.ndarray, A: Pose, B: Pose, rule: str | int, row0
     if not len(hits):
         return None
     j = int(hits[0])
-    return neutral_at(A, B, j, "frame", int(rule), row0 + j, max_residual_mm, source, max_jump_deg)
+    return neutral_at(A, B, j, "frame", int(rule), row0 + j, max_residual_mm, source, max_jump_deg, joint, bodies)
 
 
 def first_trusted(A: Pose, B: Pose, max_residual_mm: float = DEFAULTS.max_residual_mm, max_jump_deg: float = DEFAULTS.max_jump_deg) -> int | None:
@@ -147,7 +150,8 @@ def first_trusted(A: Pose, B: Pose, max_residual_mm: float = DEFAULTS.max_residu
 
 
 def neutral_at(A: Pose, B: Pose, j: int, kind: str, frame: int, index: int, max_residual_mm: float = DEFAULTS.max_residual_mm,
-               source=None, max_jump_deg: float = DEFAULTS.max_jump_deg) -> Neutral:
+               source=None, max_jump_deg: float = DEFAULTS.max_jump_deg, joint: str = "",
+               bodies: tuple[str, str] | None = None) -> Neutral:
     """The neutral of row ``j`` of the poses (source frame ``frame``, row ``index`` of its trial).
 
     Raises
@@ -155,10 +159,13 @@ def neutral_at(A: Pose, B: Pose, j: int, kind: str, frame: int, index: int, max_
     AnkleKinError
         ``kind`` ``frame`` and a body cannot be fitted there.
     """
-    if kind == "frame" and not (A.trusted(max_residual_mm, max_jump_deg)[j] and B.trusted(max_residual_mm, max_jump_deg)[j]):
+    ok = (A.trusted(max_residual_mm, max_jump_deg)[j], B.trusted(max_residual_mm, max_jump_deg)[j])
+    if kind == "frame" and not all(ok):
+        which = [f"the {role} body" + (f" {bodies[k]!r}" if bodies else "")
+                 for k, role in enumerate(("reference", "moving")) if not ok[k]]
         raise AnkleKinError(
-            f"{source}: at the neutral frame {frame} a body cannot be fitted; choose a frame where "
-            "both bodies are visible"
+            f"{source}: {joint}at the neutral frame {frame} {' and '.join(which)} cannot be fitted; choose a frame "
+            "where both bodies are visible"
         )
     return Neutral(A.R[j].T @ B.R[j], B.R[j], A.R[j].T @ (B.t[j] - A.t[j]), kind, frame=frame, index=index)
 
