@@ -379,3 +379,47 @@ def test_presets_and_sides_ignore_case_and_names_cannot_shadow_columns(specimen)
     assert s.joints["joint"].decomposition == "XZY" and s.joints["joint"].side == "left"
     with pytest.raises(ak.AnkleKinError, match=r"at key names.x: 'theta' would give a column the table already has"):
         ak.load_session(edit_session(specimen, names={"x": "theta"}))
+
+
+def test_the_missing_neutral_warning_names_the_joints_it_concerns(tmp_path):
+    """With `joints:`, where one joint gives its own neutral and the other falls back to `first`, the
+    warning names the joint that falls back (it did not say which)."""
+    path = build(tmp_path, {j: (Rotation.identity(20), np.zeros((20, 3))) for j in ("ankle", "mtp")}, frames=20)
+    session = yaml.safe_load(path.read_text())
+    del session["neutral"]
+    session["joints"]["ankle"]["neutral"] = {"trial": "static.c3d"}
+    path.write_text(yaml.safe_dump(session))
+    with pytest.warns(ak.AnkleKinWarning) as record:
+        ak.load_session(path)
+    messages = [str(w.message) for w in record if "no `neutral` key" in str(w.message)]
+    assert len(messages) == 1 and "joint mtp: no `neutral` key" in messages[0] and "ankle" not in messages[0]
+
+
+def test_top_level_names_that_do_not_fit_a_joints_sequence_say_which_joint(tmp_path):
+    """Top-level `names: {x: flexion}` and a joint with an Euler sequence (keys 1, 2, 3): the error names the
+    joint and its sequence (it said only 'at key names.x: expected one of 1, 2, 3', under a top-level xyz)."""
+    path = build(tmp_path, {j: (Rotation.identity(10), np.zeros((10, 3))) for j in ("ankle", "mtp")}, frames=10)
+    session = yaml.safe_load(path.read_text())
+    session["names"] = {"x": "flexion"}
+    session["joints"]["mtp"]["decomposition"] = "zxz"
+    path.write_text(yaml.safe_dump(session))
+    with pytest.raises(ak.AnkleKinError) as err:
+        ak.load_session(path)
+    assert "at key names.x: expected one of 1, 2, 3" in str(err.value)
+    assert "joint mtp" in str(err.value) and "zxz" in str(err.value) and "joints.mtp.names" in str(err.value)
+
+
+def test_a_neutral_frame_without_a_pose_names_the_joint_and_the_body(tmp_path):
+    """Two joints, the toe's cluster broken at frame 6, `neutral: {frame: 6}`: the error says joint mtp's
+    moving body 'toe' cannot be fitted there (it said only 'a body cannot be fitted')."""
+    path = build(tmp_path, {j: (Rotation.identity(12), np.zeros((12, 3))) for j in ("ankle", "mtp")}, frames=12)
+    walk = ak.read_trial(tmp_path / "walk.c3d")
+    xyz = walk.xyz.copy()
+    xyz[5, walk.labels.index("TO2")] += [60.0, 0.0, 0.0]  # frame 6: the toe's markers no longer match its body
+    write_c3d(tmp_path / "walk.c3d", walk.labels, xyz, walk.rate_hz)
+    session = yaml.safe_load(path.read_text())
+    session["neutral"] = {"frame": 6}
+    path.write_text(yaml.safe_dump(session))
+    with pytest.raises(ak.AnkleKinError) as err:
+        ak.process(path)
+    assert "joint mtp: at the neutral frame 6 the moving body 'toe' cannot be fitted" in str(err.value)

@@ -335,12 +335,58 @@ def test_inspect_describes_a_c3d_without_units_and_an_unnamed_n3d(cli, tmp_path)
         read_trial(tmp_path / "t.n3d")
 
 
+def test_inspect_describes_text_files_without_units(cli, tmp_path, specimen):
+    """An NDI text export without its Units: line and a TRC with an empty Units cell: inspect shows them
+    (units 'unknown', the stored numbers, a warning) as it shows a C3D with empty POINT:UNITS (both were
+    refused with 'set `units: mm` in the session file'); reading them to process still refuses."""
+    import json
+
+    text = (specimen / "walk_02.csv").read_text()
+    (tmp_path / "nounits.csv").write_text("".join(l for l in text.splitlines(True) if not l.startswith("Units")))
+    xyz = np.arange(5 * 3 * 3, dtype=float).reshape(5, 3, 3) + 100
+    path, lines = _trc_lines(tmp_path, xyz)
+    keys, values = lines[1].split("\t"), lines[2].split("\t")
+    values[keys.index("Units")] = ""
+    path.write_text("\n".join(lines[:2] + ["\t".join(values)] + lines[3:]) + "\n")
+    stored = {"nounits.csv": read_trial(specimen / "walk_02.csv").xyz[:, 0], "t.trc": xyz[:, 0]}
+    for name, first_marker in stored.items():
+        rc, out, err = cli("inspect", tmp_path / name, "--json")
+        assert rc == 0, err
+        info = json.loads(out)
+        assert info["units"] == "unknown" and any("units unknown, showing the numbers as stored" in w
+                                                  for w in info["warnings"])
+        mean = info["markers"][info["labels"][0]]["mean_mm"]
+        np.testing.assert_allclose(mean, np.nanmean(first_marker, axis=0), atol=1e-3)
+        with pytest.raises(ak.AnkleKinError, match="so the marker units cannot be known"):
+            read_trial(tmp_path / name)
+
+
 def test_inspect_of_a_point_less_c3d_says_units_unknown(cli, tmp_path):
     from c3d_writer import write
 
     write(tmp_path / "empty.c3d", [], np.zeros((10, 0, 3)), 100.0, units="")
     rc, out, _ = cli("inspect", tmp_path / "empty.c3d")
     assert rc == 0 and "0 markers" in out and "units unknown" in out and "None" not in out
+
+
+def test_inspect_of_a_frameless_c3d_prints_no_none(cli, tmp_path):
+    """A C3D with markers and no frames: the text says there is no first frame, not 'None'."""
+    from c3d_writer import write
+
+    write(tmp_path / "noframes.c3d", ["A", "B"], np.zeros((0, 2, 3)), 100.0)
+    rc, out, _ = cli("inspect", tmp_path / "noframes.c3d")
+    assert rc == 0 and "0 frames" in out and "None" not in out
+
+
+def test_inspect_of_a_file_without_a_rate_points_at_its_option(cli, tmp_path, specimen):
+    """An NDI text export without a Frequency: line: inspect has no session, so its error names --rate-hz
+    (it said 'set `rate_hz` in the session file'); with --rate-hz the file is shown."""
+    text = (specimen / "walk_02.csv").read_text()
+    (tmp_path / "nofreq.csv").write_text("".join(l for l in text.splitlines(True) if not l.startswith("Frequency")))
+    rc, _, err = cli("inspect", tmp_path / "nofreq.csv")
+    assert rc == 1 and "--rate-hz" in err and "session file" not in err and "Traceback" not in err, err
+    rc, out, _ = cli("inspect", tmp_path / "nofreq.csv", "--rate-hz", "50")
+    assert rc == 0 and "at 50 Hz" in out
 
 
 def test_text_rows_read_text_closes_its_file(tmp_path):
@@ -375,6 +421,23 @@ def test_trc_header_rows_are_read_as_opensim_reads_them(tmp_path):
     trial = read_trial(path)
     assert trial.labels == ["A", "B", "C"] and trial.rate_hz == 100.0 and trial.units == "mm"
     np.testing.assert_array_equal(trial.xyz, xyz)
+
+
+@pytest.mark.parametrize("empty", ["CameraRate", "DataRate", "Units"])
+def test_a_trc_metadata_cell_left_empty_does_not_shift_the_others(tmp_path, empty):
+    """One cell per key with one of them empty (an exporter that leaves CameraRate blank): the others keep
+    their keys (dropping the empty cell moved CameraRate's value into NumFrames, Units' into ...: 'unknown
+    TRC Units '100.0''); an empty DataRate or Units is then not given (the session's rate or units)."""
+    xyz = np.arange(5 * 3 * 3, dtype=float).reshape(5, 3, 3) + 100
+    path, lines = _trc_lines(tmp_path, xyz)
+    keys, values = lines[1].split("\t"), lines[2].split("\t")
+    values[keys.index(empty)] = ""
+    lines[2] = "\t".join(values)
+    path.write_text("\n".join(lines) + "\n")
+    trial = read_trial(path, units="cm", rate_hz=50.0)
+    assert trial.labels == ["A", "B", "C"] and trial.claimed_frames == 5
+    assert trial.rate_hz == (50.0 if empty == "DataRate" else 100.0)
+    np.testing.assert_array_equal(trial.xyz, xyz * (10.0 if empty == "Units" else 1.0))
 
 
 def test_trc_with_fewer_rows_than_numframes_warns(tmp_path):

@@ -495,13 +495,19 @@ def _joints(c: _Checker, value: Any, key: str) -> dict[str, JointSpec] | None:
         reference = c.body_name(spec["reference"], f"{here}.reference")
         seq = _decomposition(c, spec["decomposition"], f"{here}.decomposition") if spec.get("decomposition") \
             else c.parsed["decomposition"]
+        try:
+            names = _names(c, spec.get("names") if spec.get("names") is not None else c.parsed["names"],
+                           f"{here}.names" if spec.get("names") is not None else "names", seq)
+        except ConfigError as err:
+            if spec.get("names") is not None:
+                raise
+            raise ConfigError(f"{err} (joint {name} takes the top-level names with its decomposition {seq}; give it "
+                              f"its own joints.{name}.names)") from err
         joints[str(name)] = JointSpec(
             str(name), reference, _moving(c, spec["moving"], f"{here}.moving", reference),
             _virtual_points(c, spec["virtual_points"], f"{here}.virtual_points"),
             _neutral(c, spec["neutral"], f"{here}.neutral") if spec.get("neutral") is not None else c.parsed["neutral"],
-            seq, _side(c, spec["side"], f"{here}.side") if spec.get("side") else c.parsed["side"],
-            _names(c, spec.get("names") if spec.get("names") is not None else c.parsed["names"],
-                   f"{here}.names" if spec.get("names") is not None else "names", seq))
+            seq, _side(c, spec["side"], f"{here}.side") if spec.get("side") else c.parsed["side"], names)
     if not joints:
         raise c.fail(key, "expected at least one joint: {NAME: {reference, moving, virtual_points}}")
     return joints
@@ -798,9 +804,11 @@ def _parse_quietly(data: Any, path: Path | None, base: Path) -> Session:
             raise c.fail(where, f"a static series (trials[].nominal_deg, e.g. {nominal[0].name}) needs one neutral "
                                 f"for all its trials, but {how} zeroes each trial at its own frame; give "
                                 "neutral: {trial: FILE} (the neutral position's trial)")
-    if data.get("neutral") is None and any(j.neutral is p["neutral"] for j in joints.values()):
+    falls_back = [j.name for j in joints.values() if j.neutral is p["neutral"]]
+    if data.get("neutral") is None and falls_back:
+        which = f"joint{'s' if len(falls_back) > 1 else ''} {', '.join(falls_back)}: " if len(joints) > 1 else ""
         warnings.warn(AnkleKinWarning(
-            f"{label}: no `neutral` key: each trial is zeroed at its own first valid frame; give "
+            f"{label}: {which}no `neutral` key: each trial is zeroed at its own first valid frame; give "
             "neutral: {trial: FILE} for a static trial, or say `neutral: first` to keep this"), stacklevel=3)
     return Session(path=path, base_dir=base, raw=data, **{**p, "joints": joints}, joints_given=c.has_joints)
 
@@ -892,6 +900,11 @@ def _refuse_a_trial(path: Path) -> None:
             head = f.read(2)
     except OSError:
         return  # the read below says why
+    if path.suffix.lower() in TEXT_SUFFIXES and head[1:2] != b"\x50":  # a session saved as .txt (Notepad)?
+        with path.open("rb") as f:
+            text = f.read(1 << 16).decode("utf-8", errors="replace")
+        if re.search(r"^(specimen|rigid_bodies|trials)\s*:", text, re.MULTILINE):
+            return
     if path.suffix.lower() in C3D_SUFFIXES | TEXT_SUFFIXES | NDI_BINARY_SUFFIXES or head[1:2] == b"\x50":
         raise ConfigError(f"{path}: this is a trial, not a session; give the session .yaml that lists it under "
                           f"`trials:` (see configs/example_session.yaml), or `ankle-kin inspect {path}` to see "

@@ -11,7 +11,8 @@ Layout::
     1       0.00  12.3 45.6 78.9 ...                       <- empty cells (or short rows) for gaps
 
 Units ``mm``, ``cm`` or ``m``. The header rows are read as OpenSim's ``TRCFileAdapter`` reads them: empty
-cells (doubled tabs, the empty cells after each name) are dropped; names are then taken in order.
+cells (doubled tabs, the empty cells after each name) are dropped; names are then taken in order. A values row
+with exactly one cell per key keeps its cells in place (an empty cell is a value not given).
 """
 
 from __future__ import annotations
@@ -29,7 +30,8 @@ def is_trc(head: bytes) -> bool:
     return head.lstrip(b"\xef\xbb\xbf").startswith(b"PathFileType")
 
 
-def read_trc(path: str | Path, *, units: str | None = None, rate_hz: float | None = None) -> Trial:
+def read_trc(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
+             show_unstated: bool = False) -> Trial:
     """Read a TRC file: labels, xyz (F, M, 3) in mm (NaN for gaps), the Frame# column, DataRate."""
     path = Path(path)
     lines = read_text(path).splitlines()
@@ -41,7 +43,10 @@ def read_trc(path: str | Path, *, units: str | None = None, rate_hz: float | Non
     # as OpenSim's TRCFileAdapter: empty cells of the metadata rows and of the names row are dropped (doubled
     # tabs; names written with or without the two empty cells after each)
     keys, values = _cells(lines[1]), _cells(lines[2])
-    meta = {k.lower(): v for k, v in zip(keys, values)}
+    raw_keys, raw_values = lines[1].rstrip().split("\t"), lines[2].rstrip().split("\t")
+    if len(raw_keys) == len(raw_values) == len(keys):  # one cell per key: an empty one is a value not given
+        keys, values = [k.strip() for k in raw_keys], [v.strip() for v in raw_values]
+    meta = {k.lower(): v for k, v in zip(keys, values) if v}
     labels = _cells(lines[3])[2:]  # after Frame# and Time
     if not labels:
         raise TrialReadError(f"{path}: the TRC header names no markers; export it again")
@@ -58,7 +63,7 @@ def read_trc(path: str | Path, *, units: str | None = None, rate_hz: float | Non
                      "reading those")
         warnings.warn(AnkleKinWarning(f"{path}: {notes[-1]}"), stacklevel=3)
     scale, unit = resolve_units(path, meta.get("units"), units, unknown=f"unknown TRC Units {meta.get('units')!r}",
-                                missing="the TRC header gives no Units")
+                                missing="the TRC header gives no Units", show_unstated=show_unstated)
     xyz *= scale
     try:
         rate = float(meta.get("datarate", "nan"))
