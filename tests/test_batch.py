@@ -14,7 +14,7 @@ import pytest
 
 from conftest import edit_session, live_processes
 
-from ankle_kin.batch import find_sessions, output_folder, run_one
+from ankle_kin.batch import find_sessions, nested_folders, output_folder, run_one
 from ankle_kin.simulate import write_ankle_specimen
 
 
@@ -435,3 +435,25 @@ def test_a_dask_batch_with_no_worker_left_ends(tmp_path, dask_workers):
     assert {r["session"] for r in rows if r["status"] == "ok"} <= {str(root / Path(d).name / "session.yaml")
                                                                     for d in done}  # (a lost result: failed)
     assert "failed, 0 not run, of 16 specimens" in stdout
+
+
+def test_a_specimen_folder_at_the_summarys_path_or_differing_only_in_case_is_refused_before_computing(tmp_path, cli):
+    """A session folder named batch_summary.csv (its --out-root folder is where the summary goes), folders
+    S1/s1 (one folder on macOS and Windows), an `output` of OUT beside another's out: refused in one line,
+    before computing (were: computed, then 'cannot write the batch summary (Is a directory)'; two sets mixed
+    in one folder on a case-insensitive file system)."""
+    root = tmp_path / "X"
+    write_ankle_specimen(root / "BATCH_SUMMARY.csv", seed=0, frames=30)
+    write_ankle_specimen(root / "b", seed=1, frames=30)
+    rc, stdout, err = cli("batch", root, "--out-root", tmp_path / "R", "--jobs", "1")
+    assert rc == 1 and "1 processed, 0 skipped, 1 failed" in stdout, err
+    assert (f"failed: {root / 'BATCH_SUMMARY.csv' / 'session.yaml'}: {tmp_path / 'R' / 'BATCH_SUMMARY.csv'}: the batch "
+            "summary is written where this folder would be") in err
+    assert (tmp_path / "R" / "batch_summary.csv").is_file() and not (tmp_path / "R" / "BATCH_SUMMARY.csv").exists()
+    folders = {"a.yaml": tmp_path / "R" / "S1", "b.yaml": tmp_path / "R" / "s1", "c.yaml": tmp_path / "R" / "T",
+               "d.yaml": tmp_path / "R" / "t" / "sub", "e.yaml": tmp_path / "r"}
+    errors = nested_folders(folders, tmp_path / "R" / "batch_summary.csv")
+    assert errors.keys() == {"b.yaml", "d.yaml", "e.yaml"}
+    assert "a.yaml writes into this folder too" in errors["b.yaml"]
+    assert "lies inside the output folder of c.yaml" in errors["d.yaml"]
+    assert "holds the output folder of a.yaml" in errors["e.yaml"]

@@ -96,31 +96,37 @@ def output_folders(sessions: list[Path], out_root: Path) -> dict[str, Path]:
             else out_root / p.relative_to(common) / s.stem for s, p in zip(sessions, parents)}
 
 
-def nested_folders(folders: dict[str, Path], summary_dir: Path) -> dict[str, str]:
-    """Specimens whose output folder is, lies inside or holds an earlier specimen's folder, or holds the batch
-    summary's folder (session -> the error): one specimen's outputs (a joint's subfolder, a trial named like
-    the summary) would fall into another's set. ``folders``: session -> output folder, in batch order."""
+def nested_folders(folders: dict[str, Path], summary_file: Path) -> dict[str, str]:
+    """Specimens whose output folder is, lies inside or holds an earlier specimen's folder, or is or holds the
+    batch summary (session -> the error): one specimen's outputs (a joint's subfolder, a trial named like
+    the summary) would fall into another's set. Folders are compared ignoring case (as macOS and Windows do:
+    ``S1`` and ``s1`` are one folder there). ``folders``: session -> output folder, in batch order."""
+    def real(path: Path) -> Path:
+        return Path(os.path.realpath(path).casefold())
+
     claimed: dict[Path, str] = {}  # real folder -> the session writing there
     holders: dict[Path, str] = {}  # every folder above a claimed one -> that session
-    summary = Path(os.path.realpath(summary_dir))
+    summary = real(summary_file)
     errors: dict[str, str] = {}
     fix = "give each specimen a folder of its own (its session's `output`, or its own session folder under --out-root)"
     for session, target in folders.items():
-        real = Path(os.path.realpath(target))
-        inside = next((p for p in real.parents if p in claimed), None)
-        if real in claimed:
-            errors[session] = (f"{target}: {claimed[real]} writes into this folder too; give one of them an `output` "
+        folder = real(target)
+        inside = next((p for p in folder.parents if p in claimed), None)
+        if folder in claimed:
+            errors[session] = (f"{target}: {claimed[folder]} writes into this folder too; give one of them an `output` "
                                "of its own (or name the session files apart)")
         elif inside is not None:
             errors[session] = f"{target}: this folder lies inside the output folder of {claimed[inside]}; {fix}"
-        elif real in holders:
-            errors[session] = f"{target}: this folder holds the output folder of {holders[real]}; {fix}"
-        elif real == summary or real in summary.parents:
+        elif folder in holders:
+            errors[session] = f"{target}: this folder holds the output folder of {holders[folder]}; {fix}"
+        elif folder == summary or summary in folder.parents:
+            errors[session] = f"{target}: the batch summary is written where this folder would be; {fix}"
+        elif folder in summary.parents:
             errors[session] = (f"{target}: the batch summary goes into this folder, among this specimen's outputs; "
                                f"{fix}")
         else:
-            claimed[real] = session
-            for p in real.parents:
+            claimed[folder] = session
+            for p in folder.parents:
                 holders.setdefault(p, session)
     return errors
 
@@ -337,7 +343,7 @@ def refuse_collisions(sessions: list[Path], folders: dict[str, Path] | None, fmt
         raise AnkleKinError(f"{summary}: writing the batch summary there would replace an input of {hit[1]}; "
                             "choose another --out-root (or run batch from another folder)")
     targets = {str(p): folders[str(p)] if folders is not None else s.output for p, s in loaded.items()}
-    layout = nested_folders(targets, summary.parent)
+    layout = nested_folders(targets, summary)
     refused: dict[str, dict] = {}
     for path in sessions:
         if path not in loaded:
