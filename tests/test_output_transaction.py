@@ -95,6 +95,17 @@ def test_a_plain_extra_is_written_with_the_set(short, tmp_path):
     assert "uncertainty.csv" in json.loads((tmp_path / "o" / "run.json").read_text())["outputs"]
 
 
+def test_an_extra_named_in_capitals_is_written_in_the_format_its_name_says(short, tmp_path):
+    """The names are accepted ignoring case (X.PARQUET), so the format is chosen ignoring case too (was: CSV
+    text in a file named .PARQUET)."""
+    import pyarrow.parquet as pq
+
+    result = ak.process(short / "session.yaml")
+    result.write(tmp_path / "o", extra={"U.PARQUET": result.summary_table, "V.Csv": result.summary_table})
+    assert pq.read_table(tmp_path / "o" / "U.PARQUET").num_rows == len(result.summary_table.to_pandas())
+    assert (tmp_path / "o" / "V.Csv").read_bytes() == (tmp_path / "o" / "summary.csv").read_bytes()
+
+
 # --- 17.4: a legal output name has a legal temporary; a failed run leaves no staging list ---------------------
 
 STEM = "w" * 250

@@ -409,7 +409,7 @@ class Result:
         summary_fmt = "csv" if format in MOTION_FORMATS else format
         staged.write_table(summary_name(format), self.summary_table, summary_fmt)
         for name, table in (extra or {}).items():
-            staged.write_table(name, table, "parquet" if name.endswith(".parquet") else "csv")
+            staged.write_table(name, table, "parquet" if name.lower().endswith(".parquet") else "csv")
         if report:
             from .report import write_report
 
