@@ -3,7 +3,11 @@ and the degenerate-cluster error."""
 
 
 import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
+from ankle_kin.errors import AnkleKinWarning
 from ankle_kin.io import read_trial
 from ankle_kin.io.c3d import write_c3d
 
@@ -152,3 +156,40 @@ def test_warnings_of_a_two_joint_session_name_the_joint_and_the_body(tmp_path, c
     assert len(lock) == 1 and lock[0].startswith("joint mtp: beta is within 5 deg of +-90 in ")
     unsteady = [w for w in warnings_of(err) if "unsteady" in w]
     assert len(unsteady) == 1 and "virtual point R of joint mtp is unsteady" in unsteady[0]
+
+
+def _cut_export(tmp_path, rows: int, cut: int, delimiter: str):
+    """An NDI export of ``rows`` rows (each ending with the delimiter, as real exports do) cut ``cut`` bytes into
+    its last row, and the rows' values written out (numpy, not the reader)."""
+    from ankle_kin.io.ndi_text import format_ndi_text
+
+    xyz = np.random.default_rng(rows).normal(0, 300, (rows, 3, 3)).round(6)
+    text = format_ndi_text(["A", "B", "C"], xyz, 100.0, delimiter=delimiter)
+    last = text.rstrip("\n").rfind("\n") + 1  # where the last row starts
+    path = tmp_path / f"cut_{rows}_{cut}.csv"
+    path.write_bytes(text[: last + cut].encode())
+    return path, xyz[:-1]
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(rows=st.sampled_from([2, 40, 4500]), cut=st.integers(1, 60), delimiter=st.sampled_from([",", "\t"]))
+def test_an_ndi_export_cut_in_the_middle_of_a_row_reads_its_complete_rows_and_warns(tmp_path, rows, cut, delimiter):
+    """A copy cut short in the middle of its last row (no line end; 4500 rows: more than one 1 MiB block) is a
+    truncated export: its complete rows are read, with a warning naming the claimed count (was: 'malformed data
+    rows (CSV parse error: Row #N: Expected 11 columns, got 3)', nothing read)."""
+    path, kept = _cut_export(tmp_path, rows, cut, delimiter)
+    with pytest.warns(AnkleKinWarning) as caught:
+        trial = read_trial(path)
+    assert [str(w.message) for w in caught] == [
+        f"{path}: truncated: its last data row is cut short ('Number of frames: {rows}'); reading the {rows - 1} "
+        "complete rows before it"]
+    np.testing.assert_allclose(trial.xyz, kept, atol=1e-9)
+    assert trial.frames.tolist() == list(range(1, rows))
+
+
+def test_an_ndi_export_cut_in_a_row_warns_in_process(specimen, cli):
+    data = (specimen / "walk_02.csv").read_bytes()
+    (specimen / "walk_02.csv").write_bytes(data[: data.rstrip(b"\n").rfind(b"\n") + 30])
+    rc, _, err = cli("process", specimen / "session.yaml", "--out", specimen / "out")
+    assert rc == 0 and "walk_02.csv: truncated: its last data row is cut short ('Number of frames: 400'); reading the " \
+        "399 complete rows before it" in err

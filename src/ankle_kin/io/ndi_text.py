@@ -193,8 +193,13 @@ def _counted(layout: _Layout, claimed: int | None, notes: list[str]):
     for frames, xyz in _blocks(layout):
         held += len(frames)
         yield frames, xyz
-    if claimed is not None and held < claimed:
+    note = None
+    if layout.cut:  # (a copy or an export that stopped in the middle of a row)
+        claim = f" ('Number of frames: {claimed}')" if claimed is not None else ""
+        note = f"truncated: its last data row is cut short{claim}; reading the {held} complete rows before it"
+    elif claimed is not None and held < claimed:
         note = f"truncated: 'Number of frames: {claimed}' but the file holds {held} data rows; reading those"
+    if note is not None:
         if note not in notes:
             notes.append(note)
             import warnings
@@ -217,6 +222,40 @@ class _Layout:
     delim: str
     encoding: str
     scale: float  # mm per unit
+    end: int | None = None  # where the rows stop (before an unterminated last row that does not parse)
+    cut: bool = False  # that row was dropped
+
+
+class _Upto(io.RawIOBase):
+    """The bytes of an open file up to ``end``."""
+
+    def __init__(self, fh, end: int):
+        self.fh, self.left = fh, end - fh.tell()
+
+    def readable(self) -> bool:
+        return True
+
+    def readinto(self, buffer) -> int:
+        n = self.fh.readinto(memoryview(buffer)[: max(0, min(len(buffer), self.left))])
+        self.left -= n
+        return n
+
+
+def _rows(layout: _Layout, fh):
+    """``fh`` at the first data row, stopping at ``layout.end``."""
+    fh.seek(layout.offset)
+    return fh if layout.end is None else io.BufferedReader(_Upto(fh, layout.end))
+
+
+def _unterminated_row(path: Path) -> int | None:
+    """Where the file's last line starts when that line has no line end (a file cut short), else None."""
+    with open(path, "rb") as fh:
+        size = fh.seek(0, io.SEEK_END)
+        fh.seek(max(0, size - (1 << 20)))
+        tail = fh.read()
+    if not tail or tail[-1:] in (b"\n", b"\r"):
+        return None
+    return size - len(tail) + tail.rfind(b"\n") + 1 if b"\n" in tail else None
 
 
 def _blocks(layout: _Layout):
@@ -246,8 +285,14 @@ def _blocks(layout: _Layout):
             if new and len(null_values) < len(_NA) + 16 * MAX_ODD_SPELLINGS and odd.strip().lower() in _MISSING_WORDS:
                 null_values += new  # (also a known word with spaces around it: "  n/a  ", a blank of spaces)
                 continue
-            frames_parts, xyz = _read_as_text(layout.path, layout.offset, layout.read_names, layout.wanted,
-                                              layout.columns, layout.delim, layout.encoding, err)
+            try:
+                frames_parts, xyz = _read_as_text(layout, err)
+            except TrialReadError:
+                end = None if layout.end is not None else _unterminated_row(layout.path)
+                if end is None or end < layout.offset:
+                    raise
+                layout.end, layout.cut = end, True  # read again without the row cut short (skipping those handed out)
+                continue
             frames = np.concatenate(frames_parts)[done:]
             if len(frames):
                 yield _finish_block(layout, frames, xyz[done:], done)
@@ -259,9 +304,8 @@ def _arrow_blocks(layout: _Layout, null_values: list[str]):
     import pyarrow.csv as pv
 
     with open(layout.path, "rb") as fh:  # (a pa.OSFile here costs 30 MiB more peak memory: arrow reads ahead)
-        fh.seek(layout.offset)
         reader = pv.open_csv(
-            fh,
+            _rows(layout, fh),
             read_options=pv.ReadOptions(column_names=layout.read_names, block_size=1 << 20, use_threads=False,
                                         encoding="utf8" if layout.encoding != "latin-1" else "latin1"),
             parse_options=pv.ParseOptions(delimiter=layout.delim, ignore_empty_lines=True),
@@ -368,17 +412,18 @@ def _invalid_cell(err: Exception) -> str | None:
     return match.group(1) if match else None
 
 
-def _read_as_text(path, offset, read_names, wanted, columns, delim, encoding, first_error):
+def _read_as_text(layout: _Layout, first_error):
     """The slow path for unusual missing-value spellings (any case, surrounding spaces): every wanted column
     as strings, the missing words mapped to NaN, the rest converted; anything else is a malformed row."""
     import pyarrow as pa
     import pyarrow.csv as pv
 
+    path, read_names, wanted, columns, delim, encoding = (layout.path, layout.read_names, layout.wanted,
+                                                          layout.columns, layout.delim, layout.encoding)
     try:
         with open(path, "rb") as fh:
-            fh.seek(offset)
             table = pv.read_csv(
-                fh,
+                _rows(layout, fh),
                 read_options=pv.ReadOptions(column_names=read_names, use_threads=False,
                                             encoding="utf8" if encoding != "latin-1" else "latin1"),
                 parse_options=pv.ParseOptions(delimiter=delim, ignore_empty_lines=True),
