@@ -29,14 +29,26 @@ SPIKE_ROW = 320  # FT3's x + 85 mm here: residual 4.4 mm, theta 95.1 deg where t
 
 def jump_by_scipy(R: np.ndarray) -> np.ndarray:
     """The rule written out with scipy: min(angle to the frame before, to the frame after, to their slerp
-    midpoint), degrees; NaN at both ends."""
+    midpoint), degrees; NaN at both ends; for two neighbouring frames x, y whose angle is at most half their
+    pair's jump (min of each one's angle to the frames outside the pair and to the slerp 1/3 and 2/3 between
+    those), the larger of that and the pair's jump."""
     r = Rotation.from_matrix(R)
     out = np.full(len(R), np.nan)
+
+    def deg(p, q):
+        return np.degrees((p.inv() * q).magnitude())
+
     for f in range(1, len(R) - 1):
         mid = Slerp([0.0, 1.0], r[[f - 1, f + 1]])([0.5])[0]
-        out[f] = np.degrees(min((r[f - 1].inv() * r[f]).magnitude(), (r[f].inv() * r[f + 1]).magnitude(),
-                                (mid.inv() * r[f]).magnitude()))
-    return out
+        out[f] = min(deg(r[f - 1], r[f]), deg(r[f], r[f + 1]), deg(mid, r[f]))
+    pairs = np.full(len(R), np.nan)
+    for f in range(1, len(R) - 2):
+        between = Slerp([0.0, 3.0], r[[f - 1, f + 2]])([1.0, 2.0])
+        jump = min(deg(r[f - 1], r[f]), deg(r[f], r[f + 2]), deg(between[0], r[f]),
+                   deg(r[f - 1], r[f + 1]), deg(r[f + 1], r[f + 2]), deg(between[1], r[f + 1]))
+        if deg(r[f], r[f + 1]) <= jump / 2:
+            pairs[f], pairs[f + 1] = np.fmax(pairs[f], jump), np.fmax(pairs[f + 1], jump)
+    return np.fmax(out, pairs)
 
 
 @given(st.integers(0, 10_000), st.floats(0.0, 2.5))
@@ -113,6 +125,26 @@ def test_two_foot_markers_swapped_for_one_frame_are_not_ok(specimen):
     assert _walk(specimen, max_jump_deg=180.0)["status"].iloc[200] == "ok"
 
 
+@pytest.mark.parametrize("pair", [("FT1", "FT2"), ("FT2", "FT3"), ("SH1", "SH2")])
+def test_two_markers_swapped_for_two_frames_are_not_ok(specimen, pair):
+    """Held for two frames, each swapped frame is next to the other (its neighbour agrees with it), so the
+    one-frame rule alone saw no jump: both rows were `ok` with angles 170-190 deg off. Both are flagged now,
+    the other rows unchanged."""
+    trial = read_trial(specimen / "walk_01.c3d")
+    truth = pd.read_csv(specimen / "truth" / "walk_01.csv")
+    xyz = trial.xyz.copy()
+    a, b = (trial.labels.index(m) for m in pair)
+    xyz[200:202, [a, b]] = xyz[200:202, [b, a]]
+    write_c3d(specimen / "walk_01.c3d", trial.labels, xyz, trial.rate_hz)
+    table = _walk(specimen)
+    body = "reference" if pair[0].startswith("SH") else "moving"
+    assert all(table["status"].iloc[r].startswith(f"{body}: pose jumps away") for r in (200, 201))
+    loose = _walk(specimen, max_jump_deg=180.0)
+    assert (table["status"].drop(index=[200, 201]) == loose["status"].drop(index=[200, 201])).all()
+    assert (loose["status"].iloc[200:202] == "ok").all()  # what the code did before
+    assert (abs(loose["theta_deg"].iloc[200:202] - truth["theta_deg"].iloc[200:202]) > 20).all()
+
+
 @pytest.mark.parametrize("cut", [SPIKE_ROW - 1, SPIKE_ROW, SPIKE_ROW + 1, SPIKE_ROW + 2])
 def test_a_jump_at_a_chunk_boundary_is_judged_as_in_one_piece(specimen, cut):
     """Chunks cut so that the spike, or a neighbour of it, is a chunk's first or last row (the neighbour of
@@ -134,6 +166,30 @@ def test_a_jump_at_a_chunk_boundary_is_judged_as_in_one_piece(specimen, cut):
     streamed["status"], whole["status"] = streamed["status"].astype(str), whole["status"].astype(str)
     pd.testing.assert_frame_equal(streamed, whole)
     assert whole["status"].iloc[SPIKE_ROW].startswith(JUMP)
+
+
+@pytest.mark.parametrize("cut", [199, 200, 201, 202, 203])
+def test_a_two_frame_swap_at_a_chunk_boundary_is_judged_as_in_one_piece(specimen, cut):
+    """A swap held on rows 200 and 201, chunks cut at and around it: each chunk is fitted with two rows of each
+    neighbouring chunk (the pair's rule looks two frames away), so the rows equal the one-piece rows."""
+    trial = read_trial(specimen / "walk_01.c3d")
+    xyz = trial.xyz.copy()
+    a, b = trial.labels.index("FT1"), trial.labels.index("FT2")
+    xyz[200:202, [a, b]] = xyz[200:202, [b, a]]
+    write_c3d(specimen / "walk_01.c3d", trial.labels, xyz, trial.rate_hz)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ak.AnkleKinWarning)
+        joint = ak.process(specimen / "session.yaml").specimen.joints["joint"]
+        trial = read_trial(specimen / "walk_01.c3d")
+        whole = joint.angles(trial).table.to_pandas()
+        pieces = []
+        cuts = [0, 7, cut, trial.n_frames]
+        run_trial({"joint": joint}, lambda: (trial.slice(a, b) for a, b in zip(cuts, cuts[1:])),
+                  lambda _, piece: pieces.append(piece), trial.source)
+    streamed = Table.concat(pieces).to_pandas()
+    streamed["status"], whole["status"] = streamed["status"].astype(str), whole["status"].astype(str)
+    pd.testing.assert_frame_equal(streamed, whole)
+    assert whole["status"].iloc[200].startswith(JUMP) and whole["status"].iloc[201].startswith(JUMP)
 
 
 def test_the_default_is_declared_once_for_the_session_and_the_library():

@@ -209,7 +209,10 @@ def rotation_jump(R: np.ndarray, frames: np.ndarray | None = None) -> np.ndarray
     A frame that moves steadily with its neighbours, however fast, is near the midpoint (second order in the
     step); a frame that turns away and back (a one-frame glitch) is far from all three. Judged only where both
     neighbours exist and are equally far in frame numbers; NaN elsewhere (the first and last rows, a missing
-    neighbour, a step in ``frames``).
+    neighbour, a step in ``frames``). Two neighbouring frames that jump away together (a marker swap held for
+    two frames, each near the other: their angle at most half the pair's jump) get, where larger, the pair's
+    jump: the smallest angle of either to the frames just outside the pair and to the rotations a third and two
+    thirds of the way between those.
 
     Parameters
     ----------
@@ -239,8 +242,29 @@ def rotation_jump(R: np.ndarray, frames: np.ndarray | None = None) -> np.ndarray
     with np.errstate(invalid="ignore", divide="ignore"):
         mid = mid / np.linalg.norm(mid, axis=-1, keepdims=True)
     jump = np.minimum(np.minimum(angle(before, here), angle(here, after)), angle(mid, here))
-    if frames is not None:
-        step = np.diff(np.asarray(frames, dtype=np.int64))
+    step = None if frames is None else np.diff(np.asarray(frames, dtype=np.int64))
+    if step is not None:
         jump = np.where(step[:-1] == step[1:], jump, np.nan)
     out[1:-1] = jump
+    if len(R) >= 4:  # two frames that jump away together (a swap held for two frames): each is near the other
+        a, x, y, b = q[:-3], q[1:-2], q[2:-1], q[3:]
+        pair = np.minimum.reduce([angle(x, a), angle(x, b), angle(x, _slerp(a, b, 1 / 3)),
+                                  angle(y, a), angle(y, b), angle(y, _slerp(a, b, 2 / 3))])
+        pair = np.where(angle(x, y) <= pair / 2, pair, np.nan)  # (else a frame apart from the other: the rule above)
+        if step is not None:
+            pair = np.where((step[:-2] == step[1:-1]) & (step[1:-1] == step[2:]), pair, np.nan)
+        out[1:-2] = np.fmax(out[1:-2], pair)
+        out[2:-1] = np.fmax(out[2:-1], pair)
     return out
+
+
+def _slerp(a: np.ndarray, b: np.ndarray, t: float) -> np.ndarray:
+    """Unit quaternions (N, 4) a fraction ``t`` of the way from ``a`` to ``b`` along the shorter arc."""
+    b = np.where((a * b).sum(axis=-1, keepdims=True) < 0, -b, b)
+    theta = np.arccos(np.clip((a * b).sum(axis=-1, keepdims=True), -1.0, 1.0))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        s = np.sin(theta)
+        far = (np.sin((1 - t) * theta) * a + np.sin(t * theta) * b) / s
+        near = (1 - t) * a + t * b
+        near = near / np.linalg.norm(near, axis=-1, keepdims=True)
+    return np.where(s > 1e-9, far, near)

@@ -103,8 +103,9 @@ class RigidBody:
 
         ``method``: ``svd`` (least squares on the visible markers) or ``eq1`` (the paper's frame from the
         first three markers). ``frames`` (F,): the rows' frame numbers, for the jump check (default:
-        consecutive); ``before``, ``after``: (frame number, markers (M, 3)) of the rows just before and after
-        these in the trial (a chunk's neighbours), so that the first and last rows are judged too.
+        consecutive); ``before``, ``after``: (frame numbers (k,), markers (k, M, 3)) of the k rows (up to two:
+        the jump check looks two frames away) just before and after these in the trial (a chunk's neighbours),
+        so that the first and last rows are judged too.
         """
         fit = fit_eq1 if method == "eq1" else fit_rigid
         F = len(xyz_G)
@@ -112,12 +113,12 @@ class RigidBody:
             frames = np.arange(F)
         parts_x, parts_f = [xyz_G], [np.asarray(frames, dtype=np.int64)]
         if before is not None:
-            parts_x.insert(0, np.asarray(before[1], float)[None])
-            parts_f.insert(0, np.array([before[0]], np.int64))
+            parts_x.insert(0, np.asarray(before[1], float))
+            parts_f.insert(0, np.asarray(before[0], np.int64))
         if after is not None:
-            parts_x.append(np.asarray(after[1], float)[None])
-            parts_f.append(np.array([after[0]], np.int64))
-        lo = 0 if before is None else 1
+            parts_x.append(np.asarray(after[1], float))
+            parts_f.append(np.asarray(after[0], np.int64))
+        lo = 0 if before is None else len(parts_f[0])
         rows = slice(lo, lo + F)
         xyz_all = np.concatenate(parts_x) if len(parts_x) > 1 else xyz_G
         R, t, rms, n, degenerate = fit(self.geometry_mm, xyz_all)

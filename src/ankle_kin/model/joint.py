@@ -443,7 +443,7 @@ def run_trial(joints: dict[str, Joint], chunks: Callable[[], Iterable[Trial]], e
     A neutral that is a frame of the trial (``first``, a frame number) is looked for in the chunks as they come,
     which are held meanwhile; if it is not in the first ``HOLD_CHUNKS + 1``, the rest of the trial is only
     searched (nothing held), and the trial is then read again for its rows. Each chunk is fitted with its
-    neighbouring rows (the previous chunk's last, the next chunk's first: read one chunk ahead), so the jump
+    neighbouring rows (the previous chunk's last two, the next chunk's first two: read one chunk ahead), so the jump
     check judges a chunk's first and last frames as it would in one piece.
 
     Returns joint name -> :class:`TrialAngles` (without tables).
@@ -457,8 +457,8 @@ def run_trial(joints: dict[str, Joint], chunks: Callable[[], Iterable[Trial]], e
             for body in (joint.reference, joint.moving):
                 if (body.name, joint.fit) not in fitted:
                     cols = body.columns(chunk)
-                    edges = [None if c is None else (int(c.frames[i]), c.xyz[i, cols])
-                             for c, i in ((before, -1), (after, 0))]
+                    edges = [None if c is None else (c.frames[i], c.xyz[i][:, cols])
+                             for c, i in ((before, slice(-2, None)), (after, slice(0, 2)))]
                     fitted[body.name, joint.fit] = body.fit(chunk.xyz[:, cols], joint.fit, chunk.frames, *edges)
             out[name] = (fitted[joint.reference.name, joint.fit], fitted[joint.moving.name, joint.fit])
         return out
