@@ -2,6 +2,7 @@
 translations, pivot calibration. Truths are built with scipy (tests/chain.py), never with ankle_kin's math."""
 
 import json
+import re
 
 import numpy as np
 import pandas as pd
@@ -192,15 +193,38 @@ def test_a_pivot_its_own_checks_do_not_trust_is_an_error_for_tip_from_and_a_warn
     to 20 deg; now one line naming the pivot file, exit 1, nothing written. `pivot` still only warns."""
     pivot_trial(specimen / "pivot.c3d", cone_deg=0, noise_mm=0.1)
     rc, _, err = cli("pivot", specimen / "pivot.c3d", "--markers", "PR1,PR2,PR3")
-    assert rc == 0 and "Warning:" in err and "pivot sweep too small to trust the tip (the probe tilts" in err
+    trust = r"pivot (sweep too small to trust the tip|does not pin the tip down \(.*?\)) \(the probe tilts ([0-9.]+) deg"
+    assert rc == 0 and "Warning:" in err and re.search(trust, err)
+    assert (re.search(trust, err)[1] == "sweep too small to trust the tip") == (float(re.search(trust, err)[2]) < 10)
     path = edit_session(specimen, probe={"body": "probe", "tip_from": "pivot.c3d"})
     rc, out, err = cli("process", path, "--out", specimen / "o")
     errors = [line for line in err.splitlines() if line.startswith("Error:")]
     assert rc == 1 and len(errors) == 1 and "Traceback" not in err, err
-    assert errors[0].startswith(f"Error: {specimen / 'pivot.c3d'}: pivot sweep too small to trust the tip")
+    assert re.match(f"Error: {re.escape(str(specimen / 'pivot.c3d'))}: {trust}", errors[0])
     assert "probe.tip_from cannot be used" in errors[0] and not (specimen / "o").exists()
-    with pytest.raises(ak.AnkleKinError, match="pivot sweep too small"):
+    with pytest.raises(ak.AnkleKinError, match=trust):
         ak.process(path)
+
+
+def test_a_pivot_swung_in_one_plane_is_refused_for_what_it_is(specimen, cli):
+    """A swing of +-30 deg about one axis through the tip: the probe tilts far enough, but every point on that
+    axis fits, so the tip's standard error is large. The refusal says so (was: 'pivot sweep too small' beside
+    'the probe tilts 28 deg')."""
+    probe = ak.RigidBody.from_trials("probe", ["PR1", "PR2", "PR3"], [ak.read_trial(specimen / "digitize_P.c3d")])
+    tip = np.array([27.7, 136.1, 7.9])
+    R = Rotation.from_rotvec(np.radians(np.linspace(-30, 30, 400))[:, None] * [1.0, 0, 0]) * \
+        Rotation.from_rotvec([0.3, -0.2, 0.5])
+    t = np.array([100.0, 200.0, 300.0]) - R.apply(tip)
+    noise = np.random.default_rng(0).normal(0, 0.1, (400, 3, 3))
+    write_c3d(specimen / "pivot.c3d", ["PR1", "PR2", "PR3"], np.stack([R.apply(p) + t for p in probe.geometry_mm], 1) + noise,
+              100.0)
+    rc, _, err = cli("process", edit_session(specimen, probe={"body": "probe", "tip_from": "pivot.c3d"}), "--out",
+                     specimen / "o")
+    errors = [line for line in err.splitlines() if line.startswith("Error:")]
+    assert rc == 1 and len(errors) == 1, err
+    assert errors[0].startswith(f"Error: {specimen / 'pivot.c3d'}: pivot does not pin the tip down (as a swing in one "
+                                "plane, or markers noisy for the sweep, leave it) (the probe tilts 2")
+    assert "sweep too small" not in errors[0]
 
 
 def test_session_probe_tip_from_a_pivot_trial(specimen, tmp_path):

@@ -49,7 +49,9 @@ class PivotResult:
         worst = float(np.max(self.tip_sd_mm))
         if self.sweep_deg >= MIN_SWEEP_DEG and worst <= MAX_TIP_SD_MM:  # (NaN fails both)
             return None
-        return (f"pivot sweep too small to trust the tip (the probe tilts {self.sweep_deg:.1f} deg, tip standard "
+        what = ("pivot sweep too small to trust the tip" if not self.sweep_deg >= MIN_SWEEP_DEG else
+                "pivot does not pin the tip down (as a swing in one plane, or markers noisy for the sweep, leave it)")
+        return (f"{what} (the probe tilts {self.sweep_deg:.1f} deg, tip standard "
                 f"error up to {worst:.2f} mm; want >= {MIN_SWEEP_DEG:g} deg and <= {MAX_TIP_SD_MM:g} mm)")
 
     def as_record(self) -> dict:
