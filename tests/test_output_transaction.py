@@ -347,6 +347,21 @@ def test_a_journal_with_a_pid_that_is_not_one_leaves_the_folder_usable(short, tm
     assert sorted(json.loads((out / "run.json").read_text())["outputs"]) == sorted(snapshot(out))
 
 
+@pytest.mark.parametrize("host", [None, ["x"], 7, {"name": "elsewhere"}])
+@pytest.mark.parametrize("kind", ["journal", "lock"])
+def test_a_journal_or_lock_file_whose_host_is_not_a_name_leaves_the_folder_usable(short, tmp_path, cli, host, kind):
+    """This tool writes the host as a string: any other value is not its file (was: taken for a live run on
+    host "None" or "['x']", and the folder refused for 24 h)."""
+    out = tmp_path / "o"
+    ak.process(short / "session.yaml").write(out)
+    name = writers.JOURNAL_NAME if kind == "journal" else LOCK
+    (out / name).write_text(json.dumps({"pid": 4242, "host": host, "renames": [], "remove": [], "started": 0}))
+    rc, _, err = cli("process", short / "session.yaml", "--out", out)
+    assert rc == 0 and "Traceback" not in err, err
+    assert not (out / name).exists()
+    assert sorted(json.loads((out / "run.json").read_text())["outputs"]) == sorted(snapshot(out))
+
+
 def test_a_journal_with_a_pid_that_is_not_one_is_named_in_a_warning(short, tmp_path, cli):
     out = tmp_path / "o"
     out.mkdir()

@@ -139,7 +139,9 @@ class OutputLock:
         for _ in range(2):
             try:
                 owner = json.loads(path.read_text())
-                pid, host = int(owner["pid"]), str(owner["host"])
+                pid, host = int(owner["pid"]), owner["host"]
+                if not isinstance(host, str):  # (this tool writes a host name)
+                    raise TypeError(host)
             except FileNotFoundError:
                 owner = None
             except (OSError, ValueError, KeyError, TypeError, OverflowError):
@@ -382,11 +384,13 @@ def recover(folder: Path) -> None:
         journal.unlink(missing_ok=True)
         return
     try:
-        pid, host = entry["pid"], str(entry.get("host", HOST))
+        pid, host = entry["pid"], entry.get("host", HOST)
         renames = [(str(t), str(f)) for t, f in entry.get("renames", [])]
         removes = [str(f) for f in entry.get("remove", [])]
         if type(pid) is not int or not 0 < pid < 2**31:
             raise ValueError(pid)
+        if not isinstance(host, str):
+            raise ValueError(f"host {host!r}")
     except (KeyError, TypeError, ValueError, AttributeError) as err:
         journal.unlink(missing_ok=True)
         _warn(f"{journal}: not a commit journal this tool wrote ({type(err).__name__}: {err}); removed it, so the "
