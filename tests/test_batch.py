@@ -457,3 +457,19 @@ def test_a_specimen_folder_at_the_summarys_path_or_differing_only_in_case_is_ref
     assert "a.yaml writes into this folder too" in errors["b.yaml"]
     assert "lies inside the output folder of c.yaml" in errors["d.yaml"]
     assert "holds the output folder of a.yaml" in errors["e.yaml"]
+
+
+def test_a_shard_without_out_root_judges_the_whole_batchs_layout(tmp_path, cli):
+    """Sessions' own `output`s, b's inside a's, the two in different shards: shard 2 (b alone) refuses b as the
+    whole batch does (was: only the shard's own sessions were judged, so b's set landed inside a's)."""
+    root = tmp_path / "X"
+    write_ankle_specimen(root / "a", seed=0, frames=30)
+    write_ankle_specimen(root / "b", seed=1, frames=30)
+    edit_session(root / "b", output=str(root / "a" / "out" / "sub"))
+    rc, stdout, err = cli("batch", root, "--jobs", "1", "--shard", "2/2", cwd=tmp_path)
+    assert rc == 1 and "0 processed, 0 skipped, 1 failed" in stdout, err
+    assert (f"failed: {root / 'b' / 'session.yaml'}: {root / 'a' / 'out' / 'sub'}: this folder lies inside the output "
+            f"folder of {root / 'a' / 'session.yaml'}") in err
+    assert not (root / "a" / "out").exists()
+    rc, stdout, err = cli("batch", root, "--jobs", "1", "--shard", "1/2", cwd=tmp_path)
+    assert rc == 0 and (root / "a" / "out" / "run.json").is_file(), err

@@ -210,12 +210,15 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
               skip_existing: bool = False, fail_fast: bool = False,
               on_result: Callable[[dict, BatchOutcome], None] | None = None,
               folders: dict[str, Path] | None = None, summary_name: str = "batch_summary.csv",
-              scheduler: str | None = None, worker_wait: float = WORKER_WAIT_S) -> BatchOutcome:
+              scheduler: str | None = None, worker_wait: float = WORKER_WAIT_S,
+              every: list[Path] | None = None) -> BatchOutcome:
     """Every session in a process pool, then ``batch_summary.csv`` (in ``out_root``, else the current folder).
 
     ``on_result(result, outcome)`` is called in the parent for each finished specimen. ``folders``: session ->
     output folder, when the sessions are one shard of a larger batch (so that the folders are the whole
-    batch's); ``summary_name``: the summary file's name (each shard writes its own). ``scheduler``: run each
+    batch's); ``every``: the whole batch's sessions when ``sessions`` are one shard of it (so that every shard
+    judges the same layout, also without ``out_root``); ``summary_name``: the summary file's name (each shard
+    writes its own). ``scheduler``: run each
     specimen as a task on a Dask distributed cluster at that address (``tcp://HOST:PORT``), or on a
     ``LocalCluster`` started here (``local``), instead of the process pool; the input and output folders must
     be on storage every worker reaches under the same paths; once the cluster has had no worker for
@@ -230,7 +233,8 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
     if out_root is not None and folders is None:
         folders = output_folders(sessions, out_root)
     summary = (out_root or Path(".")) / summary_name
-    refused = refuse_collisions(sessions, folders, fmt, summary, [Path(s) for s in folders] if folders else None)
+    refused = refuse_collisions(sessions, folders, fmt, summary,
+                                every or ([Path(s) for s in folders] if folders else None))
     for r in refused.values():
         outcome.results.append(r)
         if on_result is not None:

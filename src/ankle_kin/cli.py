@@ -406,7 +406,7 @@ def batch(
 
         outcome = _guarded(lambda: run_batch(sessions, out_root, jobs, fmt.value, skip_existing, fail_fast,
                                              on_result=show, folders=folders, scheduler=scheduler,
-                                             worker_wait=worker_wait,
+                                             worker_wait=worker_wait, every=every if shard_spec else None,
                                              summary_name=f"batch_summary_{shard_spec.replace('/', 'of')}.csv"
                                              if shard_spec else "batch_summary.csv"))
     counts = outcome.counts
