@@ -95,6 +95,17 @@ def test_a_plain_extra_is_written_with_the_set(short, tmp_path):
     assert "uncertainty.csv" in json.loads((tmp_path / "o" / "run.json").read_text())["outputs"]
 
 
+def test_an_extra_named_in_capitals_is_written_in_the_format_its_name_says(short, tmp_path):
+    """The names are accepted ignoring case (X.PARQUET), so the format is chosen ignoring case too (was: CSV
+    text in a file named .PARQUET)."""
+    import pyarrow.parquet as pq
+
+    result = ak.process(short / "session.yaml")
+    result.write(tmp_path / "o", extra={"U.PARQUET": result.summary_table, "V.Csv": result.summary_table})
+    assert pq.read_table(tmp_path / "o" / "U.PARQUET").num_rows == len(result.summary_table.to_pandas())
+    assert (tmp_path / "o" / "V.Csv").read_bytes() == (tmp_path / "o" / "summary.csv").read_bytes()
+
+
 # --- 17.4: a legal output name has a legal temporary; a failed run leaves no staging list ---------------------
 
 STEM = "w" * 250
@@ -333,6 +344,21 @@ def test_a_journal_with_a_pid_that_is_not_one_leaves_the_folder_usable(short, tm
         rc, _, err = cli("process", short / "session.yaml", "--out", out)
         assert rc == 0 and "Traceback" not in err, err
     assert not journal.exists()
+    assert sorted(json.loads((out / "run.json").read_text())["outputs"]) == sorted(snapshot(out))
+
+
+@pytest.mark.parametrize("host", [None, ["x"], 7, {"name": "elsewhere"}])
+@pytest.mark.parametrize("kind", ["journal", "lock"])
+def test_a_journal_or_lock_file_whose_host_is_not_a_name_leaves_the_folder_usable(short, tmp_path, cli, host, kind):
+    """This tool writes the host as a string: any other value is not its file (was: taken for a live run on
+    host "None" or "['x']", and the folder refused for 24 h)."""
+    out = tmp_path / "o"
+    ak.process(short / "session.yaml").write(out)
+    name = writers.JOURNAL_NAME if kind == "journal" else LOCK
+    (out / name).write_text(json.dumps({"pid": 4242, "host": host, "renames": [], "remove": [], "started": 0}))
+    rc, _, err = cli("process", short / "session.yaml", "--out", out)
+    assert rc == 0 and "Traceback" not in err, err
+    assert not (out / name).exists()
     assert sorted(json.loads((out / "run.json").read_text())["outputs"]) == sorted(snapshot(out))
 
 
