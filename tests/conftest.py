@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import subprocess
 from collections import Counter
 from pathlib import Path
 
@@ -18,7 +19,8 @@ settings.register_profile("ci", derandomize=True)
 settings.register_profile("explore", derandomize=False)
 settings.load_profile(__import__("os").environ.get("HYPOTHESIS_PROFILE", "ci"))
 
-from ankle_kin.simulate import write_ankle_specimen
+from ankle_kin.simulate import write_ankle_specimen  # noqa: E402 (after the Hypothesis profile)
+from ankle_kin.trial import CHUNK_FRAMES  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED_DATA = Path(os.environ.get("ANKLE_KIN_SHARED_DATA", ROOT.parent / "shared" / "data"))
@@ -51,7 +53,7 @@ def cli(monkeypatch):
 
     An unexpected exception (a bug, which the real command would print as a traceback) fails the test.
     ``cwd`` runs the command from that folder. Signals and the installed entry point need a subprocess
-    (tests/test_batch.py, test_fuzz_and_formats.py); everything else goes through here.
+    (tests/test_batch.py, test_signals.py); everything else goes through here.
     """
     from typer.testing import CliRunner
 
@@ -74,6 +76,43 @@ def specimen(tmp_path):
     """A noise-free synthetic ankle specimen folder (see ankle_kin.simulate)."""
     write_ankle_specimen(tmp_path / "spec", seed=1)
     return tmp_path / "spec"
+
+
+@pytest.fixture
+def short(tmp_path):
+    """A small specimen (60 frames a trial)."""
+    write_ankle_specimen(tmp_path / "spec", seed=1, frames=60)
+    return tmp_path / "spec"
+
+
+LONG = 2 * CHUNK_FRAMES + 5000  # three chunks, the last one short
+
+
+@pytest.fixture(scope="module")
+def long_specimen(tmp_path_factory):
+    """A synthetic ankle whose walking trials (C3D and First Principles CSV) span three chunks."""
+    out = tmp_path_factory.mktemp("long")
+    write_ankle_specimen(out, seed=3, frames=LONG)
+    return out
+
+
+def one_error(err: str) -> str:
+    """The one ``Error:`` line of a command's stderr, which holds no traceback."""
+    lines = [line for line in err.splitlines() if line.startswith("Error:")]
+    assert len(lines) == 1 and "Traceback" not in err, err
+    return lines[0]
+
+
+def snapshot(folder: Path) -> dict[str, bytes]:
+    """Every file below ``folder``, by its relative path, with its bytes."""
+    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def dead_pid() -> int:
+    """The pid of a process that has ended (and been reaped)."""
+    proc = subprocess.Popen(["true"])
+    proc.wait()
+    return proc.pid
 
 
 def edit_session(folder: Path, **changes) -> Path:

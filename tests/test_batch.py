@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import edit_session, live_processes
+from conftest import edit_session, live_processes, one_error, snapshot
 
 from ankle_kin.batch import find_sessions, output_folder, run_one
 from ankle_kin.simulate import write_ankle_specimen
@@ -366,6 +366,45 @@ def _copies(tmp_path, n: int, frames: int = 2000) -> Path:
 
 def _alive(pid: int) -> bool:
     return bool(live_processes(0, pid))
+
+
+def _session_reading(source, target, **changes):
+    """``source``'s session, its files named by absolute path, written to ``target``."""
+    import yaml
+
+    data = yaml.safe_load(source.read_text())
+    folder = source.parent
+    data["virtual_points"] = {k: str(folder / v) for k, v in data["virtual_points"].items()}
+    data["neutral"] = {"trial": str(folder / data["neutral"]["trial"])}
+    data["trials"] = [str(folder / t) for t in data["trials"]]
+    data.update(changes)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    target.write_text(yaml.safe_dump(data))
+
+
+def test_batch_never_writes_over_another_specimens_inputs_or_folder(tmp_path, cli):
+    from ankle_kin.simulate import write_ankle_specimen
+
+    root = tmp_path / "r"
+    write_ankle_specimen(root / "p", seed=1, frames=60)  # p/session.yaml reads p/walk_02.csv
+    write_ankle_specimen(root / "d", seed=2, frames=60)
+    _session_reading(root / "d" / "session.yaml", root / "p.yaml")  # its outputs go to ./p under --out-root .
+    before = snapshot(root / "p")
+    rc, out, err = cli("batch", root / "p.yaml", root / "p" / "session.yaml", "--out-root", root, "--jobs", "1")
+    assert rc == 1 and "would replace an input of" in err
+    assert {k: v for k, v in snapshot(root / "p").items() if not k.startswith("out")} == before
+    for name in ("a", "b"):
+        _session_reading(root / "d" / "session.yaml", root / "q" / f"{name}.yaml", output=str(root / "shared_out"))
+    rc, out, err = cli("batch", root / "q" / "a.yaml", root / "q" / "b.yaml", "--jobs", "1", cwd=tmp_path)
+    assert rc == 1 and "writes into this folder too" in err and "1 processed" in out
+
+
+def test_a_tls_scheduler_without_tls_settings_is_one_line(short, cli):
+    pytest.importorskip("distributed")
+    rc, _, err = cli("batch", short / "session.yaml", "--scheduler", "tls://127.0.0.1:1", "--out-root", short.parent / "o")
+    assert rc == 1 and one_error(err) == (
+        "Error: tls://127.0.0.1:1: a TLS address needs Dask's TLS settings (distributed.comm.tls: the CA file and the "
+        "client's certificate and key, in the Dask config); set them, or give a tcp:// address")
 
 
 @pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs /proc to list the workers")

@@ -1,4 +1,4 @@
-"""The command line: exact error lines, exit codes, warnings, and nothing partial left behind."""
+"""The command line: exact error lines, exit codes, warnings, help, and the installed entry point."""
 
 import json
 import re
@@ -9,16 +9,7 @@ import pytest
 from ankle_kin.io import read_trial
 from ankle_kin.io.c3d import write_c3d
 
-from conftest import edit_session
-
-
-
-
-def one_error(stderr: str) -> str:
-    lines = [l for l in stderr.splitlines() if l.startswith("Error:")]
-    assert len(lines) == 1, stderr
-    assert "Traceback" not in stderr
-    return lines[0]
+from conftest import edit_session, one_error
 
 
 def test_help_lists_every_command_with_its_doc(cli):
@@ -145,39 +136,6 @@ def test_units_that_cannot_be_known(specimen, cli):
                               "cannot be known; set `units: mm` (or cm, m) in the session file")
 
 
-def test_failed_run_leaves_earlier_output_intact(specimen, tmp_path, cli):
-    out = tmp_path / "out"
-    assert cli("process", specimen / "session.yaml", "--out", out)[0] == 0
-    before = {p.name: p.read_bytes() for p in out.iterdir()}
-    path = edit_session(specimen, trials=["walk_02.csv", "walk_01.c3d", "missing.c3d"])
-    assert cli("process", path, "--out", out)[0] == 1
-    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
-
-
-def test_failure_while_writing_leaves_nothing_partial(specimen, tmp_path, monkeypatch):
-    from ankle_kin.io import writers
-    from ankle_kin.pipeline import process
-
-    out = tmp_path / "out"
-    process(specimen / "session.yaml").write(out)
-    before = {p.name: p.read_bytes() for p in out.iterdir()}
-    calls = {"n": 0}
-    real = writers.StagedOutputs.write_table
-
-    def flaky(self, name, df, fmt="csv"):
-        calls["n"] += 1
-        if calls["n"] == 2:
-            raise OSError(28, "No space left on device")
-        return real(self, name, df, fmt)
-
-    monkeypatch.setattr(writers.StagedOutputs, "write_table", flaky)
-    from ankle_kin.errors import AnkleKinError
-
-    with pytest.raises(AnkleKinError, match="cannot write the output"):
-        process(specimen / "session.yaml").write(out)
-    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # no temp files, nothing replaced
-
-
 def test_run_record_is_valid_json_with_nan_as_null(specimen, tmp_path, cli):
     assert cli("process", specimen / "session.yaml", "--out", tmp_path)[0] == 0
     text = (tmp_path / "run.json").read_text()
@@ -296,6 +254,17 @@ def test_pivot_and_trial_marker_errors_do_not_send_to_a_session_file(specimen, c
         trial.markers(["SH1", "SH9"])
     assert str(info.value).endswith("(the trial has: SH1, SH2, SH3, SH4, FT1, FT2, FT3); use one of the trial's "
                                     "labels (`ankle-kin inspect` lists them all)")
+
+
+def test_printed_paths_are_the_output_folder_with_joints(tmp_path, cli):
+    from scipy.spatial.transform import Rotation
+
+    from chain import build
+
+    R = Rotation.from_euler("xyz", np.zeros((20, 3)))
+    session = build(tmp_path, {"ankle": (R, np.zeros((20, 3))), "mtp": (R, np.zeros((20, 3)))}, frames=20)
+    rc, out, _ = cli("report", session, "--out", tmp_path / "o")
+    assert rc == 0 and f"wrote 8 files to {tmp_path / 'o'}" in out and f"report: {tmp_path / 'o' / 'report.md'}" in out
 
 
 def test_readme_command_table_lists_every_table_format(cli):

@@ -1,13 +1,23 @@
-"""Formats labs export (issue 10): OpenSim TRC and Vicon Nexus CSV, each written here by an independent
-minimal writer from the sample specimen's C3D data, must give that C3D's angles; frame columns are checked."""
+"""Formats labs export: OpenSim TRC and Vicon Nexus CSV, each written here by an independent minimal writer
+from the sample specimen's C3D data, must give that C3D's angles; frame columns are checked; the same trial
+as NDI binary, First Principles text and C3D gives the same table; old NDI exports, rig files, and the NDI
+files that hold no markers."""
+
+import re
 
 import numpy as np
 import pytest
 
 import ankle_kin as ak
+from ankle_kin.config import load_session
+from ankle_kin.errors import AnkleKinError
 from ankle_kin.io import read_trial
+from ankle_kin.io.ndi_binary import write_ndi_binary
+from ankle_kin.io.ndi_text import format_ndi_text
+from ankle_kin.pipeline import process
+from ankle_kin.simulate import write_ankle_specimen
 
-from conftest import edit_session
+from conftest import angles_close, edit_session
 
 
 def _cell(v: float) -> str:
@@ -88,6 +98,73 @@ def test_shuffled_or_repeated_frames_are_refused(tmp_path, frames, expected):
     (tmp_path / "t.csv").write_text("\n".join(text) + "\n")
     with pytest.raises(ak.AnkleKinError, match="has a frame number that is not a whole number"):
         read_trial(tmp_path / "t.csv", units="mm")
+
+
+def test_same_trial_as_n3d_csv_and_c3d_gives_the_same_table(tmp_path):
+    write_ankle_specimen(tmp_path, seed=3, noise_mm=0.1, frames=300)
+    trial = read_trial(tmp_path / "walk_01.c3d")
+    (tmp_path / "walk_01_fp.csv").write_text(format_ndi_text(trial.labels, trial.xyz, trial.rate_hz))
+    write_ndi_binary(tmp_path / "walk_01_ndi.n3d", trial.xyz, trial.rate_hz)
+    edit_session(tmp_path, trials=["walk_01.c3d", "walk_01_fp.csv",
+                                   {"file": "walk_01_ndi.n3d", "marker_names": trial.labels}])
+    result = process(load_session(tmp_path / "session.yaml"))
+    base = result.tables["walk_01"]
+    angles_close(base, result.tables["walk_01_fp"], atol=1e-6)  # the text holds the float32 values exactly
+    angles_close(base, result.tables["walk_01_ndi"], atol=1e-6)  # NDI binary is float32 too
+    assert (result.tables["walk_01_ndi"]["frame"] == base["frame"]).all()
+
+
+def test_session_marker_names_apply_to_every_binary_trial(tmp_path):
+    write_ankle_specimen(tmp_path, seed=4, frames=100)
+    trial = read_trial(tmp_path / "walk_01.c3d")
+    write_ndi_binary(tmp_path / "w.n3d", trial.xyz, trial.rate_hz)
+    edit_session(tmp_path, trials=["w.n3d"], marker_names=trial.labels)
+    table = process(load_session(tmp_path / "session.yaml")).tables["w"]
+    assert table["theta_deg"].notna().sum() == 100 - 17
+
+
+def test_6d_and_odau_files_are_refused(tmp_path):
+    for subitems, kind in ((7, "6D rigid-body (Euler)"), (8, "ODAU voltage"), (13, "6D rigid-body (matrix)")):
+        head = bytearray(256)
+        head[0] = 32
+        head[1:3] = np.int16(2).tobytes()
+        head[3:5] = np.int16(subitems).tobytes()
+        head[5:9] = np.int32(3).tobytes()
+        path = tmp_path / f"r{subitems}.n3d"
+        path.write_bytes(bytes(head) + np.zeros(2 * subitems * 3, "<f4").tobytes())
+        with pytest.raises(AnkleKinError, match=re.escape(kind) + ".*export the raw 3D marker data"):
+            read_trial(path, marker_names=["a", "b"])
+
+
+def test_old_ndi_ascii_export(tmp_path):
+    path = tmp_path / "C#001.txt"
+    path.write_text("Input File: C:\\feb28\\C#001.ABC\nFile Type: 32\nNumber of Items: 2\nNumber of Subitems: 3\n"
+                    "Number of Frames: 3\nFrequency: 50.000000\n::START\n"
+                    "Frame, 1-1, 1-2, 1-3, 2-1, 2-2, 2-3\n"
+                    "0, 135.12, -32.14, 12.32, 1.03, 783.32, 378.88\n"
+                    "1, 135.10, -32.10, 12.30, -3.697314e+28, -3.697314e+28, -3.697314e+28\n"
+                    "2 135.00 -32.00 12.00 1.00 783.00 378.00\n")
+    trial = read_trial(path)
+    assert trial.labels == ["1", "2"] and trial.rate_hz == 50 and trial.frames.tolist() == [0, 1, 2]
+    assert np.isnan(trial.xyz[1, 1]).all() and trial.xyz[2, 1, 1] == 783.0
+    assert read_trial(path, marker_names=["tip", "base"]).labels == ["tip", "base"]
+
+
+def test_rig_file_as_the_geometry(tmp_path):
+    write_ankle_specimen(tmp_path, seed=5, frames=100)
+    from ankle_kin.simulate import AnkleSpecimen
+
+    spec = AnkleSpecimen()
+    rows = "\n".join(f"{i + 1}   {x:.6f}   {y:.6f}   {z:.6f}   1" for i, (x, y, z) in enumerate(spec.foot_V + 7.0))
+    (tmp_path / "foot.rig").write_text(f"         Marker Description File\nReal 3D\n 3       ;Number of markers\n"
+                                       f"1      ;Number of different views\nFront\nMarker       X          Y         Z      Views\n{rows}\n")
+    base = process(load_session(tmp_path / "session.yaml"))
+    edit_session(tmp_path, rigid_bodies={"shank": list(spec.shank_labels),
+                                         "foot": {"markers": list(spec.foot_labels), "rig": "foot.rig"},
+                                         "probe": ["PR1", "PR2", "PR3"]})
+    rigged = process(load_session(tmp_path / "session.yaml"))
+    angles_close(base.tables["walk_01"], rigged.tables["walk_01"], atol=0.002)
+    assert rigged.record["bodies"]["foot"]["geometry_trials"] == ["foot.rig"]
 
 
 def test_inspect_shows_what_is_in_a_trial(specimen, cli, tmp_path):

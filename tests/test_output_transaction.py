@@ -1,12 +1,14 @@
-"""The output transaction (io/writers.py, pipeline's checks) under adversarial use, second round (issue 17):
-extra outputs, long names, several hosts on shared storage, names that differ only in case, signals and
-one-line errors. Each test failed on the code before the fix it guards."""
+"""The output transaction (io/writers.py, pipeline's checks): a run's files land as one set or not at all
+(staging, journal, rollback, recovery of a killed commit), never over an input, with extra outputs, long
+names, several hosts on shared storage, no flock, names that differ only in case, and one-line errors.
+Each test failed on the code before the fix it guards."""
 
 from __future__ import annotations
 
 import errno
 import json
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -16,11 +18,12 @@ import pytest
 import yaml
 
 import ankle_kin as ak
+from ankle_kin import pipeline
 from ankle_kin.errors import AnkleKinError
 from ankle_kin.io import writers
 from ankle_kin.simulate import write_ankle_specimen
 
-from conftest import edit_session
+from conftest import dead_pid, edit_session, one_error, snapshot
 
 HOST = socket.gethostname()
 OTHER_HOST = "elsewhere.example.org"
@@ -28,24 +31,8 @@ assert OTHER_HOST != HOST
 LOCK = ".ankle-kin-lock.json"  # where flock fails
 
 
-def one_error(err: str) -> str:
-    lines = [line for line in err.splitlines() if line.startswith("Error:")]
-    assert len(lines) == 1 and "Traceback" not in err, err
-    return lines[0]
-
-
-def snapshot(folder):
-    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
-
-
 def hidden(folder):
     return sorted(p.relative_to(folder).as_posix() for p in folder.rglob(".*"))
-
-
-def dead_pid() -> int:
-    proc = subprocess.Popen(["true"])
-    proc.wait()
-    return proc.pid
 
 
 def tag(host: str) -> str:  # the host tag, written out (sha1 of the name, 8 hex digits)
@@ -59,14 +46,7 @@ def age(path, hours: float) -> None:
     os.utime(path, (then, then))
 
 
-@pytest.fixture
-def short(tmp_path):
-    """A small specimen (60 frames a trial)."""
-    write_ankle_specimen(tmp_path / "spec", seed=1, frames=60)
-    return tmp_path / "spec"
-
-
-# --- 17.3: extra outputs are plain names inside the folder that collide with nothing ------------------------
+# --- extra outputs are plain names inside the folder that collide with nothing ------------------------
 
 @pytest.mark.parametrize("name,why", [
     ("walk_01.csv", "would replace the set's own walk_01.csv"),
@@ -95,7 +75,7 @@ def test_a_plain_extra_is_written_with_the_set(short, tmp_path):
     assert "uncertainty.csv" in json.loads((tmp_path / "o" / "run.json").read_text())["outputs"]
 
 
-# --- 17.4: a legal output name has a legal temporary; a failed run leaves no staging list ---------------------
+# --- a legal output name has a legal temporary; a failed run leaves no staging list ---------------------
 
 STEM = "w" * 250
 
@@ -132,7 +112,7 @@ def test_a_failed_run_leaves_no_staging_list(short, tmp_path, monkeypatch):
     assert hidden(out) == []
 
 
-# --- 17.15: several hosts, no flock, names that differ in case ------------------------------------------------
+# --- several hosts, no flock --------------------------------------------------------------------------------
 
 def test_another_hosts_recent_staging_is_left_and_an_old_one_removed(short, tmp_path):
     out = tmp_path / "o"
@@ -241,6 +221,268 @@ def test_a_live_lock_file_is_honoured_under_flock_too(short, tmp_path, cli):
     assert rc == 1 and "another ankle-kin run (pid 12 on host elsewhere.example.org)" in one_error(err)
 
 
+# --- an output never replaces an input; the set is the unit ---------------------------------------------------
+
+def test_output_folder_that_holds_the_inputs_is_refused_before_computing(specimen, cli, monkeypatch):
+    before = snapshot(specimen)
+    rc, _, err = cli("process", "session.yaml", "--out", ".", cwd=specimen)
+    assert rc == 1
+    assert one_error(err) == ("Error: .: writing walk_02.csv there would replace walk_02.csv, which the session reads; "
+                              "choose another output folder (--out, or the session's `output`)")
+    assert snapshot(specimen) == before
+    path = edit_session(specimen, output=".")
+    before = snapshot(specimen)
+    computed = []
+    monkeypatch.setattr("ankle_kin.pipeline._compute", lambda s: computed.append(s))
+    rc, _, err = cli("process", path)
+    assert rc == 1 and "would replace" in one_error(err) and not computed  # refused before any work
+    assert snapshot(specimen) == before
+
+
+def test_batch_into_the_specimens_own_folders_is_refused(specimen, tmp_path, cli):
+    before = snapshot(specimen)
+    rc, out, err = cli("batch", specimen / "session.yaml", "--out-root", specimen.parent, "--jobs", "1")
+    assert rc == 1 and "would replace" in err
+    assert snapshot(specimen) == before
+
+
+def test_a_failed_rename_puts_the_earlier_set_back(specimen, tmp_path, monkeypatch):
+    from ankle_kin.io import writers
+
+    out = tmp_path / "out"
+    ak.process(specimen / "session.yaml").write(out)
+    before = snapshot(out)
+    real, calls = os.replace, []
+
+    def immutable(src, dst):
+        calls.append(dst)
+        if str(dst).endswith("walk_02.csv"):
+            raise PermissionError(1, "Operation not permitted")
+        return real(src, dst)
+
+    result = ak.process(edit_session(specimen, fit="eq1"))
+    monkeypatch.setattr(writers.os, "replace", immutable)
+    with pytest.raises(ak.AnkleKinError, match="cannot write the output"):
+        result.write(out)
+    assert any(str(c).endswith("walk_01.csv") for c in calls)  # walk_01 had been replaced, then put back
+    monkeypatch.undo()
+    assert snapshot(out) == before  # the earlier set, whole, and no temporaries or backups
+
+
+def test_a_second_run_into_a_folder_in_use_is_refused(specimen, tmp_path, cli):
+    import subprocess
+    import sys
+
+    out = tmp_path / "out"
+    out.mkdir()
+    holder = subprocess.Popen([sys.executable, "-c", "import fcntl, os, sys, time; fd = os.open(sys.argv[1], os.O_RDONLY); "
+                               "fcntl.flock(fd, fcntl.LOCK_EX); print('held', flush=True); time.sleep(30)", str(out)],
+                              stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        rc, _, err = cli("process", specimen / "session.yaml", "--out", out)
+        assert rc == 1
+        assert one_error(err) == (f"Error: {out}: another ankle-kin run is writing into this folder; wait for it to "
+                                  "finish or choose another folder")
+        assert list(out.iterdir()) == []
+    finally:
+        holder.kill()
+        holder.wait()
+    assert cli("process", specimen / "session.yaml", "--out", out)[0] == 0  # a killed holder leaves no lock
+
+
+def test_ctrl_c_during_commit_finishes_the_set_first(specimen, tmp_path, monkeypatch):
+    import signal
+
+    from ankle_kin.io import writers
+
+    out = tmp_path / "out"
+    ak.process(specimen / "session.yaml").write(out)
+    result = ak.process(edit_session(specimen, fit="eq1"))
+    real, sent = os.replace, []
+
+    def interrupted(src, dst):
+        if not sent:
+            sent.append(dst)
+            os.kill(os.getpid(), signal.SIGINT)  # held back until the commit is done
+        return real(src, dst)
+
+    monkeypatch.setattr(writers.os, "replace", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        result.write(out)
+    monkeypatch.undo()
+    import json
+
+    record = json.loads((out / "run.json").read_text())
+    assert record["settings"]["fit"] == "eq1"  # the new set is complete
+    assert sorted(record["outputs"]) == sorted(p for p in snapshot(out))
+
+
+def test_a_commit_killed_half_way_is_finished_by_the_next_run(specimen, tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    out = tmp_path / "out"
+    ak.process(specimen / "session.yaml").write(out)
+    code = ("import os, sys\nfrom ankle_kin.io import writers\nimport ankle_kin as ak\nreal, n = os.replace, [0]\n"
+            "def dying(src, dst):\n    n[0] += 1\n    if n[0] == 3:\n        os._exit(9)  # as SIGKILL: nothing runs after\n"
+            "    return real(src, dst)\nwriters.os.replace = dying\n"
+            "ak.process(sys.argv[1]).write(sys.argv[2])\n")
+    path = edit_session(specimen, fit="eq1")
+    proc = subprocess.run([sys.executable, "-c", code, str(path), str(out)], capture_output=True, text=True)
+    assert proc.returncode == 9, proc.stderr
+    assert (out / writers_journal()).exists() and not (out / "run.json").exists()  # half-done, and visibly so
+    ak.process(path).write(out)  # the next run finishes (then replaces) the set
+    record = json.loads((out / "run.json").read_text())
+    assert sorted(record["outputs"]) == sorted(snapshot(out)) and not (out / writers_journal()).exists()
+
+
+def writers_journal():
+    from ankle_kin.io.writers import JOURNAL_NAME
+
+    return JOURNAL_NAME
+
+
+def test_outputs_of_a_dropped_trial_are_removed_but_user_files_stay(specimen, tmp_path):
+    out = tmp_path / "out"
+    ak.process(specimen / "session.yaml").write(out)
+    (out / "notes.txt").write_text("mine")
+    (out / "walk_99.csv").write_text("also mine: not in the run record")
+    ak.process(edit_session(specimen, trials=["walk_01.c3d"])).write(out)
+    assert sorted(snapshot(out)) == ["notes.txt", "run.json", "summary.csv", "walk_01.csv", "walk_99.csv"]
+
+
+def test_stale_temporary_cleanup_leaves_user_files_alone(specimen, tmp_path):
+    out = tmp_path / "out"
+    (out / "notes" / "deep").mkdir(parents=True)
+    mine = [out / "notes" / "deep" / ".thesis.tex.tmp-4000000", out / ".data.bak-999999"]
+    for p in mine:
+        p.write_text("mine")
+    dead = out / ".walk_01.csv.tmp-4000001"  # ours, from a killed run
+    dead.write_text("half")
+    ak.process(specimen / "session.yaml").write(out)
+    assert all(p.exists() for p in mine) and not dead.exists()
+
+
+def test_a_half_done_commit_recovers_after_the_folder_was_moved(specimen, tmp_path):
+    import json
+    import shutil
+    import subprocess
+    import sys
+
+    out = tmp_path / "J"
+    code = ("import os, sys\nfrom ankle_kin.io import writers\nimport ankle_kin as ak\nreal, n = os.replace, [0]\n"
+            "def dying(src, dst):\n    n[0] += 1\n    if n[0] == 3:\n        os._exit(9)\n    return real(src, dst)\n"
+            "writers.os.replace = dying\nak.process(sys.argv[1]).write(sys.argv[2])\n")
+    proc = subprocess.run([sys.executable, "-c", code, str(specimen / "session.yaml"), str(out)], capture_output=True)
+    assert proc.returncode == 9
+    shutil.move(out, tmp_path / "J2")
+    ak.process(specimen / "session.yaml").write(tmp_path / "J2")
+    record = json.loads((tmp_path / "J2" / "run.json").read_text())
+    assert sorted(record["outputs"]) == sorted(snapshot(tmp_path / "J2"))
+
+
+def test_a_file_system_without_hard_links_still_commits_and_rolls_back(specimen, tmp_path, monkeypatch):
+    from ankle_kin.io import writers
+
+    out = tmp_path / "out"
+    ak.process(specimen / "session.yaml").write(out)
+    before = snapshot(out)
+
+    def no_links(*args):
+        raise PermissionError(1, "Operation not permitted")
+
+    monkeypatch.setattr(writers.os, "link", no_links)
+    real = os.replace
+
+    def immutable(src, dst):
+        if str(dst).endswith("walk_02.csv"):
+            raise PermissionError(1, "Operation not permitted")
+        return real(src, dst)
+
+    result = ak.process(edit_session(specimen, fit="eq1"))
+    monkeypatch.setattr(writers.os, "replace", immutable)
+    with pytest.raises(ak.AnkleKinError):
+        result.write(out)
+    monkeypatch.setattr(writers.os, "replace", real)
+    assert snapshot(out) == before  # rolled back from copies
+    result.write(out)  # and without the failing rename, the new set lands
+    assert '"fit": "eq1"' in (out / "run.json").read_text()
+
+
+def test_what_a_killed_run_had_staged_is_removed_by_the_next(specimen, tmp_path):
+    from ankle_kin.io.writers import JOURNAL_NAME, STAGING_PREFIX
+
+    out = tmp_path / "out"
+    pid = dead_pid()
+    (out / "ankle").mkdir(parents=True)
+    staged = [out / "ankle" / f".walk_01.csv.tmp-{pid}", out / f".summary.csv.tmp-{pid}"]
+    for p in staged:
+        p.write_text("half")
+    (out / f"{STAGING_PREFIX}{pid}.json").write_text(json.dumps([p.relative_to(out).as_posix() for p in staged]))
+    (out / f"{JOURNAL_NAME}.tmp-{pid}").write_text("{")
+    mine = out / f".notes.txt.tmp-{pid}"  # a user's file that looks like ours, but no list names it
+    mine.write_text("mine")
+    pipeline.process_and_write(specimen / "session.yaml", out)
+    left = sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if p.name.startswith("."))
+    assert left == [mine.name] and not (out / "ankle").exists()
+
+
+def test_killed_mid_write_leaves_the_earlier_output_whole(tmp_path):
+    write_ankle_specimen(tmp_path / "s", seed=6, frames=60_000, fmt="csv")
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "ankle_kin.cli", "process", str(tmp_path / "s" / "session.yaml"), "--out", str(out), "-q"]
+    assert subprocess.run(cmd, capture_output=True).returncode == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 60
+    while time.time() < deadline and not list(out.glob(".*.tmp-*")) and proc.poll() is None:
+        time.sleep(0.002)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    visible = {p.name: p.read_bytes() for p in out.iterdir() if not p.name.startswith(".")}
+    assert visible == before  # every table is the earlier one, whole
+    # the next run clears the dead run's temporaries and replaces the tables
+    assert subprocess.run(cmd, capture_output=True).returncode == 0
+    assert not list(out.glob(".*.tmp-*"))
+
+
+def test_failed_run_leaves_earlier_output_intact(specimen, tmp_path, cli):
+    out = tmp_path / "out"
+    assert cli("process", specimen / "session.yaml", "--out", out)[0] == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    path = edit_session(specimen, trials=["walk_02.csv", "walk_01.c3d", "missing.c3d"])
+    assert cli("process", path, "--out", out)[0] == 1
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+
+
+def test_failure_while_writing_leaves_nothing_partial(specimen, tmp_path, monkeypatch):
+    from ankle_kin.io import writers
+    from ankle_kin.pipeline import process
+
+    out = tmp_path / "out"
+    process(specimen / "session.yaml").write(out)
+    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    calls = {"n": 0}
+    real = writers.StagedOutputs.write_table
+
+    def flaky(self, name, df, fmt="csv"):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise OSError(28, "No space left on device")
+        return real(self, name, df, fmt)
+
+    monkeypatch.setattr(writers.StagedOutputs, "write_table", flaky)
+    from ankle_kin.errors import AnkleKinError
+
+    with pytest.raises(AnkleKinError, match="cannot write the output"):
+        process(specimen / "session.yaml").write(out)
+    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # no temp files, nothing replaced
+
+
+# --- names that differ only in case --------------------------------------------------------------------------
+
 @pytest.mark.parametrize("renames,message", [
     ({"walk_02.csv": "Summary.csv"}, "a trial named 'Summary' would collide with the output's summary table"),
     ({"walk_01.c3d": "SUMMARY.c3d"}, "a trial named 'SUMMARY' would collide with the output's summary table"),
@@ -273,7 +515,7 @@ def test_joint_names_that_differ_only_in_case_collide(short, cli, joints, messag
     assert rc == 1 and message in one_error(err)
 
 
-# --- 17.13: one line, not a traceback --------------------------------------------------------------------------
+# --- one line, not a traceback --------------------------------------------------------------------------
 
 def test_output_folders_no_file_system_can_hold_are_one_line(short, tmp_path, cli):
     (tmp_path / "loopA").symlink_to(tmp_path / "loopB")
@@ -300,29 +542,6 @@ def test_a_session_file_name_over_255_bytes_is_one_line(tmp_path, cli):
     assert rc == 1 and one_error(err) == f"Error: {path}: cannot read the session file (File name too long); check the path"
 
 
-def test_a_tls_scheduler_without_tls_settings_is_one_line(short, cli):
-    pytest.importorskip("distributed")
-    rc, _, err = cli("batch", short / "session.yaml", "--scheduler", "tls://127.0.0.1:1", "--out-root", short.parent / "o")
-    assert rc == 1 and one_error(err) == (
-        "Error: tls://127.0.0.1:1: a TLS address needs Dask's TLS settings (distributed.comm.tls: the CA file and the "
-        "client's certificate and key, in the Dask config); set them, or give a tcp:// address")
-
-
-def test_a_session_written_by_json_dumps_with_an_emoji(short, tmp_path, cli):
-    data = yaml.safe_load((short / "session.yaml").read_text())
-    data["specimen"] = "ankle \N{GRINNING FACE}"
-    path = short / "emoji.yaml"
-    path.write_text(json.dumps(data))  # "\ud83d\ude00": YAML reads the two halves as two lone surrogates
-    assert "\\ud83d\\ude00" in path.read_text()
-    rc, _, err = cli("process", path, "--out", tmp_path / "o", "--format", "mot")
-    assert rc == 0, err
-    assert (tmp_path / "o" / "walk_01.mot").read_text(encoding="utf-8").startswith("ankle \N{GRINNING FACE} walk_01\n")
-    path.write_text(json.dumps(data).replace("\\ude00", ""))  # half a character
-    rc, _, err = cli("process", path, "--out", tmp_path / "o2")
-    assert rc == 1 and one_error(err) == (f"Error: {path}: at key specimen: 'ankle \\ud83d' holds an unpaired surrogate "
-                                          "(\\ud83d, half of an escaped character); write the character itself")
-
-
 @pytest.mark.parametrize("pid", ["abc", 10**30, "12abc", None])
 def test_a_journal_with_a_pid_that_is_not_one_leaves_the_folder_usable(short, tmp_path, cli, pid):
     out = tmp_path / "o"
@@ -344,108 +563,6 @@ def test_a_journal_with_a_pid_that_is_not_one_is_named_in_a_warning(short, tmp_p
     assert rc == 0
     assert (f"Warning: {out / writers.JOURNAL_NAME}: not a commit journal this tool wrote (ValueError: abc); removed "
             "it, so the folder's files are as they were") in err.splitlines()
-
-
-def test_a_session_nested_3000_deep_from_python_is_refused_like_yaml(short):
-    data = yaml.safe_load((short / "session.yaml").read_text())
-    deep = node = []
-    for _ in range(3000):
-        node.append([])
-        node = node[0]
-    data["specimen"] = deep
-    with pytest.raises(ak.AnkleKinError) as info:
-        ak.Session.from_dict(data, base_dir=short)
-    where = "specimen" + "[0]" * 64
-    assert str(info.value) == (f"session: at key {where[:56]}...: nested deeper than 64 levels; a session is a "
-                               "shallow mapping")
-
-
-# --- 17.7: Ctrl-C and SIGTERM, from the first moment to the last --------------------------------------------
-
-SLOW_IMPORT = """
-import importlib.abc, runpy, sys, time
-class Slow(importlib.abc.MetaPathFinder):  # the command line's own imports take long (a busy machine)
-    def find_spec(self, name, path, target=None):
-        if name == "typer":
-            time.sleep(30)
-sys.meta_path.insert(0, Slow())
-sys.argv = ["ankle-kin"] + sys.argv[1:]
-runpy.run_module("ankle_kin", run_name="__main__", alter_sys=True)
-"""
-
-
-def catches(pid: int, sig: int) -> bool:
-    """Whether process ``pid`` has a handler for ``sig`` (Linux: the SigCgt mask in /proc/PID/status)."""
-    try:
-        text = open(f"/proc/{pid}/status").read()
-    except OSError:
-        return False
-    mask = int(next(line for line in text.splitlines() if line.startswith("SigCgt:")).split()[1], 16)
-    return bool(mask >> (sig - 1) & 1)
-
-
-def started(args, cwd=None, code=None):
-    """``python -m ankle_kin ARGS`` (or ``code``) in a subprocess, once it handles SIGTERM (the signal policy is
-    in place), or once it has ended."""
-    import signal
-
-    if not os.path.exists("/proc/self/status"):
-        pytest.skip("needs /proc")
-    cmd = [sys.executable, *(["-c", code] if code else ["-m", "ankle_kin"]), *map(str, args)]
-    proc = subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 20
-    while proc.poll() is None and not catches(proc.pid, signal.SIGTERM) and time.monotonic() < deadline:
-        time.sleep(0.002)
-    return proc
-
-
-@pytest.mark.parametrize("name,code,message", [("SIGTERM", 143, "terminated"), ("SIGINT", 130, "interrupted")])
-def test_a_signal_while_the_command_line_starts_is_one_line(short, tmp_path, name, code, message):
-    """Before: SIGTERM in the first ~0.2 s (the imports) killed the run with -15 and no message; Ctrl-C there
-    printed a KeyboardInterrupt traceback (-2)."""
-    import signal
-
-    proc = started(["process", short / "session.yaml", "--out", tmp_path / "o"], code=SLOW_IMPORT)
-    proc.send_signal(getattr(signal, name))  # (inside the 30 s import)
-    _, err = proc.communicate(timeout=60)
-    assert (proc.returncode, err) == (code, f"Error: {message}\n")
-    assert not (tmp_path / "o").exists()
-
-
-def test_ctrl_c_at_random_moments_always_exits_130(tmp_path):
-    """Ctrl-C at seeded random moments through a 15,000-frame run: exit 130 and the message every time (before:
-    now and then SIGSEGV in the interpreter's shutdown after "interrupted", or a traceback while importing),
-    and the folder holds nothing or a whole set."""
-    import random
-    import signal
-
-    write_ankle_specimen(tmp_path / "spec", seed=3, frames=15000)
-    rng = random.Random(7)
-    codes = []
-    for i in range(6):
-        out = tmp_path / f"o{i}"
-        proc = started(["process", tmp_path / "spec" / "session.yaml", "--out", out, "-q"])
-        time.sleep(rng.uniform(0, 1.2))
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=60)
-        codes.append(proc.returncode)
-        if proc.returncode == 0:  # finished before the signal came: a whole set
-            assert sorted(json.loads((out / "run.json").read_text())["outputs"]) == sorted(snapshot(out))
-            continue
-        assert proc.returncode == 130, (codes, err)
-        lines = err.splitlines()
-        assert lines[-1].startswith("Error: interrupted") and "Traceback" not in err
-        assert not out.exists() or sorted(json.loads((out / "run.json").read_text())["outputs"]) == sorted(snapshot(out))
-    assert 130 in codes, codes
-
-
-def test_the_console_script_enters_through_the_signal_policy():
-    import tomllib
-
-    from conftest import ROOT
-
-    scripts = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
-    assert scripts == {"ankle-kin": "ankle_kin.__main__:main"}
 
 
 def test_an_output_that_differs_from_an_input_only_in_case_is_refused(short, cli):

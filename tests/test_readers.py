@@ -4,10 +4,12 @@ import re
 import warnings
 
 import numpy as np
+import pandas as pd
 import pytest
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
+import ankle_kin as ak
 from ankle_kin.errors import AnkleKinWarning, MarkerNotFoundError, TrialReadError
 from ankle_kin.io import read_trial
 from ankle_kin.io.c3d import write_c3d
@@ -385,6 +387,69 @@ def test_layout_from_the_data_section_whatever_the_padding(n_markers, frames, ex
     messages = [str(w.message) for w in caught if issubclass(w.category, AnkleKinWarning)]
     assert not any("truncated" in m for m in messages)
     assert any("POINT:USED says" in m for m in messages) == (used != n_markers)
+
+
+def test_one_odd_missing_cell_stays_on_the_fast_path(tmp_path, monkeypatch):
+    from ankle_kin.io import ndi_text
+    from ankle_kin.io.ndi_text import format_ndi_text
+
+    rng = np.random.default_rng(0)
+    xyz = rng.normal(0, 300, (5000, 3, 3))
+    text = format_ndi_text(["A", "B", "C"], xyz, 100.0).splitlines()
+    header = next(i for i, line in enumerate(text) if line.startswith("Frame"))
+    cells = text[header + 4000].split(",")
+    cells[2] = " null "
+    text[header + 4000] = ",".join(cells)
+    (tmp_path / "t.csv").write_text("\n".join(text) + "\n")
+
+    def slow(*args):
+        raise AssertionError("the slow path was taken")
+
+    monkeypatch.setattr(ndi_text, "_read_as_text", slow)
+    trial = read_trial(tmp_path / "t.csv", units="mm")
+    assert np.isnan(trial.xyz[3999, 0]).all() and np.isfinite(trial.xyz[np.arange(5000) != 3999]).all()
+    monkeypatch.undo()
+    cells[2] = "garbage"
+    text[header + 4000] = ",".join(cells)
+    (tmp_path / "t.csv").write_text("\n".join(text) + "\n")
+    with pytest.raises(ak.AnkleKinError, match="malformed data rows"):
+        read_trial(tmp_path / "t.csv", units="mm")
+
+
+def test_out_of_memory_while_reading_says_so(specimen, monkeypatch):
+    from ankle_kin.io.c3d_format import PointLayout
+
+    def no_memory(*args, **kw):
+        raise MemoryError()
+
+    monkeypatch.setattr(PointLayout, "read", no_memory)
+    with pytest.raises(ak.AnkleKinError, match=r"walk_01.c3d: not enough memory to read the trial \(MemoryError\)"):
+        read_trial(specimen / "walk_01.c3d")
+
+
+def test_more_than_65535_frames_are_all_read(tmp_path, cli):
+    """Our files carry the count in TRIAL:ACTUAL_END_FIELD ; a plain ezc3d file has only its 16-bit
+    counts, and the data section's size tells the rest."""
+    import warnings
+
+    import ezc3d
+
+    rc, _, err = cli("simulate", "ankle", tmp_path / "s", "--frames", "70000", "--format", "c3d", "--noise-mm", "0")
+    assert rc == 0, err
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        trial = read_trial(tmp_path / "s" / "walk_01.c3d")
+    assert trial.n_frames == 70000 and trial.frames[-1] == 70000
+    truth = pd.read_csv(tmp_path / "s" / "truth" / "walk_01.csv")
+    assert len(truth) == trial.n_frames
+    c = ezc3d.c3d()
+    c["parameters"]["POINT"]["RATE"]["value"] = [100.0]
+    c["parameters"]["POINT"]["LABELS"]["value"] = ["A"]
+    c["parameters"]["POINT"]["UNITS"]["value"] = ["mm"]
+    c["data"]["points"] = np.ones((4, 1, 70000))
+    c.write(str(tmp_path / "plain.c3d"))
+    with pytest.warns(ak.AnkleKinWarning, match="frame counts stop at 65535 .* the data section holds 70000 frames"):
+        assert read_trial(tmp_path / "plain.c3d").frames[-1] == 70000
 
 
 def test_inspect_point_scale_option(tmp_path, cli):

@@ -1,23 +1,19 @@
-"""Issue 12: bad input of every kind gives one clear line, no traceback, no input changed, nothing wrong
-marked ok. Each test here failed on the code before the fix it guards."""
+"""Bad input of every kind (sessions, trials, options) gives one clear line, no traceback, no input changed,
+nothing wrong marked ok. Each test here failed on the code before the fix it guards."""
 
+import json
 import os
 
 import numpy as np
 import pandas as pd
 import pytest
+import yaml
 
 import ankle_kin as ak
 from ankle_kin.io import read_trial
 from ankle_kin.io.c3d import write_c3d
 
-from conftest import edit_session
-
-
-def one_error(err: str) -> str:
-    lines = [line for line in err.splitlines() if line.startswith("Error:")]
-    assert len(lines) == 1 and "Traceback" not in err, err
-    return lines[0]
+from conftest import edit_session, one_error, snapshot
 
 
 def test_a_stuck_cluster_is_not_ok(specimen, tmp_path, cli):
@@ -137,147 +133,7 @@ def test_nan_rate_in_a_file_falls_back_to_the_session_rate(specimen):
         ak.process(edit_session(specimen, rate_hz=None))
 
 
-# --- item 1: an output never replaces an input -----------------------------------------------------------
-
-
-def snapshot(folder):
-    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
-
-
-def test_output_folder_that_holds_the_inputs_is_refused_before_computing(specimen, cli, monkeypatch):
-    before = snapshot(specimen)
-    rc, _, err = cli("process", "session.yaml", "--out", ".", cwd=specimen)
-    assert rc == 1
-    assert one_error(err) == ("Error: .: writing walk_02.csv there would replace walk_02.csv, which the session reads; "
-                              "choose another output folder (--out, or the session's `output`)")
-    assert snapshot(specimen) == before
-    path = edit_session(specimen, output=".")
-    before = snapshot(specimen)
-    computed = []
-    monkeypatch.setattr("ankle_kin.pipeline._compute", lambda s: computed.append(s))
-    rc, _, err = cli("process", path)
-    assert rc == 1 and "would replace" in one_error(err) and not computed  # refused before any work
-    assert snapshot(specimen) == before
-
-
-def test_batch_into_the_specimens_own_folders_is_refused(specimen, tmp_path, cli):
-    before = snapshot(specimen)
-    rc, out, err = cli("batch", specimen / "session.yaml", "--out-root", specimen.parent, "--jobs", "1")
-    assert rc == 1 and "would replace" in err
-    assert snapshot(specimen) == before
-
-
-# --- item 2: the set is the unit --------------------------------------------------------------------------
-
-
-def test_a_failed_rename_puts_the_earlier_set_back(specimen, tmp_path, monkeypatch):
-    from ankle_kin.io import writers
-
-    out = tmp_path / "out"
-    ak.process(specimen / "session.yaml").write(out)
-    before = snapshot(out)
-    real, calls = os.replace, []
-
-    def immutable(src, dst):
-        calls.append(dst)
-        if str(dst).endswith("walk_02.csv"):
-            raise PermissionError(1, "Operation not permitted")
-        return real(src, dst)
-
-    result = ak.process(edit_session(specimen, fit="eq1"))
-    monkeypatch.setattr(writers.os, "replace", immutable)
-    with pytest.raises(ak.AnkleKinError, match="cannot write the output"):
-        result.write(out)
-    assert any(str(c).endswith("walk_01.csv") for c in calls)  # walk_01 had been replaced, then put back
-    monkeypatch.undo()
-    assert snapshot(out) == before  # the earlier set, whole, and no temporaries or backups
-
-
-def test_a_second_run_into_a_folder_in_use_is_refused(specimen, tmp_path, cli):
-    import subprocess
-    import sys
-
-    out = tmp_path / "out"
-    out.mkdir()
-    holder = subprocess.Popen([sys.executable, "-c", "import fcntl, os, sys, time; fd = os.open(sys.argv[1], os.O_RDONLY); "
-                               "fcntl.flock(fd, fcntl.LOCK_EX); print('held', flush=True); time.sleep(30)", str(out)],
-                              stdout=subprocess.PIPE, text=True)
-    try:
-        assert holder.stdout.readline().strip() == "held"
-        rc, _, err = cli("process", specimen / "session.yaml", "--out", out)
-        assert rc == 1
-        assert one_error(err) == (f"Error: {out}: another ankle-kin run is writing into this folder; wait for it to "
-                                  "finish or choose another folder")
-        assert list(out.iterdir()) == []
-    finally:
-        holder.kill()
-        holder.wait()
-    assert cli("process", specimen / "session.yaml", "--out", out)[0] == 0  # a killed holder leaves no lock
-
-
-def test_ctrl_c_during_commit_finishes_the_set_first(specimen, tmp_path, monkeypatch):
-    import signal
-
-    from ankle_kin.io import writers
-
-    out = tmp_path / "out"
-    ak.process(specimen / "session.yaml").write(out)
-    result = ak.process(edit_session(specimen, fit="eq1"))
-    real, sent = os.replace, []
-
-    def interrupted(src, dst):
-        if not sent:
-            sent.append(dst)
-            os.kill(os.getpid(), signal.SIGINT)  # held back until the commit is done
-        return real(src, dst)
-
-    monkeypatch.setattr(writers.os, "replace", interrupted)
-    with pytest.raises(KeyboardInterrupt):
-        result.write(out)
-    monkeypatch.undo()
-    import json
-
-    record = json.loads((out / "run.json").read_text())
-    assert record["settings"]["fit"] == "eq1"  # the new set is complete
-    assert sorted(record["outputs"]) == sorted(p for p in snapshot(out))
-
-
-def test_a_commit_killed_half_way_is_finished_by_the_next_run(specimen, tmp_path):
-    import json
-    import subprocess
-    import sys
-
-    out = tmp_path / "out"
-    ak.process(specimen / "session.yaml").write(out)
-    code = ("import os, sys\nfrom ankle_kin.io import writers\nimport ankle_kin as ak\nreal, n = os.replace, [0]\n"
-            "def dying(src, dst):\n    n[0] += 1\n    if n[0] == 3:\n        os._exit(9)  # as SIGKILL: nothing runs after\n"
-            "    return real(src, dst)\nwriters.os.replace = dying\n"
-            "ak.process(sys.argv[1]).write(sys.argv[2])\n")
-    path = edit_session(specimen, fit="eq1")
-    proc = subprocess.run([sys.executable, "-c", code, str(path), str(out)], capture_output=True, text=True)
-    assert proc.returncode == 9, proc.stderr
-    assert (out / writers_journal()).exists() and not (out / "run.json").exists()  # half-done, and visibly so
-    ak.process(path).write(out)  # the next run finishes (then replaces) the set
-    record = json.loads((out / "run.json").read_text())
-    assert sorted(record["outputs"]) == sorted(snapshot(out)) and not (out / writers_journal()).exists()
-
-
-def writers_journal():
-    from ankle_kin.io.writers import JOURNAL_NAME
-
-    return JOURNAL_NAME
-
-
-def test_outputs_of_a_dropped_trial_are_removed_but_user_files_stay(specimen, tmp_path):
-    out = tmp_path / "out"
-    ak.process(specimen / "session.yaml").write(out)
-    (out / "notes.txt").write_text("mine")
-    (out / "walk_99.csv").write_text("also mine: not in the run record")
-    ak.process(edit_session(specimen, trials=["walk_01.c3d"])).write(out)
-    assert sorted(snapshot(out)) == ["notes.txt", "run.json", "summary.csv", "walk_01.csv", "walk_99.csv"]
-
-
-# --- item 4: the record holds the hash of what was read ----------------------------------------------------
+# --- a trial changed, cut or deleted while a run reads it -------------------------------------------------
 
 
 def test_a_trial_changed_while_being_read_is_an_error(specimen, monkeypatch):
@@ -300,7 +156,7 @@ def test_a_trial_changed_while_being_read_is_an_error(specimen, monkeypatch):
 
 
 def test_a_trial_truncated_while_being_read_says_so(specimen, monkeypatch, cli):
-    """Cut mid-row after its header was read: was "malformed data rows" (issue 17.14)."""
+    """Cut mid-row after its header was read: was "malformed data rows"."""
     import ankle_kin.io as io
 
     real = io.open_trial
@@ -328,7 +184,7 @@ def _ndi(tmp_path, frequency="100", frames=("1", "2")):
 @pytest.mark.parametrize("value,why", [("0", "a rate must be above 0 Hz"), ("-50", "a rate must be above 0 Hz"),
                                        ("1e400", "not a finite number"), ("fifty", "not a number")])
 def test_an_invalid_frequency_says_what_is_wrong(tmp_path, cli, value, why):
-    """Was "the file gives no 'Frequency:' line" (issue 17.14); with a session rate: used, with a warning."""
+    """Was "the file gives no 'Frequency:' line"; with a session rate: used, with a warning."""
     path = _ndi(tmp_path, value)
     rc, _, err = cli("inspect", path)
     assert (rc, one_error(err)) == (1, f"Error: {path}: 'Frequency: {value}' is not a valid rate ({why}); set "
@@ -342,7 +198,7 @@ def test_an_invalid_frequency_says_what_is_wrong(tmp_path, cli, value, why):
 @pytest.mark.parametrize("frame,shown", [("1e300", "1e+300"), (str(2**63 - 1), "9.22337e+18"),
                                          (str(-(2**63)), "-9.22337e+18"), (str(2**53 + 1), "9.0072e+15")])
 def test_a_frame_number_that_cannot_be_kept_exactly_is_refused(tmp_path, cli, frame, shown):
-    """Was read as -2^63 (issue 17.14): float64 holds whole numbers exactly up to 2^53 - 1."""
+    """Was read as -2^63: float64 holds whole numbers exactly up to 2^53 - 1."""
     path = _ndi(tmp_path, frames=("1", frame))
     rc, _, err = cli("inspect", path)
     assert (rc, one_error(err)) == (1, f"Error: {path}: line 7 has frame number {shown}, beyond the "
@@ -352,7 +208,7 @@ def test_a_frame_number_that_cannot_be_kept_exactly_is_refused(tmp_path, cli, fr
 
 def test_a_name_with_a_line_break_cannot_split_a_mot_header(specimen, cli, tmp_path):
     """A specimen (or joint) name with a control character is refused; a .mot header's name line is one line
-    whatever the caller passes (issue 17.14)."""
+    whatever the caller passes."""
     from ankle_kin.io.writers import write_motion
     from ankle_kin.table import Table
 
@@ -380,47 +236,6 @@ def test_a_trial_deleted_after_reading_keeps_its_hash(specimen, monkeypatch):
     monkeypatch.setattr(Joint, "angles", deleting)
     result = ak.process(specimen / "session.yaml")
     assert {i["file"]: i["sha256"] for i in result.record["inputs"]}["walk_01.c3d"] == digest
-
-
-# --- item 8: one odd cell keeps the fast path ------------------------------------------------------------------
-
-
-def test_one_odd_missing_cell_stays_on_the_fast_path(tmp_path, monkeypatch):
-    from ankle_kin.io import ndi_text
-    from ankle_kin.io.ndi_text import format_ndi_text
-
-    rng = np.random.default_rng(0)
-    xyz = rng.normal(0, 300, (5000, 3, 3))
-    text = format_ndi_text(["A", "B", "C"], xyz, 100.0).splitlines()
-    header = next(i for i, line in enumerate(text) if line.startswith("Frame"))
-    cells = text[header + 4000].split(",")
-    cells[2] = " null "
-    text[header + 4000] = ",".join(cells)
-    (tmp_path / "t.csv").write_text("\n".join(text) + "\n")
-
-    def slow(*args):
-        raise AssertionError("the slow path was taken")
-
-    monkeypatch.setattr(ndi_text, "_read_as_text", slow)
-    trial = read_trial(tmp_path / "t.csv", units="mm")
-    assert np.isnan(trial.xyz[3999, 0]).all() and np.isfinite(trial.xyz[np.arange(5000) != 3999]).all()
-    monkeypatch.undo()
-    cells[2] = "garbage"
-    text[header + 4000] = ",".join(cells)
-    (tmp_path / "t.csv").write_text("\n".join(text) + "\n")
-    with pytest.raises(ak.AnkleKinError, match="malformed data rows"):
-        read_trial(tmp_path / "t.csv", units="mm")
-
-
-def test_out_of_memory_while_reading_says_so(specimen, monkeypatch):
-    from ankle_kin.io.c3d_format import PointLayout
-
-    def no_memory(*args, **kw):
-        raise MemoryError()
-
-    monkeypatch.setattr(PointLayout, "read", no_memory)
-    with pytest.raises(ak.AnkleKinError, match=r"walk_01.c3d: not enough memory to read the trial \(MemoryError\)"):
-        read_trial(specimen / "walk_01.c3d")
 
 
 # --- the adversarial pass, as a property: whatever the session says ---------------------------------------
@@ -485,93 +300,7 @@ def test_adversarial_sessions_give_one_line_and_never_touch_inputs(specimen, cli
         path.write_text(original)
 
 
-# --- the second adversarial review -----------------------------------------------------------------------
-
-
-def _session_reading(source, target, **changes):
-    """``source``'s session, its files named by absolute path, written to ``target``."""
-    import yaml
-
-    data = yaml.safe_load(source.read_text())
-    folder = source.parent
-    data["virtual_points"] = {k: str(folder / v) for k, v in data["virtual_points"].items()}
-    data["neutral"] = {"trial": str(folder / data["neutral"]["trial"])}
-    data["trials"] = [str(folder / t) for t in data["trials"]]
-    data.update(changes)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    target.write_text(yaml.safe_dump(data))
-
-
-def test_batch_never_writes_over_another_specimens_inputs_or_folder(tmp_path, cli):
-    from ankle_kin.simulate import write_ankle_specimen
-
-    root = tmp_path / "r"
-    write_ankle_specimen(root / "p", seed=1, frames=60)  # p/session.yaml reads p/walk_02.csv
-    write_ankle_specimen(root / "d", seed=2, frames=60)
-    _session_reading(root / "d" / "session.yaml", root / "p.yaml")  # its outputs go to ./p under --out-root .
-    before = snapshot(root / "p")
-    rc, out, err = cli("batch", root / "p.yaml", root / "p" / "session.yaml", "--out-root", root, "--jobs", "1")
-    assert rc == 1 and "would replace an input of" in err
-    assert {k: v for k, v in snapshot(root / "p").items() if not k.startswith("out")} == before
-    for name in ("a", "b"):
-        _session_reading(root / "d" / "session.yaml", root / "q" / f"{name}.yaml", output=str(root / "shared_out"))
-    rc, out, err = cli("batch", root / "q" / "a.yaml", root / "q" / "b.yaml", "--jobs", "1", cwd=tmp_path)
-    assert rc == 1 and "writes into this folder too" in err and "1 processed" in out
-
-
-def test_stale_temporary_cleanup_leaves_user_files_alone(specimen, tmp_path):
-    out = tmp_path / "out"
-    (out / "notes" / "deep").mkdir(parents=True)
-    mine = [out / "notes" / "deep" / ".thesis.tex.tmp-4000000", out / ".data.bak-999999"]
-    for p in mine:
-        p.write_text("mine")
-    dead = out / ".walk_01.csv.tmp-4000001"  # ours, from a killed run
-    dead.write_text("half")
-    ak.process(specimen / "session.yaml").write(out)
-    assert all(p.exists() for p in mine) and not dead.exists()
-
-
-def test_a_half_done_commit_recovers_after_the_folder_was_moved(specimen, tmp_path):
-    import json
-    import shutil
-    import subprocess
-    import sys
-
-    out = tmp_path / "J"
-    code = ("import os, sys\nfrom ankle_kin.io import writers\nimport ankle_kin as ak\nreal, n = os.replace, [0]\n"
-            "def dying(src, dst):\n    n[0] += 1\n    if n[0] == 3:\n        os._exit(9)\n    return real(src, dst)\n"
-            "writers.os.replace = dying\nak.process(sys.argv[1]).write(sys.argv[2])\n")
-    proc = subprocess.run([sys.executable, "-c", code, str(specimen / "session.yaml"), str(out)], capture_output=True)
-    assert proc.returncode == 9
-    shutil.move(out, tmp_path / "J2")
-    ak.process(specimen / "session.yaml").write(tmp_path / "J2")
-    record = json.loads((tmp_path / "J2" / "run.json").read_text())
-    assert sorted(record["outputs"]) == sorted(snapshot(tmp_path / "J2"))
-
-
-def test_more_than_65535_frames_are_all_read(tmp_path, cli):
-    """Our files carry the count in TRIAL:ACTUAL_END_FIELD (issue 17.10); a plain ezc3d file has only its 16-bit
-    counts, and the data section's size tells the rest."""
-    import warnings
-
-    import ezc3d
-
-    rc, _, err = cli("simulate", "ankle", tmp_path / "s", "--frames", "70000", "--format", "c3d", "--noise-mm", "0")
-    assert rc == 0, err
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        trial = read_trial(tmp_path / "s" / "walk_01.c3d")
-    assert trial.n_frames == 70000 and trial.frames[-1] == 70000
-    truth = pd.read_csv(tmp_path / "s" / "truth" / "walk_01.csv")
-    assert len(truth) == trial.n_frames
-    c = ezc3d.c3d()
-    c["parameters"]["POINT"]["RATE"]["value"] = [100.0]
-    c["parameters"]["POINT"]["LABELS"]["value"] = ["A"]
-    c["parameters"]["POINT"]["UNITS"]["value"] = ["mm"]
-    c["data"]["points"] = np.ones((4, 1, 70000))
-    c.write(str(tmp_path / "plain.c3d"))
-    with pytest.warns(ak.AnkleKinWarning, match="frame counts stop at 65535 .* the data section holds 70000 frames"):
-        assert read_trial(tmp_path / "plain.c3d").frames[-1] == 70000
+# --- more sessions that are refused ----------------------------------------------------------------------
 
 
 @pytest.mark.parametrize("changes,expected", [
@@ -586,26 +315,6 @@ def test_more_config_refusals(specimen, cli, changes, expected):
     assert rc == 1 and expected in one_error(err)
 
 
-def test_ctrl_c_during_process_says_so(specimen, cli, monkeypatch):
-    def interrupted(*args, **kw):
-        raise KeyboardInterrupt
-
-    monkeypatch.setattr("ankle_kin.pipeline._compute", interrupted)
-    rc, _, err = cli("process", specimen / "session.yaml")
-    assert rc == 130 and one_error(err).startswith("Error: interrupted")
-
-
-def test_printed_paths_are_the_output_folder_with_joints(tmp_path, cli):
-    from scipy.spatial.transform import Rotation
-
-    from chain import build
-
-    R = Rotation.from_euler("xyz", np.zeros((20, 3)))
-    session = build(tmp_path, {"ankle": (R, np.zeros((20, 3))), "mtp": (R, np.zeros((20, 3)))}, frames=20)
-    rc, out, _ = cli("report", session, "--out", tmp_path / "o")
-    assert rc == 0 and f"wrote 8 files to {tmp_path / 'o'}" in out and f"report: {tmp_path / 'o' / 'report.md'}" in out
-
-
 def test_a_recursive_anchor_is_refused(tmp_path, cli):
     path = tmp_path / "s.yaml"
     path.write_text("trials: &t [a.c3d, *t]\n")
@@ -613,29 +322,30 @@ def test_a_recursive_anchor_is_refused(tmp_path, cli):
     assert rc == 1 and "contains itself (a recursive YAML anchor)" in one_error(err)
 
 
-def test_a_file_system_without_hard_links_still_commits_and_rolls_back(specimen, tmp_path, monkeypatch):
-    from ankle_kin.io import writers
+def test_a_session_written_by_json_dumps_with_an_emoji(short, tmp_path, cli):
+    data = yaml.safe_load((short / "session.yaml").read_text())
+    data["specimen"] = "ankle \N{GRINNING FACE}"
+    path = short / "emoji.yaml"
+    path.write_text(json.dumps(data))  # "\ud83d\ude00": YAML reads the two halves as two lone surrogates
+    assert "\\ud83d\\ude00" in path.read_text()
+    rc, _, err = cli("process", path, "--out", tmp_path / "o", "--format", "mot")
+    assert rc == 0, err
+    assert (tmp_path / "o" / "walk_01.mot").read_text(encoding="utf-8").startswith("ankle \N{GRINNING FACE} walk_01\n")
+    path.write_text(json.dumps(data).replace("\\ude00", ""))  # half a character
+    rc, _, err = cli("process", path, "--out", tmp_path / "o2")
+    assert rc == 1 and one_error(err) == (f"Error: {path}: at key specimen: 'ankle \\ud83d' holds an unpaired surrogate "
+                                          "(\\ud83d, half of an escaped character); write the character itself")
 
-    out = tmp_path / "out"
-    ak.process(specimen / "session.yaml").write(out)
-    before = snapshot(out)
 
-    def no_links(*args):
-        raise PermissionError(1, "Operation not permitted")
-
-    monkeypatch.setattr(writers.os, "link", no_links)
-    real = os.replace
-
-    def immutable(src, dst):
-        if str(dst).endswith("walk_02.csv"):
-            raise PermissionError(1, "Operation not permitted")
-        return real(src, dst)
-
-    result = ak.process(edit_session(specimen, fit="eq1"))
-    monkeypatch.setattr(writers.os, "replace", immutable)
-    with pytest.raises(ak.AnkleKinError):
-        result.write(out)
-    monkeypatch.setattr(writers.os, "replace", real)
-    assert snapshot(out) == before  # rolled back from copies
-    result.write(out)  # and without the failing rename, the new set lands
-    assert '"fit": "eq1"' in (out / "run.json").read_text()
+def test_a_session_nested_3000_deep_from_python_is_refused_like_yaml(short):
+    data = yaml.safe_load((short / "session.yaml").read_text())
+    deep = node = []
+    for _ in range(3000):
+        node.append([])
+        node = node[0]
+    data["specimen"] = deep
+    with pytest.raises(ak.AnkleKinError) as info:
+        ak.Session.from_dict(data, base_dir=short)
+    where = "specimen" + "[0]" * 64
+    assert str(info.value) == (f"session: at key {where[:56]}...: nested deeper than 64 levels; a session is a "
+                               "shallow mapping")

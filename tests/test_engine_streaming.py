@@ -1,6 +1,6 @@
-"""Streaming (issue 11): a trial read, computed and written a chunk at a time gives the same files as the
+"""The chunked engine: a trial read, computed and written a chunk at a time gives the same files as the
 whole trial in memory, and the right answer; the pieces it is built from (chunking, thinning, read-ahead,
-the chunk cache, the threaded writer) each against their straightforward form."""
+the chunk cache, the threaded writer) each against their straightforward form; failures while streaming."""
 
 from __future__ import annotations
 
@@ -18,19 +18,10 @@ from ankle_kin import pipeline
 from ankle_kin.geometry.frames import EvenSample, evenly_spaced
 from ankle_kin.io.stream import ChunkCache, TrialStream, read_ahead
 from ankle_kin.io.writers import TableWriter, write_table
-from ankle_kin.simulate import write_ankle_specimen
 from ankle_kin.table import Categorical, Table
 from ankle_kin.trial import CHUNK_FRAMES, Trial
 
-LONG = 2 * CHUNK_FRAMES + 5000  # three chunks, the last one short
-
-
-@pytest.fixture(scope="module")
-def long_specimen(tmp_path_factory):
-    """A synthetic ankle whose walking trials (C3D and First Principles CSV) span three chunks."""
-    out = tmp_path_factory.mktemp("long")
-    write_ankle_specimen(out, seed=3, frames=LONG)
-    return out
+from conftest import LONG
 
 
 def _variant(_src, _dest, **changes):
@@ -241,7 +232,7 @@ def test_table_writer_raises_a_failure_of_its_thread(tmp_path):
         w.close()
 
 
-# --- failures while streaming (found by a review of the streaming change) -----------------------------------
+# --- failures while streaming -------------------------------------------------------------------------------
 
 def test_a_failed_streamed_run_leaves_no_joint_folders(long_specimen, tmp_path):
     lines = (long_specimen / "walk_02.csv").read_text().splitlines(keepends=True)
@@ -321,30 +312,6 @@ def test_padded_missing_words_late_in_a_file_stay_on_the_fast_reader(long_specim
                                                               equal_nan=True)
 
 
-def test_sigterm_while_streaming_leaves_the_earlier_set_and_no_temporaries(long_specimen, tmp_path):
-    import signal
-    import subprocess
-    import sys
-    import time
-
-    out = tmp_path / "out"
-    pipeline.process_and_write(long_specimen / "session.yaml", out)
-    before = {p.name: p.read_bytes() for p in out.iterdir()}
-    slow = ("import sys, time; import ankle_kin.io.writers as w; real = w.TableWriter._write; "
-            "w.TableWriter._write = lambda self, piece: (time.sleep(0.3), real(self, piece))[1]; "
-            "from ankle_kin.cli import main; sys.argv = ['ankle-kin', 'process', sys.argv[1], '--out', sys.argv[2]]; main()")
-    proc = subprocess.Popen([sys.executable, "-c", slow, str(long_specimen / "session.yaml"), str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 60
-    while not list(out.glob(".*.tmp-*")) and proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.005)
-    assert proc.poll() is None, "the run ended before it staged anything"
-    proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 143 and "Error: terminated; an output folder holds the earlier set" in err
-    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # no temporaries, the earlier set intact
-
-
 def test_a_trial_changed_after_its_neutral_was_searched_is_an_error(long_specimen, tmp_path, monkeypatch):
     """A neutral beyond the held chunks: the search stops where it is found, the trial is read again for
     its rows; a file changed in between is an error (the stopped reading is checked too)."""
@@ -368,103 +335,3 @@ def test_a_trial_changed_after_its_neutral_was_searched_is_an_error(long_specime
     with pytest.raises(ak.AnkleKinError, match="walk_02.csv: the file changed between two reads of this run"):
         pipeline.process_and_write(session, tmp_path / "out")
     assert len(calls) == 2
-
-
-def _dead_pid() -> int:
-    import subprocess
-
-    proc = subprocess.Popen(["true"])
-    proc.wait()
-    return proc.pid
-
-
-def test_sigterm_raises_once_and_only_in_a_main_process():
-    import os
-    import signal
-
-    from ankle_kin.io.writers import Terminated, terminate_as_interrupt
-
-    before = signal.getsignal(signal.SIGTERM)
-    with terminate_as_interrupt():
-        with pytest.raises(Terminated):
-            os.kill(os.getpid(), signal.SIGTERM)
-            import time
-
-            time.sleep(1)  # the handler runs here
-        os.kill(os.getpid(), signal.SIGTERM)  # a second one, during the cleanup: ignored
-    assert signal.getsignal(signal.SIGTERM) is before
-
-
-def test_what_a_killed_run_had_staged_is_removed_by_the_next(specimen, tmp_path):
-    from ankle_kin.io.writers import JOURNAL_NAME, STAGING_PREFIX
-
-    out = tmp_path / "out"
-    pid = _dead_pid()
-    (out / "ankle").mkdir(parents=True)
-    staged = [out / "ankle" / f".walk_01.csv.tmp-{pid}", out / f".summary.csv.tmp-{pid}"]
-    for p in staged:
-        p.write_text("half")
-    (out / f"{STAGING_PREFIX}{pid}.json").write_text(json.dumps([p.relative_to(out).as_posix() for p in staged]))
-    (out / f"{JOURNAL_NAME}.tmp-{pid}").write_text("{")
-    mine = out / f".notes.txt.tmp-{pid}"  # a user's file that looks like ours, but no list names it
-    mine.write_text("mine")
-    pipeline.process_and_write(specimen / "session.yaml", out)
-    left = sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if p.name.startswith("."))
-    assert left == [mine.name] and not (out / "ankle").exists()
-
-
-def _slow_cli(args, where, seconds=0.3):
-    """`ankle-kin ARGS` in a subprocess whose joint computing sleeps ``seconds`` per chunk (a run to stop)."""
-    import subprocess
-    import sys
-
-    code = ("import sys, time; from ankle_kin.model import joint; real = joint.Joint._piece; "
-            f"joint.Joint._piece = lambda *a: (time.sleep({seconds}), real(*a))[1]; "
-            "from ankle_kin.cli import main; sys.argv = ['ankle-kin'] + sys.argv[1:]; main()")
-    return subprocess.Popen([sys.executable, "-c", code, *map(str, args)], cwd=where, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
-
-
-def test_sigterm_in_the_in_memory_route_removes_the_folders_it_made(long_specimen, tmp_path):
-    import signal
-    import time
-
-    out = tmp_path / "deep" / "out"
-    proc = _slow_cli(["process", long_specimen / "session.yaml", "--out", out, "--format", "mot"], tmp_path)
-    deadline = time.monotonic() + 60
-    while not out.exists() and time.monotonic() < deadline:
-        time.sleep(0.005)
-    time.sleep(0.2)
-    proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 143 and "Error: terminated" in err
-    assert not (tmp_path / "deep").exists()
-
-
-@pytest.mark.skipif(not __import__("os").path.isdir("/proc"), reason="needs /proc to list the workers")
-def test_sigterm_to_a_batch_stops_its_workers(long_specimen, tmp_path):
-    import os
-    import shutil
-    import signal
-    import time
-
-    root = tmp_path / "many"
-    for i in range(4):
-        shutil.copytree(long_specimen, root / f"S{i}", symlinks=True)
-    proc = _slow_cli(["batch", root, "--jobs", "2", "--out-root", tmp_path / "o"], tmp_path)
-    deadline = time.monotonic() + 60
-    while not list((tmp_path / "o").rglob(".*.tmp-*")) and time.monotonic() < deadline:
-        time.sleep(0.005)
-    os.killpg(proc.pid, signal.SIGTERM)  # as a shell or a job scheduler stops a job: the whole group
-    proc.communicate(timeout=60)
-    deadline = time.monotonic() + 10
-    while _running_in_group(proc.pid) and time.monotonic() < deadline:
-        time.sleep(0.05)
-    assert not _running_in_group(proc.pid)  # no worker left running (a SIGTERM handler in workers kept them alive)
-
-
-def _running_in_group(pgid: int) -> list[int]:
-    """Processes of group ``pgid`` that are not zombies."""
-    from conftest import live_processes
-
-    return live_processes(2, pgid)
