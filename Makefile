@@ -1,11 +1,11 @@
 # Fresh clone:  make demo   (set up, run ankle-kin process on sample_data)
-#               make test   (set up, run the whole test suite)
+#               make test   (set up, lint (ruff, mypy), run the whole test suite)
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: setup demo test golden sample-data validate bench docs clean
+.PHONY: setup demo lint test golden sample-data validate bench docs clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -19,7 +19,12 @@ demo: setup
 	$(BIN)/ankle-kin process sample_data/session.yaml --out sample_data/out
 	@echo "tables: sample_data/out/walk_01.csv, sample_data/out/walk_02.csv, sample_data/out/summary.csv; run record: sample_data/out/run.json"
 
-test: setup
+# ruff and mypy as configured in pyproject.toml ([tool.ruff], [tool.mypy]); part of `make test`, so of CI
+lint: setup
+	$(BIN)/ruff check .
+	$(BIN)/mypy
+
+test: setup lint
 	$(BIN)/python -m pytest -q -n auto  # one worker per core (pytest-xdist)
 
 # The golden tables change only here, never in a test.
@@ -49,4 +54,4 @@ bench: setup
 	$(BIN)/python bench/run.py
 
 clean:
-	rm -rf $(VENV) sample_data/out .pytest_cache
+	rm -rf $(VENV) sample_data/out .pytest_cache .mypy_cache .ruff_cache

@@ -20,7 +20,7 @@ from scipy.spatial.transform import Rotation
 def read_fp(path: Path):
     with open(path) as fh:
         header = {}
-        for skip, line in enumerate(fh):
+        for skip, line in enumerate(fh):  # noqa: B007 (the header's length, used below)
             if not line.strip():
                 break
             k, _, v = line.partition(":")
@@ -103,7 +103,8 @@ def main(session_path: str, out_path: str) -> None:
     table = pd.DataFrame({"frame": frames, "time_s": (frames - frames[0]) / rate,
                           "alpha_deg": out[:, 0], "beta_deg": out[:, 1], "gamma_deg": out[:, 2], "theta_deg": out[:, 3],
                           "axis_x": out[:, 4], "axis_y": out[:, 5], "axis_z": out[:, 6],
-                          "reference_rms_mm": rmsA, "moving_rms_mm": rmsB, "reference_markers": nA, "moving_markers": nB})
+                          "reference_rms_mm": rmsA, "moving_rms_mm": rmsB,
+                          "reference_markers": nA, "moving_markers": nB})
     table["status"] = np.where(ok, "ok", "missing")
     table.to_csv(out_path, index=False)
 

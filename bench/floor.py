@@ -34,9 +34,9 @@ def main(trial: Path, table: Path) -> dict[str, float]:
     import pyarrow as pa
     import pyarrow.csv as pv
 
-    from ankle_kin.io import read_trial
     from ankle_kin.geometry._kernels import CHUNK, PlanarBody, angles_T, net_rotation_T
     from ankle_kin.geometry.frames import reference_geometry
+    from ankle_kin.io import read_trial
 
     parts = {}
     parts["python + imports"] = best(lambda: subprocess.run(
@@ -72,7 +72,8 @@ def main(trial: Path, table: Path) -> dict[str, float]:
             angles_T(net_rotation_T(RA, RB, R_A_V, R_V_B0))
     parts["core math"] = best(math)
     out = pv.read_csv(table)
-    parts["write table"] = best(lambda: pv.write_csv(out, "/dev/null" if Path("/dev/null").exists() else table.with_suffix(".tmp")))
+    parts["write table"] = best(
+        lambda: pv.write_csv(out, "/dev/null" if Path("/dev/null").exists() else table.with_suffix(".tmp")))
 
     def sha():
         h = hashlib.sha256()

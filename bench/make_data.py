@@ -47,7 +47,8 @@ def write_fp_csv(path: Path, xyz: np.ndarray, rate: float) -> None:
     import pyarrow.csv as pv
 
     n = len(xyz)
-    cols = [pa.array(np.arange(1, n + 1))] + [pa.array(xyz[:, m, k], from_pandas=True) for m in range(9) for k in range(3)]
+    cols = [pa.array(np.arange(1, n + 1))] + [pa.array(xyz[:, m, k], from_pandas=True)
+                                              for m in range(9) for k in range(3)]
     cols.append(pa.nulls(n, pa.string()))
     names = ["Frame"] + [f"{lab} {ax}" for lab in LABELS for ax in "xyz"] + [""]
     with open(path, "wb") as fh:

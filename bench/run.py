@@ -57,8 +57,8 @@ def core_math(n: int = 1_000_000) -> tuple[float, float, float]:
     (``fit_rigid`` + ``angles_from_poses``, what the pipeline runs), and np.linalg.svd fits + the same chain."""
     from scipy.spatial.transform import Rotation
 
-    from ankle_kin.geometry.frames import fit_rigid_svd
     from ankle_kin.geometry._kernels import CHUNK, PlanarBody, angles_T, net_rotation_T
+    from ankle_kin.geometry.frames import fit_rigid_svd
     from ankle_kin.model.angles import R_V_B_from_poses, angles_from_poses, decompose, net_rotation_relative
 
     rng = np.random.default_rng(0)
@@ -149,7 +149,8 @@ def main() -> None:
     loop = "; ".join(f"{ak} process {s} --out loop_out/{s.parent.name} -q" for s in sessions)
     tl, _, _ = best(["bash", "-c", loop], 1)
     rows.append((f"batch, {len(sessions)} specimens", f"2 workers {t2:.1f} s, 1 worker {t1:.1f} s",
-                 f"shell loop {tl:.1f} s", f"{t1 / t2:.2f}x from 2 workers (bar 1.7x), {tl / t2:.1f}x vs loop (bar 5x)"))
+                 f"shell loop {tl:.1f} s",
+                 f"{t1 / t2:.2f}x from 2 workers (bar 1.7x), {tl / t2:.1f}x vs loop (bar 5x)"))
 
     fast, public, svd = core_math()
     import pandas as pd

@@ -108,6 +108,36 @@ def snapshot(folder: Path) -> dict[str, bytes]:
     return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
 
 
+class PeakAllocation:
+    """``with PeakAllocation() as peak:`` ... ``peak.bytes``: the most memory that Python and numpy (tracemalloc)
+    held at once inside the block, beyond what was held at its start. A bound on the work a reader does with a
+    malformed file that a busy machine cannot break (a time limit can); arrays sized from a header's counts
+    are numpy's, so traced."""
+
+    def __enter__(self) -> PeakAllocation:
+        import tracemalloc
+
+        self._started = not tracemalloc.is_tracing()
+        if self._started:
+            tracemalloc.start()
+        tracemalloc.reset_peak()
+        self._base = tracemalloc.get_traced_memory()[0]
+        return self
+
+    def __exit__(self, *exc) -> None:
+        import tracemalloc
+
+        self.bytes = tracemalloc.get_traced_memory()[1] - self._base
+        if self._started:
+            tracemalloc.stop()
+
+
+def at_most_for_a_file_of(size: int) -> int:
+    """The allocation a reader may make for a file of ``size`` bytes: 8 MB, plus 10 times the file (float64
+    coordinates of float32 or text data, and a copy); the real files of ../shared/data need at most 5.4 times."""
+    return 8 * 2**20 + 10 * size
+
+
 def dead_pid() -> int:
     """The pid of a process that has ended (and been reaped)."""
     proc = subprocess.Popen(["true"])

@@ -12,12 +12,10 @@ from pathlib import Path
 
 import pytest
 
-from conftest import edit_session, live_processes, one_error, snapshot
-
 from ankle_kin.batch import find_sessions, output_folder, run_one
 from ankle_kin.simulate import write_ankle_specimen
 
-
+from conftest import edit_session, live_processes, one_error, snapshot
 
 
 @pytest.fixture

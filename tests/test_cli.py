@@ -268,9 +268,9 @@ def test_printed_paths_are_the_output_folder_with_joints(tmp_path, cli):
 
 
 def test_readme_command_table_lists_every_table_format(cli):
-    from conftest import ROOT
-
     from ankle_kin.cli import TableFormat
+
+    from conftest import ROOT
 
     readme = (ROOT / "README.md").read_text()
     for command in ("process", "batch"):

@@ -12,13 +12,13 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation, Slerp
 
 import ankle_kin as ak
-from ankle_kin.config import KEYS, load_session
+from ankle_kin.config import KEYS
 from ankle_kin.geometry.rotations import rotation_jump
 from ankle_kin.io import read_trial
 from ankle_kin.io.c3d import write_c3d
 from ankle_kin.model.body import RigidBody
-from ankle_kin.model.joint import run_trial
 from ankle_kin.model.defaults import DEFAULTS
+from ankle_kin.model.joint import run_trial
 from ankle_kin.table import Table
 
 from conftest import edit_session, shared

@@ -8,9 +8,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from ankle_kin.geometry.frames import fit_rigid, fit_rigid_svd
 from ankle_kin.geometry._kernels import PlanarBody
 from ankle_kin.geometry._qcp import rotation_from_correlation
+from ankle_kin.geometry.frames import fit_rigid, fit_rigid_svd
 from ankle_kin.model.angles import R_V_B_from_poses, angles_from_poses, decompose, net_rotation_relative
 
 BODY4 = np.array([[0.0, 0.0, 0.0], [80.0, 0.0, 0.0], [20.0, 5.0, -50.0], [45.0, 30.0, -20.0]])

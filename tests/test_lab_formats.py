@@ -386,9 +386,9 @@ def test_inspect_describes_a_c3d_without_units_and_an_unnamed_n3d(cli, tmp_path)
     stored numbers) and an NDI binary file's items without names (item_1, item_2, ...)."""
     import json
 
-    from c3d_writer import write
-
     from ankle_kin.io.ndi_binary import write_ndi_binary
+
+    from c3d_writer import write
 
     rng = np.random.default_rng(3)
     xyz = rng.uniform(-1, 1, (50, 2, 3))  # stored numbers in some unstated unit (metres, say)

@@ -24,7 +24,7 @@ def test_public_names_resolve_lazily():
     assert out == ["ankle_kin.pipeline", "ankle_kin.model.specimen", "ankle_kin.io"]
     assert set(ak.__all__) <= set(dir(ak))
     with pytest.raises(AttributeError, match="has no attribute 'nope'"):
-        ak.nope
+        ak.nope  # noqa: B018 (the look-up is the test)
 
 
 def test_process_computes_without_writing_and_equals_the_cli(specimen, tmp_path, cli):

@@ -1,7 +1,6 @@
 """Malformed trial files (truncated, flipped bytes, garbage headers, extreme C3D header words) never escape
 as anything but the tool's own errors."""
 
-import time
 import warnings
 from pathlib import Path
 
@@ -16,7 +15,7 @@ from ankle_kin.io.c3d import write_c3d
 from ankle_kin.io.ndi_binary import write_ndi_binary
 from ankle_kin.io.ndi_text import format_ndi_text
 
-from conftest import SHARED_DATA
+from conftest import SHARED_DATA, PeakAllocation, at_most_for_a_file_of
 
 HERE = Path(__file__).resolve().parent
 
@@ -53,15 +52,16 @@ def _seed(seeds, name):
 def _read_mutant(tmp_path, name, data):
     path = tmp_path / ("m" + (name if name.startswith(".") else "_" + name))
     path.write_bytes(data)
-    start = time.perf_counter()
-    with warnings.catch_warnings():
+    with warnings.catch_warnings(), PeakAllocation() as peak:
         warnings.simplefilter("ignore")
         try:
             trial = read_trial(path, units="mm", rate_hz=100.0, marker_names=["A", "B", "C", "D"])
         except AnkleKinError:
-            return
-        finally:
-            assert time.perf_counter() - start < 2.0, "a malformed file took too long"
+            trial = None
+    # a header's counts are not trusted beyond what the file holds (no array sized from them alone)
+    assert peak.bytes <= at_most_for_a_file_of(len(data)), f"{peak.bytes} bytes allocated for {len(data)}"
+    if trial is None:
+        return
     assert trial.xyz.ndim == 3 and trial.xyz.shape[2] == 3 and len(trial.frames) == trial.xyz.shape[0]
 
 

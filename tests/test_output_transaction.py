@@ -318,6 +318,22 @@ def test_ctrl_c_during_commit_finishes_the_set_first(specimen, tmp_path, monkeyp
     assert sorted(record["outputs"]) == sorted(p for p in snapshot(out))
 
 
+# `ak.process(SESSION).write(OUT)`, killed (as by SIGKILL: nothing runs after) just before its third rename into
+# OUT: an audit hook (sys.addaudithook) sees each os.replace/os.rename, so no name of ankle_kin's is patched
+DIES_AT_THIRD_RENAME = """
+import os, sys
+into, renames = os.path.abspath(sys.argv[2]) + os.sep, []
+def dying(event, args):
+    if event == "os.rename" and os.path.abspath(args[1]).startswith(into):
+        renames.append(args)
+        if len(renames) == 3:
+            os._exit(9)
+sys.addaudithook(dying)
+import ankle_kin as ak
+ak.process(sys.argv[1]).write(sys.argv[2])
+"""
+
+
 def test_a_commit_killed_half_way_is_finished_by_the_next_run(specimen, tmp_path):
     import json
     import subprocess
@@ -325,12 +341,9 @@ def test_a_commit_killed_half_way_is_finished_by_the_next_run(specimen, tmp_path
 
     out = tmp_path / "out"
     ak.process(specimen / "session.yaml").write(out)
-    code = ("import os, sys\nfrom ankle_kin.io import writers\nimport ankle_kin as ak\nreal, n = os.replace, [0]\n"
-            "def dying(src, dst):\n    n[0] += 1\n    if n[0] == 3:\n        os._exit(9)  # as SIGKILL: nothing runs after\n"
-            "    return real(src, dst)\nwriters.os.replace = dying\n"
-            "ak.process(sys.argv[1]).write(sys.argv[2])\n")
     path = edit_session(specimen, fit="eq1")
-    proc = subprocess.run([sys.executable, "-c", code, str(path), str(out)], capture_output=True, text=True)
+    proc = subprocess.run([sys.executable, "-c", DIES_AT_THIRD_RENAME, str(path), str(out)], capture_output=True,
+                          text=True)
     assert proc.returncode == 9, proc.stderr
     assert (out / writers_journal()).exists() and not (out / "run.json").exists()  # half-done, and visibly so
     ak.process(path).write(out)  # the next run finishes (then replaces) the set
@@ -372,10 +385,8 @@ def test_a_half_done_commit_recovers_after_the_folder_was_moved(specimen, tmp_pa
     import sys
 
     out = tmp_path / "J"
-    code = ("import os, sys\nfrom ankle_kin.io import writers\nimport ankle_kin as ak\nreal, n = os.replace, [0]\n"
-            "def dying(src, dst):\n    n[0] += 1\n    if n[0] == 3:\n        os._exit(9)\n    return real(src, dst)\n"
-            "writers.os.replace = dying\nak.process(sys.argv[1]).write(sys.argv[2])\n")
-    proc = subprocess.run([sys.executable, "-c", code, str(specimen / "session.yaml"), str(out)], capture_output=True)
+    proc = subprocess.run([sys.executable, "-c", DIES_AT_THIRD_RENAME, str(specimen / "session.yaml"), str(out)],
+                          capture_output=True)
     assert proc.returncode == 9
     shutil.move(out, tmp_path / "J2")
     ak.process(specimen / "session.yaml").write(tmp_path / "J2")

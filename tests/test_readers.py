@@ -331,6 +331,7 @@ def test_a_header_first_frame_of_zero_reads_what_the_file_holds(tmp_path, n_mark
     """Raw header frames 0..400 over 400 stored frames: 400 frames, as ezc3d reads them; the zeros padding the
     last block are not a frame with every marker at (0, 0, 0), and no 'truncated' warning either."""
     import ezc3d
+
     from c3d_writer import write
 
     xyz = _walker(n_markers)
@@ -476,8 +477,8 @@ def test_a_session_chooses_the_point_scale(specimen):
     every row is as with the float file; `point_scale: parameter` doubles the coordinates, so the clusters no
     longer match their reference geometry and no row is ok."""
     import ankle_kin as ak
-    from c3d_writer import write
 
+    from c3d_writer import write
     from conftest import edit_session
 
     walk = read_trial(specimen / "walk_01.c3d")

@@ -1,6 +1,5 @@
 """Every real recording in ../shared/data opens, or fails with a clear message (skipped when absent)."""
 
-import time
 import warnings
 
 import numpy as np
@@ -9,7 +8,7 @@ import pytest
 from ankle_kin.errors import AnkleKinWarning, MarkerNotFoundError, TrialReadError
 from ankle_kin.io import read_trial
 
-from conftest import SHARED_DATA, shared
+from conftest import SHARED_DATA, PeakAllocation, at_most_for_a_file_of, shared
 
 # file -> (frames, points, units) as the data README states them (for files ezc3d misreads, what the file holds)
 OPENS = {
@@ -49,12 +48,13 @@ N3D = "ktk/kinematics_sample_optotrak.n3d"
 
 
 def read(rel, **kw):
-    with warnings.catch_warnings(record=True) as caught:
+    """(the trial, its warnings, whether reading it allocated at most what a file of its size may need)."""
+    path = shared(rel)
+    with warnings.catch_warnings(record=True) as caught, PeakAllocation() as peak:
         warnings.simplefilter("always")
-        start = time.perf_counter()
-        trial = read_trial(shared(rel), units="mm", **kw)
-        elapsed = time.perf_counter() - start
-    return trial, [str(w.message) for w in caught if issubclass(w.category, AnkleKinWarning)], elapsed
+        trial = read_trial(path, units="mm", **kw)
+    notes = [str(w.message) for w in caught if issubclass(w.category, AnkleKinWarning)]
+    return trial, notes, peak.bytes <= at_most_for_a_file_of(path.stat().st_size)
 
 
 def test_every_file_is_listed():
@@ -67,12 +67,12 @@ def test_every_file_is_listed():
 
 @pytest.mark.parametrize("rel", sorted(OPENS), ids=lambda r: r.split("/")[-1])
 def test_file_opens(rel):
-    trial, notes, elapsed = read(rel)
+    trial, notes, within_bound = read(rel)
     frames, points, units = OPENS[rel]
     assert trial.xyz.shape == (frames, points, 3)
     if units:
         assert trial.units == units
-    assert elapsed < 2.0
+    assert within_bound
     assert len(trial.labels) == points and len(trial.frames) == frames
     if points:
         finite = trial.xyz[np.isfinite(trial.xyz).all(axis=-1)]
@@ -81,10 +81,10 @@ def test_file_opens(rel):
         assert any("say 500 frames but the file holds 499" in n for n in notes)
 
 
-def test_bad_parameter_section_is_refused_or_read_in_well_under_a_second():
+def test_bad_parameter_section_is_refused_or_read_without_allocating_for_its_counts():
     """ezc3d spends ~19 s allocating before it fails on this file; the own parser checks sizes first."""
-    trial, _, elapsed = read("c3dorg/sample_18/bad_parameter_section.c3d")
-    assert elapsed < 0.5
+    trial, _, within_bound = read("c3dorg/sample_18/bad_parameter_section.c3d")
+    assert within_bound
     steps = np.linalg.norm(np.diff(trial.xyz, axis=0), axis=-1)
     assert np.nanmedian(steps) < 50  # smooth trajectories, not misaligned words
 

@@ -17,8 +17,6 @@ from ankle_kin.simulate import write_ankle_specimen
 
 from conftest import one_error, snapshot
 
-
-
 SLOW_IMPORT = """
 import importlib.abc, runpy, sys, time
 class Slow(importlib.abc.MetaPathFinder):  # the command line's own imports take long (a busy machine)
@@ -133,18 +131,12 @@ def test_sigterm_raises_once_and_only_in_a_main_process():
 
 def test_sigterm_while_streaming_leaves_the_earlier_set_and_no_temporaries(long_specimen, tmp_path):
     import signal
-    import subprocess
-    import sys
     import time
 
     out = tmp_path / "out"
     pipeline.process_and_write(long_specimen / "session.yaml", out)
     before = {p.name: p.read_bytes() for p in out.iterdir()}
-    slow = ("import sys, time; import ankle_kin.io.writers as w; real = w.TableWriter._write; "
-            "w.TableWriter._write = lambda self, piece: (time.sleep(0.3), real(self, piece))[1]; "
-            "from ankle_kin.cli import main; sys.argv = ['ankle-kin', 'process', sys.argv[1], '--out', sys.argv[2]]; main()")
-    proc = subprocess.Popen([sys.executable, "-c", slow, str(long_specimen / "session.yaml"), str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = _slow_cli(["process", long_specimen / "session.yaml", "--out", out], tmp_path, slow_below=out)
     deadline = time.monotonic() + 60
     while not list(out.glob(".*.tmp-*")) and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.005)
@@ -155,16 +147,27 @@ def test_sigterm_while_streaming_leaves_the_earlier_set_and_no_temporaries(long_
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # no temporaries, the earlier set intact
 
 
-def _slow_cli(args, where, seconds=0.3):
-    """`ankle-kin ARGS` in a subprocess whose joint computing sleeps ``seconds`` per chunk (a run to stop)."""
-    import subprocess
-    import sys
+SLOW_WRITES = """
+import os, runpy, sys, time
+below, seconds = os.path.abspath(sys.argv[1]) + os.sep, float(sys.argv[2])
+def slow(event, args):  # Python's audit hook: every file the run opens for writing below BELOW takes SECONDS
+    if event == "open" and isinstance(args[0], (str, os.PathLike)) and isinstance(args[2], int) \\
+            and args[2] & (os.O_WRONLY | os.O_RDWR) and os.path.abspath(args[0]).startswith(below):
+        time.sleep(seconds)
+sys.addaudithook(slow)
+sys.argv = ["ankle-kin"] + sys.argv[3:]
+runpy.run_module("ankle_kin", run_name="__main__", alter_sys=True)
+"""
 
-    code = ("import sys, time; from ankle_kin.model import joint; real = joint.Joint._piece; "
-            f"joint.Joint._piece = lambda *a: (time.sleep({seconds}), real(*a))[1]; "
-            "from ankle_kin.cli import main; sys.argv = ['ankle-kin'] + sys.argv[1:]; main()")
-    return subprocess.Popen([sys.executable, "-c", code, *map(str, args)], cwd=where, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, start_new_session=True)
+
+def _slow_cli(args, where, slow_below, seconds=0.3):
+    """`ankle-kin ARGS` (the console script's path) in a subprocess, in its own process group, where every
+    file opened for writing below ``slow_below`` takes ``seconds`` (slow storage: a run to stop). The delay
+    comes from an audit hook (sys.addaudithook), so no name of ankle_kin's is patched; batch's workers are
+    forked, and so slow too."""
+    code = [sys.executable, "-c", SLOW_WRITES, str(slow_below), str(seconds), *map(str, args)]
+    return subprocess.Popen(code, cwd=where, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
 
 
 def test_sigterm_in_the_in_memory_route_removes_the_folders_it_made(long_specimen, tmp_path):
@@ -172,7 +175,8 @@ def test_sigterm_in_the_in_memory_route_removes_the_folders_it_made(long_specime
     import time
 
     out = tmp_path / "deep" / "out"
-    proc = _slow_cli(["process", long_specimen / "session.yaml", "--out", out, "--format", "mot"], tmp_path)
+    proc = _slow_cli(["process", long_specimen / "session.yaml", "--out", out, "--format", "mot"], tmp_path,
+                     slow_below=tmp_path / "deep")
     deadline = time.monotonic() + 60
     while not out.exists() and time.monotonic() < deadline:
         time.sleep(0.005)
@@ -193,7 +197,7 @@ def test_sigterm_to_a_batch_stops_its_workers(long_specimen, tmp_path):
     root = tmp_path / "many"
     for i in range(4):
         shutil.copytree(long_specimen, root / f"S{i}", symlinks=True)
-    proc = _slow_cli(["batch", root, "--jobs", "2", "--out-root", tmp_path / "o"], tmp_path)
+    proc = _slow_cli(["batch", root, "--jobs", "2", "--out-root", tmp_path / "o"], tmp_path, slow_below=tmp_path / "o")
     deadline = time.monotonic() + 60
     while not list((tmp_path / "o").rglob(".*.tmp-*")) and time.monotonic() < deadline:
         time.sleep(0.005)

@@ -151,7 +151,9 @@ def test_each_row_is_the_angle_it_names(base, truth, seq, side):
 
 def theta_error(ideal: np.ndarray, got: np.ndarray) -> np.ndarray:
     """The error (deg) of the net rotation angle theta of ``got`` (..., 3, 3)."""
-    angle = lambda R: np.degrees(Rotation.from_matrix(R.reshape(-1, 3, 3)).magnitude()).reshape(R.shape[:-2])
+    def angle(R):
+        return np.degrees(Rotation.from_matrix(R.reshape(-1, 3, 3)).magnitude()).reshape(R.shape[:-2])
+
     return angle(got) - angle(ideal)
 
 

@@ -10,8 +10,6 @@ from ankle_kin.io.c3d import write_c3d
 from conftest import edit_session
 
 
-
-
 def warnings_of(stderr):
     return [l for l in stderr.splitlines() if l.startswith("Warning: ")]
 

@@ -10,7 +10,6 @@ from __future__ import annotations
 import difflib
 from collections.abc import Iterable
 
-
 MARKER_ADVICE = "use one of the trial's labels (`ankle-kin inspect` lists them all)"
 
 

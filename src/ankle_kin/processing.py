@@ -55,7 +55,8 @@ def fill_gaps(xyz: np.ndarray, max_frames: int) -> tuple[np.ndarray, np.ndarray]
         if not interior.any():
             continue
         lengths = stops[interior] - starts[interior]
-        idx = np.repeat(starts[interior] - np.cumsum(np.concatenate([[0], lengths[:-1]])), lengths) + np.arange(lengths.sum())
+        idx = (np.repeat(starts[interior] - np.cumsum(np.concatenate([[0], lengths[:-1]])), lengths)
+               + np.arange(lengths.sum()))
         valid = ~missing
         if valid.sum() < 4:
             continue
@@ -72,7 +73,8 @@ def lowpass(xyz: np.ndarray, rate_hz: float, cutoff_hz: float) -> np.ndarray:
     nyquist = rate_hz / 2.0
     design = cutoff_hz / WINTER_CORRECTION
     if not 0 < design < nyquist:
-        raise ValueError(f"lowpass_hz {cutoff_hz:g} must be below {WINTER_CORRECTION * nyquist:.3g} Hz at {rate_hz:g} Hz")
+        raise ValueError(f"lowpass_hz {cutoff_hz:g} must be below {WINTER_CORRECTION * nyquist:.3g} Hz "
+                         f"at {rate_hz:g} Hz")
     sos = butter(2, design / nyquist, output="sos")
     out = xyz.copy()
     for m in range(xyz.shape[1]):

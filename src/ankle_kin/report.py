@@ -226,7 +226,8 @@ def _html(parts: list, staged, title: str) -> str:
     import html
     import re
 
-    out, items = [], []
+    out: list[str] = []
+    items: list = []
 
     def flush():
         if items:

@@ -156,7 +156,8 @@ def write_goniometer(out_dir: str | Path, *, seed: int = 0, noise_mm: float = 0.
         tip = np.broadcast_to(to_G(sim.misplaced(p)), (frames, 3))
         xyz = np.concatenate([np.broadcast_to(to_G(bar), (frames, 3, 3)), np.broadcast_to(to_G(arm), (frames, 3, 3)),
                               sim.probe(tip, R_G_rig @ _rpy([100.0, 0.0, 20.0]), t)], axis=1)
-        _write_trial(out / f"digitize_{name}", fmt_cal, labels_A + labels_B + ["PR1", "PR2", "PR3"], sim.noisy(xyz), rate_hz)
+        _write_trial(out / f"digitize_{name}", fmt_cal, labels_A + labels_B + ["PR1", "PR2", "PR3"], sim.noisy(xyz),
+                     rate_hz)
     # intended V in the rig frame, and the hinge axis in it
     x = _unit(P_true - Q_true)
     O = Q_true + ((R_true - Q_true) @ x) * x
@@ -179,7 +180,8 @@ def write_goniometer(out_dir: str | Path, *, seed: int = 0, noise_mm: float = 0.
     ext = "c3d" if fmt_cal == "c3d" else fmt_cal
     session["virtual_points"] = {k: f"digitize_{k}.{ext}" for k in "PQR"}
     path = _session_yaml(out, session, f"# Simulated goniometer (Pontius & Kim 2021, Fig. 6): seed {seed}, noise "
-                         f"{noise_mm} mm, tip error {tip_error_mm} mm, PQ misaligned {misalign_deg} deg from the hinge.\n"
+                         f"{noise_mm} mm, tip error {tip_error_mm} mm, PQ misaligned {misalign_deg} deg from the "
+                         "hinge.\n"
                          "# Ground truth: truth/<trial>.csv (from the construction).\n")
     return {"session": path, "trials": [t["file"] for t in trials], "hinge_V": hinge_V}
 
@@ -279,7 +281,8 @@ def write_ankle_specimen(out_dir: str | Path, *, seed: int = 0, noise_mm: float 
     session = _base_session("SIM_ANKLE", {"shank": list(spec.shank_labels), "foot": list(spec.foot_labels),
                                           "probe": ["PR1", "PR2", "PR3"]}, trials, {"trial": static})
     session["virtual_points"] = names
-    path = _session_yaml(out, session, f"# Simulated ankle (ankle-kin simulate ankle): seed {seed}, noise {noise_mm} mm, "
-                         f"tip error {tip_error_mm} mm, talocrural axis {misalign_deg} deg from PQ.\n"
+    path = _session_yaml(out, session, f"# Simulated ankle (ankle-kin simulate ankle): seed {seed}, "
+                         f"noise {noise_mm} mm, tip error {tip_error_mm} mm, talocrural axis {misalign_deg} deg "
+                         "from PQ.\n"
                          "# Ground truth: truth/<trial>.csv (from the construction).\n")
     return {"session": path, "trials": trials, "spec": spec, "talocrural_V": talocrural_V}

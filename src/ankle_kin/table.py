@@ -74,7 +74,7 @@ class Table:
         categories, in order of first appearance)."""
         if len(pieces) == 1:
             return pieces[0]
-        cols = {}
+        cols: dict[str, np.ndarray | Categorical] = {}
         for name, first in pieces[0].columns.items():
             parts = [p.columns[name] for p in pieces]
             if isinstance(first, Categorical):

@@ -116,9 +116,9 @@ class Trial:
 
     def slice(self, start: int, stop: int) -> "Trial":
         """Rows ``start:stop`` as a trial (views, not copies)."""
-        return Trial(self.labels, self.xyz[start:stop], self.frames[start:stop], self.rate_hz, self.source, self.source_units,
-                     filled=None if self.filled is None else self.filled[start:stop], format=self.format,
-                     claimed_frames=self.claimed_frames)
+        return Trial(self.labels, self.xyz[start:stop], self.frames[start:stop], self.rate_hz, self.source,
+                     self.source_units, filled=None if self.filled is None else self.filled[start:stop],
+                     format=self.format, claimed_frames=self.claimed_frames)
 
     def chunks(self, n: int = CHUNK_FRAMES):
         """The trial as consecutive pieces of ``n`` frames (views; one empty piece if the trial is empty), as

@@ -31,9 +31,9 @@ leg, anterior on a left one: V as built, before ``side: left`` reverses z), the 
 
 from __future__ import annotations
 
-import numpy as np
-
 from pathlib import Path
+
+import numpy as np
 
 from .geometry.frames import evenly_spaced, fit_eq1, fit_rigid
 from .geometry.rotations import mat2axangle, polar_rotation
@@ -154,7 +154,8 @@ def _joint_rows(result, name, joint, noise_mm, tip_error_mm, draws, max_frames, 
             used = joint.neutral_for(trial)
             if used is None:
                 continue
-            N_ideal, N_d = _frame_neutral(used, A, B, idx, RA, RB, lambda i: noisy(A, B, [i], noise_mm), draws)
+            N_ideal, N_d = _frame_neutral(used, A, B, idx, RA, RB, lambda i: noisy(A, B, [i], noise_mm),  # noqa: B023
+                                          draws)  # (the lambda is called within this iteration)
         else:
             N_ideal, N_d = neutral_ideal, neutral_d
         N_d = tuple(None if N is None else N[:, None] for N in N_d)
@@ -168,8 +169,10 @@ def _joint_rows(result, name, joint, noise_mm, tip_error_mm, draws, max_frames, 
         # frames with noise sqrt(n / N) as large (the per-frame draws when every reported frame is sampled)
         n_valid = int(valid.sum())
         if n_valid > len(idx):
-            R_net = _motion(joint, R_A_V_d[:, None], *noisy(A, B, idx, noise_mm * np.sqrt(len(idx) / n_valid)), N_d)[2]
-        if static_ok is not None and str(trial.source) == static.trial and np.array_equal(valid, static_ok):
+            RA_all, RB_all = noisy(A, B, idx, noise_mm * np.sqrt(len(idx) / n_valid))
+            R_net = _motion(joint, R_A_V_d[:, None], RA_all, RB_all, N_d)[2]
+        if static is not None and static_ok is not None and str(trial.source) == static.trial and \
+                np.array_equal(valid, static_ok):
             m_errs = np.zeros((draws, len(labels)))  # the neutral trial itself: its mean pose is the neutral
         else:
             m_errs = _wrap(_mean_pose(joint, R_net) - _mean_pose(joint, R_net_ideal[None])[0])

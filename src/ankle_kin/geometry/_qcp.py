@@ -41,7 +41,8 @@ def rotation_from_correlation(H: np.ndarray, E0: np.ndarray, iterations: int = 6
     SyzSzymSyySzz2 = 2.0 * (Syz * Szy - Syy * Szz)
     Sxx2Syy2Szz2Syz2Szy2 = Syy2 + Szz2 - Sxx2 + Syz2 + Szy2
     c2 = -2.0 * (Sxx2 + Syy2 + Szz2 + Sxy2 + Syx2 + Sxz2 + Szx2 + Syz2 + Szy2)
-    c1 = 8.0 * (Sxx * Syz * Szy + Syy * Szx * Sxz + Szz * Sxy * Syx - Sxx * Syy * Szz - Syz * Szx * Sxy - Szy * Syx * Sxz)
+    c1 = 8.0 * (Sxx * Syz * Szy + Syy * Szx * Sxz + Szz * Sxy * Syx
+                - Sxx * Syy * Szz - Syz * Szx * Sxy - Szy * Syx * Sxz)
     SxzpSzx, SyzpSzy, SxypSyx = Sxz + Szx, Syz + Szy, Sxy + Syx
     SyzmSzy, SxzmSzx, SxymSyx = Syz - Szy, Sxz - Szx, Sxy - Syx
     SxxpSyy, SxxmSyy = Sxx + Syy, Sxx - Syy
@@ -99,7 +100,7 @@ def _newton(lam, c0, c1, c2):
 
 
 def _adjugate_columns(a11, a12, a13, a14, a21, a22, a23, a24, a31, a32, a33, a34, a41, a42, a43, a44,
-                      first_only: bool = False) -> np.ndarray:
+                      *, first_only: bool = False) -> np.ndarray:
     """Columns of adj(K - lambda I) (Liu et al.'s cofactor expansions): (1 or 4 columns, 4, n)."""
     a3344_4334 = a33 * a44 - a43 * a34
     a3244_4234 = a32 * a44 - a42 * a34

@@ -201,12 +201,13 @@ def fit_rigid(p_body: np.ndarray, xyz_G: np.ndarray, min_markers: int = 3):
         planar = PlanarBody(sub) if len(cols) == 3 else None
         n_rows = F if rows is None else len(rows)
         for start in range(0, n_rows, CHUNK):
+            r: slice | np.ndarray
             if rows is None:  # every frame shows this pattern: slices, no gathering
                 r = slice(start, min(start + CHUNK, F))
                 X = xyz_G[r] if len(cols) == M else xyz_G[r][:, cols]
             else:
                 r = rows[start : start + CHUNK]
-                X = xyz_G[np.ix_(r, cols)]
+                X = xyz_G[np.ix_(r, np.asarray(cols))]
             G = np.ascontiguousarray(X.transpose(1, 2, 0))  # (k, 3, n)
             if planar is not None:
                 Rn, c_G, e = planar.fit(G)

@@ -72,7 +72,8 @@ def _open_trial(path: str | Path, *, units: str | None = None, rate_hz: float | 
     """
     path = Path(path)
     if not path.exists():
-        raise TrialReadError(f"{path}: trial file not found; check the path (relative paths start at the session file's folder)")
+        raise TrialReadError(f"{path}: trial file not found; check the path (relative paths start at the session "
+                             "file's folder)")
     if path.is_dir():
         raise TrialReadError(f"{path}: is a directory, not a trial file; name a .c3d or NDI text file")
     if not path.is_file():
@@ -81,7 +82,8 @@ def _open_trial(path: str | Path, *, units: str | None = None, rate_hz: float | 
         with open(path, "rb") as fh:
             head = fh.read(512)
     except OSError as err:
-        raise TrialReadError(f"{path}: cannot be read ({err.strerror or type(err).__name__}); check its permissions") from err
+        raise TrialReadError(f"{path}: cannot be read ({err.strerror or type(err).__name__}); "
+                             "check its permissions") from err
     if not head:
         raise TrialReadError(f"{path}: the file is empty; export the trial again")
     suffix = path.suffix.lower()

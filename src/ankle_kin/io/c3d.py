@@ -13,8 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import AnkleKinWarning, TrialReadError
-from ..trial import Trial
-from ..trial import CHUNK_FRAMES
+from ..trial import CHUNK_FRAMES, Trial
 from .c3d_format import C3DFormatError, parse, point_layout
 from .stream import TrialStream
 from .units import UNKNOWN, mm_per_unit, resolve_rate, resolve_units

@@ -317,7 +317,7 @@ def point_layout(path: Path, info: C3DFile, point_scale: str = "header") -> tupl
     # a raw first frame 0 counts frames 0..last, or (as ezc3d reads it) 1..last: either may fill the file
     counts = (header_frames, header_frames - 1) if info.header_first == 0 and header_frames > 1 else (header_frames,)
 
-    def fills(n_used: int, start: int, analogs=(max(info.analog_per_frame, 0),)) -> bool:
+    def fills(n_used: int, start: int, analogs=(max(info.analog_per_frame, 0),)) -> bool:  # noqa: B008 (once a call)
         """Frames of ``n_used`` points (and one of ``analogs`` samples) from block ``start`` fill the file to
         its last block."""
         return any(0 <= size - (start - 1) * BLOCK - n * (4 * n_used + a) * word < BLOCK
@@ -364,12 +364,14 @@ def point_layout(path: Path, info: C3DFile, point_scale: str = "header") -> tupl
     promised = header_frames
     frames_param = info.number("POINT", "FRAMES")
     frames_p = info.get("POINT", "FRAMES")
-    if frames_param is not None:  # an int16 word is unsigned here; a float (long trials) is taken as it is
+    # an int16 word is unsigned here; a float (long trials) is taken as it is
+    if frames_param is not None and frames_p is not None:
         frames_param = int(frames_param) & 0xFFFF if frames_p.type == 2 else int(float(frames_param))
     long_frames = info.number("POINT", "LONG_FRAMES")
     end_field = info.get("TRIAL", "ACTUAL_END_FIELD")
     start_field = info.get("TRIAL", "ACTUAL_START_FIELD")
-    if end_field is not None and start_field is not None and end_field.type == 2 and len(end_field.values(info.processor)) >= 2:
+    if (end_field is not None and start_field is not None and end_field.type == 2
+            and len(end_field.values(info.processor)) >= 2):
         e = end_field.values(info.processor).astype(np.int64) & 0xFFFF
         s0 = start_field.values(info.processor).astype(np.int64) & 0xFFFF
         last32, first32 = int(e[0] + (e[1] << 16)), int(s0[0] + (s0[1] << 16))
@@ -396,11 +398,13 @@ def point_layout(path: Path, info: C3DFile, point_scale: str = "header") -> tupl
             frames = promised = available
     if used and available < promised:
         # another field's count that the file does hold (e.g. a LONG_FRAMES of 2^31 beside a header that is right)
-        fits = [c for c in (header_frames, frames_param) if c and c <= available]
-        frames = max(fits) if fits else unpadded(available)
-        source = "the header says" if promised == header_frames else "the parameters (POINT:FRAMES, LONG_FRAMES or TRIAL) say"
+        held_counts = [c for c in (header_frames, frames_param) if c and c <= available]
+        frames = max(held_counts) if held_counts else unpadded(available)
+        source = ("the header says" if promised == header_frames else
+                  "the parameters (POINT:FRAMES, LONG_FRAMES or TRIAL) say")
         notes.append(f"truncated: {source} {promised} frames but the file holds {frames}; reading those")
     if used == 0:  # nothing to read: no frame count from the parameters is trusted
-        return PointLayout((data_start - 1) * BLOCK, header_frames, per_frame, 0, word, scale, info.processor), first, notes
+        layout = PointLayout((data_start - 1) * BLOCK, header_frames, per_frame, 0, word, scale, info.processor)
+        return layout, first, notes
     return (PointLayout((data_start - 1) * BLOCK, frames, per_frame, used, word, scale, info.processor, other_scale),
             first, notes)

@@ -32,7 +32,8 @@ def looks_like_ndi_binary(path: Path, head: bytes) -> bool:
     if len(head) >= 13 and head[0] == 32 and b"\x00" in head[:256]:  # real binary headers hold NUL bytes
         items, subitems = (int(v) for v in np.frombuffer(head, "<i2", 2, 1))
         frames = int(np.frombuffer(head, "<i4", 1, 5)[0])
-        return items > 0 and subitems > 0 and frames >= 0 and path.stat().st_size == HEADER + 4 * frames * items * subitems
+        return (items > 0 and subitems > 0 and frames >= 0
+                and path.stat().st_size == HEADER + 4 * frames * items * subitems)
     return False
 
 
@@ -148,7 +149,8 @@ def read_old_ndi_ascii(path: str | Path, *, marker_names: list[str] | None = Non
         line_numbers.append(k)
         cells = [c for c in re.split(r"[,\s]+", line.strip())]
         try:
-            rows.append([float(c) if c and c.upper() not in ("MISSING", "NAN") else np.nan for c in cells[: len(header)]]
+            rows.append([float(c) if c and c.upper() not in ("MISSING", "NAN") else np.nan
+                         for c in cells[: len(header)]]
                         + [np.nan] * max(0, len(header) - len(cells)))
         except ValueError as err:
             raise TrialReadError(f"{path}: line {k} is not numbers ({err}); check the export") from err
@@ -182,7 +184,7 @@ def read_rig(path: str | Path) -> np.ndarray:
                   and "x" in line.lower()), None)
     if n is None or start is None:
         raise TrialReadError(f"{path}: not an NDI rigid-body file (no 'Number of markers' or 'Marker X Y Z' line)")
-    coords = []
+    coords: list[list[float]] = []
     for line in lines[start + 1 :]:
         parts = line.split()
         if len(coords) == n:

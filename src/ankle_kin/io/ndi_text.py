@@ -124,9 +124,10 @@ def open_ndi_text(path: str | Path, *, units: str | None = None, rate_hz: float 
                                               keep=keep))
     meta, header_line, first_data, offset, encoding = _read_header(path)
     counts = {d: header_line.count(d) for d in _DELIMS}
-    delim = max(counts, key=counts.get)
+    delim = max(counts, key=lambda d: counts[d])
     if counts[delim] == 0:
-        raise TrialReadError(f"{path}: cannot tell the column delimiter of the header line; use tab, comma or semicolon")
+        raise TrialReadError(f"{path}: cannot tell the column delimiter of the header line; "
+                             "use tab, comma or semicolon")
     if delim in (";", "\t") and _decimal_commas(path, offset, delim):  # European: decided for the file, not per cell
         text = path.read_bytes().decode(encoding)
         lines = text.splitlines(keepends=True)
@@ -243,7 +244,8 @@ def _blocks(layout: _Layout):
             odd = _invalid_cell(err)  # pyarrow names the cell without its surrounding spaces
             padded = [] if odd is None else [" " * i + odd + " " * j for i in range(4) for j in range(4)]
             new = [v for v in padded if v not in null_values]
-            if new and len(null_values) < len(_NA) + 16 * MAX_ODD_SPELLINGS and odd.strip().lower() in _MISSING_WORDS:
+            room = len(null_values) < len(_NA) + 16 * MAX_ODD_SPELLINGS
+            if new and room and str(odd).strip().lower() in _MISSING_WORDS:
                 null_values += new  # (also a known word with spaces around it: "  n/a  ", a blank of spaces)
                 continue
             frames_parts, xyz = _read_as_text(layout.path, layout.offset, layout.read_names, layout.wanted,
@@ -309,7 +311,8 @@ def format_ndi_text(labels: list[str], xyz_mm: np.ndarray, rate_hz: float, *, de
 
     df = pd.DataFrame(table)
     df[0] = frames.astype(np.int64)
-    body = df.to_csv(sep=delimiter, header=False, index=False, float_format="%.9f", na_rep="", lineterminator=delimiter + "\n")
+    body = df.to_csv(sep=delimiter, header=False, index=False, float_format="%.9f", na_rep="",
+                     lineterminator=delimiter + "\n")
     out.write(body)
     return out.getvalue()
 
@@ -396,7 +399,8 @@ def _read_as_text(path, offset, read_names, wanted, columns, delim, encoding, fi
             out = np.where(missing, "nan", values).astype(float)
         except ValueError as err:
             detail = " ".join(str(first_error).split())[:160]
-            raise TrialReadError(f"{path}: malformed data rows ({detail}); numbers, blanks or MISSING expected") from err
+            raise TrialReadError(f"{path}: malformed data rows ({detail}); "
+                                 "numbers, blanks or MISSING expected") from err
         return out
 
     xyz = np.empty((table.num_rows, len(columns), 3))

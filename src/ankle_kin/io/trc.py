@@ -51,8 +51,8 @@ def read_trc(path: str | Path, *, units: str | None = None, rate_hz: float | Non
         raise TrialReadError(f"{path}: the TRC header names {len(labels)} markers, NumMarkers says {claimed or '?'} "
                              f"and the X/Y/Z row has {len(axes)} columns; export it again")
     frames, xyz = marker_rows(path, [line.split("\t") for line in lines[5:] if line.strip()], len(labels), "TRC")
-    notes, n_claimed = [], meta.get("numframes", "")
-    n_claimed = int(n_claimed) if n_claimed.isdigit() else None
+    notes, claimed_frames = [], meta.get("numframes", "")
+    n_claimed = int(claimed_frames) if claimed_frames.isdigit() else None
     if n_claimed is not None and len(frames) < n_claimed:
         notes.append(f"truncated: NumFrames says {n_claimed} frames but the file holds {len(frames)} data rows; "
                      "reading those")

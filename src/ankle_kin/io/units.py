@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # (numpy is imported where it is used: reading a session needs none)
+    import numpy as np
+
 _TO_MM = {
     "mm": 1.0, "millimeter": 1.0, "millimeters": 1.0, "millimetre": 1.0, "millimetres": 1.0,
     "cm": 10.0, "centimeter": 10.0, "centimeters": 10.0, "centimetre": 10.0, "centimetres": 10.0,
@@ -54,9 +59,9 @@ def resolve_units(path, file_unit: str | None, session_unit: str | None, *, unkn
 
 def resolve_rate(path, rate: float | None, session_rate: float | None, *, missing: str) -> float:
     """The file's rate if positive, else the session's ``rate_hz``; ``missing`` phrases the failure."""
-    from ..errors import TrialReadError
-
     import math
+
+    from ..errors import TrialReadError
 
     if rate is not None and math.isfinite(rate) and rate > 0:  # a NaN or infinite rate counts as none
         return float(rate)

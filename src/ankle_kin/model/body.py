@@ -6,8 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..geometry.frames import GEOMETRY_MAX_FRAMES, EvenSample, fit_eq1, fit_rigid, reference_geometry
 from ..errors import DegenerateGeometryError
+from ..geometry.frames import GEOMETRY_MAX_FRAMES, EvenSample, fit_eq1, fit_rigid, reference_geometry
 from ..geometry.rotations import rotation_jump
 from ..trial import Trial
 from .defaults import DEFAULTS
