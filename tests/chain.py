@@ -48,7 +48,8 @@ def build(folder: Path, motions: dict, frames: int = 120, mirror: bool = False, 
     folder.mkdir(parents=True, exist_ok=True)
     t = np.arange(frames) / RATE
     # the shank's pose in the lab: swaying by up to ~8 deg and 15 mm
-    rv = np.stack([0.10 * np.sin(2.1 * t), 0.08 * np.sin(1.3 * t + 0.4), 0.05 * np.cos(1.7 * t)], -1) if sway else np.zeros((frames, 3))
+    rv = (np.stack([0.10 * np.sin(2.1 * t), 0.08 * np.sin(1.3 * t + 0.4), 0.05 * np.cos(1.7 * t)], -1) if sway
+          else np.zeros((frames, 3)))
     R_G_A = Rotation.from_rotvec(rv) * Rotation.from_euler("xyz", [5, -10, 20], degrees=True)
     t_G_A = np.stack([400 + 15 * np.sin(1.1 * t), 300 + 10 * np.cos(0.9 * t), 800 + 5 * np.sin(t)], -1) if sway \
         else np.tile([400.0, 300.0, 800.0], (frames, 1))

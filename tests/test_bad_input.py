@@ -213,9 +213,10 @@ def test_a_name_with_a_line_break_cannot_split_a_mot_header(specimen, cli, tmp_p
     from ankle_kin.table import Table
 
     rc, _, err = cli("process", edit_session(specimen, specimen="S01\nversion=2"), "--format", "mot")
-    assert (rc, one_error(err)) == (1, f"Error: {specimen / 'session.yaml'}: at key specimen: 'S01\\nversion=2' holds a "
-                                       "line break or another control character, which output names and the one-line "
-                                       "headers of .mot files cannot; write the name on one line, without tabs")
+    assert (rc, one_error(err)) == (1, f"Error: {specimen / 'session.yaml'}: at key specimen: 'S01\\nversion=2' "
+                                       "holds a line break or another control character, which output names and the "
+                                       "one-line headers of .mot files cannot; write the name on one line, "
+                                       "without tabs")
     write_motion(tmp_path / "t.mot", Table({"time": np.arange(2.0), "theta": np.ones(2)}), "S01\r\nversion=2\twalk")
     lines = (tmp_path / "t.mot").read_text().splitlines()
     assert lines[:3] == ["S01  version=2 walk", "version=1", "nRows=2"] and lines.index("endheader") == 5
@@ -333,8 +334,9 @@ def test_a_session_written_by_json_dumps_with_an_emoji(short, tmp_path, cli):
     assert (tmp_path / "o" / "walk_01.mot").read_text(encoding="utf-8").startswith("ankle \N{GRINNING FACE} walk_01\n")
     path.write_text(json.dumps(data).replace("\\ude00", ""))  # half a character
     rc, _, err = cli("process", path, "--out", tmp_path / "o2")
-    assert rc == 1 and one_error(err) == (f"Error: {path}: at key specimen: 'ankle \\ud83d' holds an unpaired surrogate "
-                                          "(\\ud83d, half of an escaped character); write the character itself")
+    assert rc == 1 and one_error(err) == (f"Error: {path}: at key specimen: 'ankle \\ud83d' holds an unpaired "
+                                          "surrogate (\\ud83d, half of an escaped character); write the character "
+                                          "itself")
 
 
 def test_a_session_nested_3000_deep_from_python_is_refused_like_yaml(short):

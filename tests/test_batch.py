@@ -205,7 +205,8 @@ def test_batch_on_a_dask_cluster_equals_the_local_pool(specimens, tmp_path, cli,
     rc, out, err = cli("batch", specimens, "--out-root", tmp_path / "dask", "--scheduler", dask_cluster)
     assert rc == rc_pool == 1
     assert "3 processed, 0 skipped, 1 failed" in out and "with 2 workers" in out
-    pool, dask = read_summary(tmp_path / "pool" / "batch_summary.csv"), read_summary(tmp_path / "dask" / "batch_summary.csv")
+    pool = read_summary(tmp_path / "pool" / "batch_summary.csv")
+    dask = read_summary(tmp_path / "dask" / "batch_summary.csv")
     strip = lambda rows: [{k: v for k, v in r.items() if k != "seconds"} for r in rows]  # noqa: E731
     assert strip(pool) == strip(dask)
     for name in ("S00", "S01", "S03"):
@@ -320,7 +321,8 @@ def test_out_root_gives_a_session_in_the_common_folder_a_folder_of_its_own(tmp_p
     for folder in folders:
         assert not [p for p in folders if folder in p.parents]  # no set inside another
     for name, folder in (("spec", top), ("sub", sub)):
-        mine = next(f for f in folders if json.loads((f / "run.json").read_text())["session"]["file"] == str(folder / "session.yaml"))
+        mine = next(f for f in folders
+                    if json.loads((f / "run.json").read_text())["session"]["file"] == str(folder / "session.yaml"))
         diffs = compare_dirs(tmp_path / "alone" / name, mine, atol_deg=0)
         assert diffs and all(d.ok and not d.presence for d in diffs), [(d.trial, d.problems, d.presence) for d in diffs]
     assert {r["session"] for r in read_summary(out / "batch_summary.csv")} == {str(top / "session.yaml"),
@@ -399,7 +401,8 @@ def test_batch_never_writes_over_another_specimens_inputs_or_folder(tmp_path, cl
 
 def test_a_tls_scheduler_without_tls_settings_is_one_line(short, cli):
     pytest.importorskip("distributed")
-    rc, _, err = cli("batch", short / "session.yaml", "--scheduler", "tls://127.0.0.1:1", "--out-root", short.parent / "o")
+    rc, _, err = cli("batch", short / "session.yaml", "--scheduler", "tls://127.0.0.1:1",
+                     "--out-root", short.parent / "o")
     assert rc == 1 and one_error(err) == (
         "Error: tls://127.0.0.1:1: a TLS address needs Dask's TLS settings (distributed.comm.tls: the CA file and the "
         "client's certificate and key, in the Dask config); set them, or give a tcp:// address")
@@ -466,8 +469,9 @@ def test_a_dask_batch_with_no_worker_left_ends(tmp_path, dask_workers):
     assert {r["session"] for r in rows} == {str(p) for p in root.glob("S*/session.yaml")}
     done = {str(p.parent) for p in out.glob("*/run.json")}
     lost = [r for r in rows if r["status"] == "failed"]
-    assert lost and all(f"not done: the Dask cluster at {address} has had no worker for 2 s (--worker-wait)" in r["error"]
-                        for r in lost), lost
+    assert lost and all(
+        f"not done: the Dask cluster at {address} has had no worker for 2 s (--worker-wait)" in r["error"]
+        for r in lost), lost
     assert all(r["status"] == "ok" for r in rows if r not in lost)
     assert {r["session"] for r in rows if r["status"] == "ok"} <= {str(root / Path(d).name / "session.yaml")
                                                                     for d in done}  # (a lost result: failed)

@@ -41,7 +41,8 @@ def test_bad_usage_is_exit_code_2(tmp_path, cli):
 def test_missing_session_file(tmp_path, cli):
     rc, _, err = cli("process", tmp_path / "none.yaml")
     assert rc == 1
-    assert one_error(err) == f"Error: {tmp_path / 'none.yaml'}: session file not found; give the path to a session .yaml file"
+    assert one_error(err) == (f"Error: {tmp_path / 'none.yaml'}: session file not found; "
+                              "give the path to a session .yaml file")
 
 
 def test_yaml_syntax_error_has_line_and_column(tmp_path, cli):
@@ -91,7 +92,8 @@ def test_p_equal_q_and_r_on_pq_are_refused(specimen, cli):
     path = edit_session(specimen, virtual_points={"P": "digitize_P.c3d", "Q": "digitize_P.c3d", "R": "digitize_R.c3d"})
     rc, _, err = cli("process", path)
     assert rc == 1 and "virtual points P and Q coincide" in one_error(err)
-    rc, _, err = cli("process", path := edit_session(specimen, virtual_points={"P": [40, 0, 0], "Q": [-40, 0, 0], "R": [10, 0, 0]}))
+    path = edit_session(specimen, virtual_points={"P": [40, 0, 0], "Q": [-40, 0, 0], "R": [10, 0, 0]})
+    rc, _, err = cli("process", path)
     assert rc == 1
     assert one_error(err).startswith(f"Error: {path}: virtual point R lies on line PQ")
 
@@ -123,7 +125,8 @@ def test_probe_never_visible_in_a_digitization(specimen, cli):
     # the probe's geometry is pooled over all digitizations, so only the R trial fails
     rc, _, err = cli("process", specimen / "session.yaml")
     assert rc == 1
-    assert "virtual point R: the probe 'probe' (all markers) and the reference body are never visible together" in one_error(err)
+    assert ("virtual point R: the probe 'probe' (all markers) and the reference body are never visible together"
+            in one_error(err))
 
 
 def test_units_that_cannot_be_known(specimen, cli):
@@ -190,7 +193,8 @@ def test_every_command_is_documented(command, cli):
     rc, out, _ = cli(command, "--help")
     assert rc == 0 and "Usage:" in out and len(out.split()) > 25
     text = " ".join(line.strip("│ ") for line in out.splitlines())  # the help as prose, without its boxes
-    assert not re.search(r" \.( |$)", text) and "<bool>" not in text, "a help text lost words (rich takes [..] as markup)"
+    assert not re.search(r" \.( |$)", text) and "<bool>" not in text, \
+        "a help text lost words (rich takes [..] as markup)"
 
 
 def test_installed_entry_point(tmp_path):

@@ -42,7 +42,8 @@ def jump_by_scipy(R: np.ndarray) -> np.ndarray:
 @given(st.integers(0, 10_000), st.floats(0.0, 2.5))
 def test_rotation_jump_is_the_rule_written_out_with_scipy(seed, scale):
     rng = np.random.default_rng(seed)
-    R = (Rotation.from_rotvec(rng.normal(size=3)) * Rotation.from_rotvec(np.cumsum(rng.normal(scale=scale, size=(12, 3)), axis=0))).as_matrix()
+    steps = np.cumsum(rng.normal(scale=scale, size=(12, 3)), axis=0)
+    R = (Rotation.from_rotvec(rng.normal(size=3)) * Rotation.from_rotvec(steps)).as_matrix()
     ours = np.degrees(rotation_jump(R))
     truth = jump_by_scipy(R)
     assert np.isnan(ours[[0, -1]]).all()
@@ -137,7 +138,8 @@ def test_a_jump_at_a_chunk_boundary_is_judged_as_in_one_piece(specimen, cut):
 
 
 def test_the_default_is_declared_once_for_the_session_and_the_library():
-    assert KEYS["max_jump_deg"].default == DEFAULTS.max_jump_deg == ak.Joint.__dataclass_fields__["max_jump_deg"].default
+    assert (KEYS["max_jump_deg"].default == DEFAULTS.max_jump_deg
+            == ak.Joint.__dataclass_fields__["max_jump_deg"].default)
 
 
 # --- real recordings: no frame of real motion is taken for a jump ------------------------------------
@@ -163,7 +165,8 @@ def test_no_frame_of_a_real_trial_is_a_jump(rel, bodies):
         pose = RigidBody.from_trials("b", markers, [trial]).pose(trial)
         judged = pose.trusted(10.0) & np.isfinite(pose.jump_deg)
         assert judged.sum() > 100
-        assert not (pose.trusted(10.0, np.inf) & ~pose.trusted(10.0, DEFAULTS.max_jump_deg)).any(), (markers, np.nanmax(pose.jump_deg))
+        jumped = pose.trusted(10.0, np.inf) & ~pose.trusted(10.0, DEFAULTS.max_jump_deg)
+        assert not jumped.any(), (markers, np.nanmax(pose.jump_deg))
 
 
 def test_a_real_walk_processed_has_no_jump_status(tmp_path):

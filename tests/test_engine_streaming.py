@@ -170,7 +170,8 @@ def test_chunks_are_exact_whatever_the_reader_blocks(block_sizes, n):
 def test_frames_that_go_back_across_blocks_are_refused_with_their_row():
     blocks = [(np.array([1, 2, 3]), np.zeros((3, 1, 3))), (np.array([3, 4]), np.zeros((2, 1, 3)))]
     stream = TrialStream(["a"], 100.0, "t.csv", "mm", lambda: iter(blocks))
-    with pytest.raises(ak.AnkleKinError, match=r"t.csv: frame numbers do not increase \(frame 3 follows 3 at data row 4\)"):
+    with pytest.raises(ak.AnkleKinError,
+                       match=r"t.csv: frame numbers do not increase \(frame 3 follows 3 at data row 4\)"):
         list(stream.chunks(2))
 
 
@@ -204,7 +205,8 @@ def test_chunk_cache_in_memory_and_spilled_gives_the_chunks_back():
         for _ in range(2):  # read twice
             back = list(cache.chunks())
             assert [b.n_frames for b in back] == [c.n_frames for c in chunks]
-            assert all(np.array_equal(b.xyz, c.xyz) and np.array_equal(b.frames, c.frames) for b, c in zip(back, chunks))
+            assert all(np.array_equal(b.xyz, c.xyz) and np.array_equal(b.frames, c.frames)
+                       for b, c in zip(back, chunks))
         cache.close()
 
 

@@ -47,4 +47,5 @@ def test_sample_data_is_what_the_generator_writes(tmp_path):
     for path in sorted(tmp_path.rglob("*")):
         if path.is_file():
             rel = path.relative_to(tmp_path)
-            assert (committed / rel).read_bytes() == path.read_bytes(), f"sample_data/{rel} is stale: run make sample-data"
+            assert (committed / rel).read_bytes() == path.read_bytes(), \
+                f"sample_data/{rel} is stale: run make sample-data"

@@ -140,7 +140,8 @@ def test_screw_motion_about_a_known_line(tmp_path):
 def test_euler_sequence_has_its_own_columns(tmp_path):
     R1, d1, angles = motion("ZXZ", [20, 30, -15])
     session = build(tmp_path, {"ankle": (R1, d1), "mtp": motion("xyz", [0, 0, 0])[:2]}, frames=F)
-    with pytest.warns(ak.AnkleKinWarning, match="angle2 is within 5 deg of 0 or 180 in .* frames .*: angle1 and angle3"):
+    with pytest.warns(ak.AnkleKinWarning,
+                      match="angle2 is within 5 deg of 0 or 180 in .* frames .*: angle1 and angle3"):
         table = run(session, ankle__decomposition="ZXZ", ankle__names={"1": "first", "3": "third"}).tables["ankle/walk"]
     assert "alpha_deg" not in table and list(table.columns[2:7]) == ["angle1_deg", "angle2_deg", "angle3_deg",
                                                                      "first_deg", "third_deg"]
@@ -174,7 +175,8 @@ def test_pivot_command_finds_the_tip(tmp_path, cli):
     rc, out, err = cli("pivot", tmp_path / "pivot.c3d", "--markers", "PR1,PR2,PR3", "--json")
     assert rc == 0 and "Warning" not in err
     found = json.loads(out)
-    assert np.linalg.norm(np.array(found["tip_mm"]) - tip) < 0.2 and 0.05 < found["rms_mm"] < 1.0  # 0.1 mm marker noise, levered over 140 mm
+    # 0.1 mm marker noise, levered over 140 mm
+    assert np.linalg.norm(np.array(found["tip_mm"]) - tip) < 0.2 and 0.05 < found["rms_mm"] < 1.0
     rc, out, _ = cli("pivot", tmp_path / "pivot.c3d", "--markers", "PR1,PR2,PR3")
     assert rc == 0 and out.startswith("tip: [27.") and "in the eq. 1 frame of PR1, PR2, PR3" in out
 
@@ -251,7 +253,8 @@ def test_probe_tip_from_markers_in_the_tip_frame_gives_the_angles_of_the_explici
     ({"PR1": [0, 0, 0], "PRX": [1, 0, 0], "PR3": [0, 1, 0]},
      "at key probe.markers_in_tip_frame.PRX: 'PRX' is not a marker of the rigid body 'probe' (PR1, PR2, PR3)"),
     ({"PR1": [0, 0, 0], "PR2": [1, 0, 0]}, "at key probe.markers_in_tip_frame: give 3 or more of the markers"),
-    ({"PR1": [0, 0, 0], "PR2": [1, 0], "PR3": [0, 1, 0]}, "at key probe.markers_in_tip_frame.PR2: expected three numbers"),
+    ({"PR1": [0, 0, 0], "PR2": [1, 0], "PR3": [0, 1, 0]},
+     "at key probe.markers_in_tip_frame.PR2: expected three numbers"),
 ])
 def test_a_bad_tool_definition_is_one_line(specimen, cli, definition, expected):
     rc, _, err = cli("process", edit_session(specimen, probe={"body": "probe", "markers_in_tip_frame": definition}))
@@ -264,7 +267,8 @@ def test_a_tool_definition_that_does_not_match_the_probe_is_an_error(specimen, c
     rc, _, err = cli("process", edit_session(specimen, probe={"body": "probe", "markers_in_tip_frame": wrong}),
                      "--out", specimen / "o")
     errors = [line for line in err.splitlines() if line.startswith("Error:")]
-    assert rc == 1 and len(errors) == 1 and "probe.markers_in_tip_frame: the tool definition does not match" in errors[0]
+    assert rc == 1 and len(errors) == 1
+    assert "probe.markers_in_tip_frame: the tool definition does not match" in errors[0]
     assert not (specimen / "o").exists()
 
 
@@ -299,7 +303,8 @@ def test_a_late_first_valid_frame_is_said(specimen):
      "at key reference: give the joint under `joints:`"),
 ])
 def test_joint_config_errors(specimen, changes, expected):
-    with pytest.raises(ak.AnkleKinError, match="^" + __import__("re").escape(f"{specimen / 'session.yaml'}: {expected}")):
+    expected_start = "^" + __import__("re").escape(f"{specimen / 'session.yaml'}: {expected}")
+    with pytest.raises(ak.AnkleKinError, match=expected_start):
         ak.load_session(edit_session(specimen, **changes))
 
 

@@ -157,7 +157,8 @@ def test_rig_file_as_the_geometry(tmp_path):
     spec = AnkleSpecimen()
     rows = "\n".join(f"{i + 1}   {x:.6f}   {y:.6f}   {z:.6f}   1" for i, (x, y, z) in enumerate(spec.foot_V + 7.0))
     (tmp_path / "foot.rig").write_text(f"         Marker Description File\nReal 3D\n 3       ;Number of markers\n"
-                                       f"1      ;Number of different views\nFront\nMarker       X          Y         Z      Views\n{rows}\n")
+                                       f"1      ;Number of different views\nFront\n"
+                                       f"Marker       X          Y         Z      Views\n{rows}\n")
     base = process(load_session(tmp_path / "session.yaml"))
     edit_session(tmp_path, rigid_bodies={"shank": list(spec.shank_labels),
                                          "foot": {"markers": list(spec.foot_labels), "rig": "foot.rig"},

@@ -226,22 +226,25 @@ def test_readme_key_table_is_the_schema():
     start, end = readme.index("<!-- session-keys:start -->"), readme.index("<!-- session-keys:end -->")
     assert readme[start:end].split("-->", 1)[1].strip() == schema_markdown(), "run `make docs`"
     example = yaml.safe_load((ROOT / "configs" / "example_session.yaml").read_text())
-    documented = set(example) | {k.strip("# ").split(":")[0] for k in
-                                 (ROOT / "configs" / "example_session.yaml").read_text().splitlines() if k.startswith("# ")}
+    lines = (ROOT / "configs" / "example_session.yaml").read_text().splitlines()
+    documented = set(example) | {k.strip("# ").split(":")[0] for k in lines if k.startswith("# ")}
     assert {k.name for k in SCHEMA} <= documented, "configs/example_session.yaml misses a key"
 
 
 def test_settings_come_from_the_schema(specimen):
     s = ak.load_session(edit_session(specimen, fit="eq1", processing={"lowpass_hz": 6}))
     assert settings(s) == {"units": "mm", "rate_hz": 100.0, "probe_tip_mm": [27.7, 136.1, 7.9], "neutral": "trial",
-                           "decomposition": "xyz", "side": "right", "joints": {"joint": ["shank", "foot", "xyz", "right"]},
-                           "fit": "eq1", "net_rotation": "relative", "max_residual_mm": 10.0, "max_jump_deg": 30.0, "axis_min_deg": 1.0,
+                           "decomposition": "xyz", "side": "right",
+                           "joints": {"joint": ["shank", "foot", "xyz", "right"]},
+                           "fit": "eq1", "net_rotation": "relative", "max_residual_mm": 10.0, "max_jump_deg": 30.0,
+                           "axis_min_deg": 1.0,
                            "processing": {"gap_fill_max_frames": None, "lowpass_hz": 6.0}}
 
 
 def test_unknown_nested_keys_are_errors_with_the_key_path(specimen):
     path = edit_session(specimen, probe={"body": "probe", "tip": [27.7, 136.1, 7.9], "tipp": 1})
-    with pytest.raises(ak.AnkleKinError, match=r"unknown key probe.'tipp'; did you mean 'tip'(, 'tip_from')?\?; fix or remove it$"):
+    with pytest.raises(ak.AnkleKinError,
+                       match=r"unknown key probe.'tipp'; did you mean 'tip'(, 'tip_from')?\?; fix or remove it$"):
         ak.load_session(path)
     path = edit_session(specimen, probe={"body": "probe", "tip": [27.7, 136.1, 7.9]}, processing={"lowpass": 6})
     with pytest.raises(ak.AnkleKinError, match=r"unknown key processing.'lowpass'; did you mean 'lowpass_hz'\?"):
@@ -269,7 +272,8 @@ def test_session_repr_is_short_and_names_what_matters(specimen):
     session = ak.load_session(specimen / "session.yaml")
     text = repr(session)
     assert len(text.replace(str(specimen), "")) < 200, text  # before: a dataclass dump (2,065 characters)
-    assert text.startswith(f"Session({session.specimen!r} from {specimen / 'session.yaml'}: 2 trials [walk_01, walk_02]")
+    assert text.startswith(f"Session({session.specimen!r} from {specimen / 'session.yaml'}: "
+                           "2 trials [walk_01, walk_02]")
     assert "shank -> foot" in text and f"output {session.output}" in text
 
 

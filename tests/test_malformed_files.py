@@ -36,6 +36,7 @@ def _seed_files(tmp: Path) -> dict[str, bytes]:
     return seeds
 
 
+SUPPRESSED = [HealthCheck.function_scoped_fixture, HealthCheck.filter_too_much]
 SEED_NAMES = [".c3d", ".csv", ".n3d", "int.c3d", "dec.c3d", ".tsv"]  # the last three: real files, when present
 
 
@@ -65,14 +66,14 @@ def _read_mutant(tmp_path, name, data):
     assert trial.xyz.ndim == 3 and trial.xyz.shape[2] == 3 and len(trial.frames) == trial.xyz.shape[0]
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.filter_too_much])
+@settings(max_examples=150, deadline=None, suppress_health_check=SUPPRESSED)
 @given(name=st.sampled_from(SEED_NAMES), cut=st.floats(0, 1), data=st.data())
 def test_truncated_files(tmp_path, seeds, name, cut, data):
     blob = _seed(seeds, name)
     _read_mutant(tmp_path, name, blob[: int(len(blob) * cut)])
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.filter_too_much])
+@settings(max_examples=300, deadline=None, suppress_health_check=SUPPRESSED)
 @given(name=st.sampled_from(SEED_NAMES), flips=st.lists(st.tuples(st.floats(0, 1), st.integers(0, 255)),
                                                         min_size=1, max_size=12))
 def test_flipped_bytes(tmp_path, seeds, name, flips):
@@ -82,7 +83,7 @@ def test_flipped_bytes(tmp_path, seeds, name, flips):
     _read_mutant(tmp_path, name, bytes(blob))
 
 
-@settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.filter_too_much])
+@settings(max_examples=200, deadline=None, suppress_health_check=SUPPRESSED)
 @given(name=st.sampled_from(SEED_NAMES), garbage=st.binary(min_size=1, max_size=600))
 def test_garbage_headers(tmp_path, seeds, name, garbage):
     blob = _seed(seeds, name)

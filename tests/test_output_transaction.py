@@ -275,8 +275,9 @@ def test_a_second_run_into_a_folder_in_use_is_refused(specimen, tmp_path, cli):
 
     out = tmp_path / "out"
     out.mkdir()
-    holder = subprocess.Popen([sys.executable, "-c", "import fcntl, os, sys, time; fd = os.open(sys.argv[1], os.O_RDONLY); "
-                               "fcntl.flock(fd, fcntl.LOCK_EX); print('held', flush=True); time.sleep(30)", str(out)],
+    holder = subprocess.Popen([sys.executable, "-c", "import fcntl, os, sys, time; "
+                               "fd = os.open(sys.argv[1], os.O_RDONLY); fcntl.flock(fd, fcntl.LOCK_EX); "
+                               "print('held', flush=True); time.sleep(30)", str(out)],
                               stdout=subprocess.PIPE, text=True)
     try:
         assert holder.stdout.readline().strip() == "held"
@@ -443,7 +444,8 @@ def test_what_a_killed_run_had_staged_is_removed_by_the_next(specimen, tmp_path)
 def test_killed_mid_write_leaves_the_earlier_output_whole(tmp_path):
     write_ankle_specimen(tmp_path / "s", seed=6, frames=60_000, fmt="csv")
     out = tmp_path / "out"
-    cmd = [sys.executable, "-m", "ankle_kin.cli", "process", str(tmp_path / "s" / "session.yaml"), "--out", str(out), "-q"]
+    cmd = [sys.executable, "-m", "ankle_kin.cli", "process", str(tmp_path / "s" / "session.yaml"), "--out", str(out),
+           "-q"]
     assert subprocess.run(cmd, capture_output=True).returncode == 0
     before = {p.name: p.read_bytes() for p in out.iterdir()}
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -550,7 +552,8 @@ def test_output_folders_no_file_system_can_hold_are_one_line(short, tmp_path, cl
 def test_a_session_file_name_over_255_bytes_is_one_line(tmp_path, cli):
     path = tmp_path / ("s" * 300 + ".yaml")
     rc, _, err = cli("process", path)
-    assert rc == 1 and one_error(err) == f"Error: {path}: cannot read the session file (File name too long); check the path"
+    assert rc == 1
+    assert one_error(err) == f"Error: {path}: cannot read the session file (File name too long); check the path"
 
 
 @pytest.mark.parametrize("pid", ["abc", 10**30, "12abc", None])

@@ -28,7 +28,8 @@ def _declared() -> set[str]:
     names = set()
     for r in requirements:  # "dask[distributed]>=2024.1": dask, and distributed through its extra
         m = re.match(r"([A-Za-z0-9_.-]+)(?:\[([^\]]*)\])?", r)
-        names |= {n.strip().lower().replace("_", "-") for n in [m.group(1), *(m.group(2) or "").split(",")] if n.strip()}
+        parts = [m.group(1), *(m.group(2) or "").split(",")]
+        names |= {n.strip().lower().replace("_", "-") for n in parts if n.strip()}
     return names
 
 

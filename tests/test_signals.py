@@ -90,7 +90,8 @@ def test_ctrl_c_at_random_moments_always_exits_130(tmp_path):
         assert proc.returncode == 130, (codes, err)
         lines = err.splitlines()
         assert lines[-1].startswith("Error: interrupted") and "Traceback" not in err
-        assert not out.exists() or sorted(json.loads((out / "run.json").read_text())["outputs"]) == sorted(snapshot(out))
+        assert not out.exists() or \
+            sorted(json.loads((out / "run.json").read_text())["outputs"]) == sorted(snapshot(out))
     assert 130 in codes, codes
 
 

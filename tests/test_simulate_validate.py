@@ -243,7 +243,8 @@ def test_compare_exit_codes_and_messages(tmp_path, cli):
     assert rc == 1
     assert "walk_01: DIFFERS" in out and "  99 rows, expected 100" in out
     assert "  beta_deg: 1 rows beyond 1e-06 (max error 0.01)" in out
-    assert err.strip() == f"Error: {tmp_path / 'b'}: of 3 tables compared with {tmp_path / 'a'}, 1 differ beyond tolerance"
+    assert err.strip() == (f"Error: {tmp_path / 'b'}: of 3 tables compared with {tmp_path / 'a'}, "
+                           "1 differ beyond tolerance")
     rc, out, _ = cli("compare", tmp_path / "a", tmp_path / "b", "--atol-deg", "0.1")
     assert rc == 1  # the missing row still differs
     (tmp_path / "b" / "walk_02.csv").unlink()

@@ -5,7 +5,7 @@ seconds or crash on malformed files, so the tool reads C3D itself: every size an
 before anything is read, and the data are mapped straight into numpy. Intel (84), DEC (85) and
 SGI/MIPS (86, big-endian) files; integer and floating-point storage. ``tests/test_readers.py`` and
 ``tests/test_shared_files.py`` check it on synthetic files and on the shared real recordings (frame counts,
-units, smooth trajectories, SGI against Intel), ``tests/test_fuzz_and_formats.py`` fuzzes it.
+units, smooth trajectories, SGI against Intel), ``tests/test_malformed_files.py`` fuzzes it.
 
 C3D layout: 512-byte blocks. Block 1 is the header (16-bit words); the parameter section starts at the
 block named in byte 0; the data at POINT:DATA_START. Each frame holds, per point, x y z and a residual
