@@ -240,13 +240,18 @@ def test_a_worker_that_dies_fails_only_its_own_specimen(specimens, tmp_path, die
     import sys
 
     marker = tmp_path / "died-once"
-    code = ("import os, signal, sys; from pathlib import Path; import ankle_kin.batch as b; real = b.run_many\n"
-            "def run_many(jobs):\n"
-            f"    if any('S01' in j[0] for j in jobs) and ({dies == 'always'} or not Path({str(marker)!r}).exists()):\n"
-            f"        Path({str(marker)!r}).touch(); os.kill(os.getpid(), signal.SIGKILL)\n"
-            "    return real(jobs)\n"
-            "b.run_many = run_many\n"
-            "from ankle_kin.cli import main; sys.argv = ['ankle-kin'] + sys.argv[1:]; main()")
+    # a worker (any process but the parent) that opens a file of S01 is killed; an audit hook (sys.addaudithook)
+    # sees the opening, so no name of ankle_kin's is patched; the pool's workers are forked, and so have it too
+    code = ("import os, runpy, signal, sys; from pathlib import Path\n"
+            f"parent, marker, always, s01 = os.getpid(), Path({str(marker)!r}), {dies == 'always'}, "
+            f"{str(specimens / 'S01') + os.sep!r}\n"
+            "def die(event, args):\n"
+            "    if event == 'open' and os.getpid() != parent and str(args[0]).startswith(s01) \\\n"
+            "            and (always or not marker.exists()):\n"
+            "        marker.touch(); os.kill(os.getpid(), signal.SIGKILL)\n"
+            "sys.addaudithook(die)\n"
+            "sys.argv = ['ankle-kin'] + sys.argv[1:]\n"
+            "runpy.run_module('ankle_kin', run_name='__main__', alter_sys=True)")
     proc = subprocess.run([sys.executable, "-c", code, "batch", str(specimens), "--jobs", "2", "--out-root",
                            str(tmp_path / "o")], capture_output=True, text=True, timeout=300)
     rows = {r["session"].split(os.sep)[-2]: r for r in read_summary(tmp_path / "o" / "batch_summary.csv")}
