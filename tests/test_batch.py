@@ -12,12 +12,10 @@ from pathlib import Path
 
 import pytest
 
-from conftest import edit_session, live_processes
-
 from ankle_kin.batch import find_sessions, nested_folders, output_folder, run_one
 from ankle_kin.simulate import write_ankle_specimen
 
-
+from conftest import edit_session, live_processes, one_error, snapshot
 
 
 @pytest.fixture
@@ -207,7 +205,8 @@ def test_batch_on_a_dask_cluster_equals_the_local_pool(specimens, tmp_path, cli,
     rc, out, err = cli("batch", specimens, "--out-root", tmp_path / "dask", "--scheduler", dask_cluster)
     assert rc == rc_pool == 1
     assert "3 processed, 0 skipped, 1 failed" in out and "with 2 workers" in out
-    pool, dask = read_summary(tmp_path / "pool" / "batch_summary.csv"), read_summary(tmp_path / "dask" / "batch_summary.csv")
+    pool = read_summary(tmp_path / "pool" / "batch_summary.csv")
+    dask = read_summary(tmp_path / "dask" / "batch_summary.csv")
     strip = lambda rows: [{k: v for k, v in r.items() if k != "seconds"} for r in rows]  # noqa: E731
     assert strip(pool) == strip(dask)
     for name in ("S00", "S01", "S03"):
@@ -241,13 +240,18 @@ def test_a_worker_that_dies_fails_only_its_own_specimen(specimens, tmp_path, die
     import sys
 
     marker = tmp_path / "died-once"
-    code = ("import os, signal, sys; from pathlib import Path; import ankle_kin.batch as b; real = b.run_many\n"
-            "def run_many(jobs):\n"
-            f"    if any('S01' in j[0] for j in jobs) and ({dies == 'always'} or not Path({str(marker)!r}).exists()):\n"
-            f"        Path({str(marker)!r}).touch(); os.kill(os.getpid(), signal.SIGKILL)\n"
-            "    return real(jobs)\n"
-            "b.run_many = run_many\n"
-            "from ankle_kin.cli import main; sys.argv = ['ankle-kin'] + sys.argv[1:]; main()")
+    # a worker (any process but the parent) that opens a file of S01 is killed; an audit hook (sys.addaudithook)
+    # sees the opening, so no name of ankle_kin's is patched; the pool's workers are forked, and so have it too
+    code = ("import os, runpy, signal, sys; from pathlib import Path\n"
+            f"parent, marker, always, s01 = os.getpid(), Path({str(marker)!r}), {dies == 'always'}, "
+            f"{str(specimens / 'S01') + os.sep!r}\n"
+            "def die(event, args):\n"
+            "    if event == 'open' and os.getpid() != parent and str(args[0]).startswith(s01) \\\n"
+            "            and (always or not marker.exists()):\n"
+            "        marker.touch(); os.kill(os.getpid(), signal.SIGKILL)\n"
+            "sys.addaudithook(die)\n"
+            "sys.argv = ['ankle-kin'] + sys.argv[1:]\n"
+            "runpy.run_module('ankle_kin', run_name='__main__', alter_sys=True)")
     proc = subprocess.run([sys.executable, "-c", code, "batch", str(specimens), "--jobs", "2", "--out-root",
                            str(tmp_path / "o")], capture_output=True, text=True, timeout=300)
     rows = {r["session"].split(os.sep)[-2]: r for r in read_summary(tmp_path / "o" / "batch_summary.csv")}
@@ -322,7 +326,8 @@ def test_out_root_gives_a_session_in_the_common_folder_a_folder_of_its_own(tmp_p
     for folder in folders:
         assert not [p for p in folders if folder in p.parents]  # no set inside another
     for name, folder in (("spec", top), ("sub", sub)):
-        mine = next(f for f in folders if json.loads((f / "run.json").read_text())["session"]["file"] == str(folder / "session.yaml"))
+        mine = next(f for f in folders
+                    if json.loads((f / "run.json").read_text())["session"]["file"] == str(folder / "session.yaml"))
         diffs = compare_dirs(tmp_path / "alone" / name, mine, atol_deg=0)
         assert diffs and all(d.ok and not d.presence for d in diffs), [(d.trial, d.problems, d.presence) for d in diffs]
     assert {r["session"] for r in read_summary(out / "batch_summary.csv")} == {str(top / "session.yaml"),
@@ -366,6 +371,46 @@ def _copies(tmp_path, n: int, frames: int = 2000) -> Path:
 
 def _alive(pid: int) -> bool:
     return bool(live_processes(0, pid))
+
+
+def _session_reading(source, target, **changes):
+    """``source``'s session, its files named by absolute path, written to ``target``."""
+    import yaml
+
+    data = yaml.safe_load(source.read_text())
+    folder = source.parent
+    data["virtual_points"] = {k: str(folder / v) for k, v in data["virtual_points"].items()}
+    data["neutral"] = {"trial": str(folder / data["neutral"]["trial"])}
+    data["trials"] = [str(folder / t) for t in data["trials"]]
+    data.update(changes)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    target.write_text(yaml.safe_dump(data))
+
+
+def test_batch_never_writes_over_another_specimens_inputs_or_folder(tmp_path, cli):
+    from ankle_kin.simulate import write_ankle_specimen
+
+    root = tmp_path / "r"
+    write_ankle_specimen(root / "p", seed=1, frames=60)  # p/session.yaml reads p/walk_02.csv
+    write_ankle_specimen(root / "d", seed=2, frames=60)
+    _session_reading(root / "d" / "session.yaml", root / "p.yaml")  # its outputs go to ./p under --out-root .
+    before = snapshot(root / "p")
+    rc, out, err = cli("batch", root / "p.yaml", root / "p" / "session.yaml", "--out-root", root, "--jobs", "1")
+    assert rc == 1 and "would replace an input of" in err
+    assert {k: v for k, v in snapshot(root / "p").items() if not k.startswith("out")} == before
+    for name in ("a", "b"):
+        _session_reading(root / "d" / "session.yaml", root / "q" / f"{name}.yaml", output=str(root / "shared_out"))
+    rc, out, err = cli("batch", root / "q" / "a.yaml", root / "q" / "b.yaml", "--jobs", "1", cwd=tmp_path)
+    assert rc == 1 and "writes into this folder too" in err and "1 processed" in out
+
+
+def test_a_tls_scheduler_without_tls_settings_is_one_line(short, cli):
+    pytest.importorskip("distributed")
+    rc, _, err = cli("batch", short / "session.yaml", "--scheduler", "tls://127.0.0.1:1",
+                     "--out-root", short.parent / "o")
+    assert rc == 1 and one_error(err) == (
+        "Error: tls://127.0.0.1:1: a TLS address needs Dask's TLS settings (distributed.comm.tls: the CA file and the "
+        "client's certificate and key, in the Dask config); set them, or give a tcp:// address")
 
 
 @pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs /proc to list the workers")
@@ -429,8 +474,9 @@ def test_a_dask_batch_with_no_worker_left_ends(tmp_path, dask_workers):
     assert {r["session"] for r in rows} == {str(p) for p in root.glob("S*/session.yaml")}
     done = {str(p.parent) for p in out.glob("*/run.json")}
     lost = [r for r in rows if r["status"] == "failed"]
-    assert lost and all(f"not done: the Dask cluster at {address} has had no worker for 2 s (--worker-wait)" in r["error"]
-                        for r in lost), lost
+    assert lost and all(
+        f"not done: the Dask cluster at {address} has had no worker for 2 s (--worker-wait)" in r["error"]
+        for r in lost), lost
     assert all(r["status"] == "ok" for r in rows if r not in lost)
     assert {r["session"] for r in rows if r["status"] == "ok"} <= {str(root / Path(d).name / "session.yaml")
                                                                     for d in done}  # (a lost result: failed)

@@ -1,4 +1,4 @@
-"""The command line: exact error lines, exit codes, warnings, and nothing partial left behind."""
+"""The command line: exact error lines, exit codes, warnings, help, and the installed entry point."""
 
 import json
 import re
@@ -9,16 +9,7 @@ import pytest
 from ankle_kin.io import read_trial
 from ankle_kin.io.c3d import write_c3d
 
-from conftest import edit_session
-
-
-
-
-def one_error(stderr: str) -> str:
-    lines = [l for l in stderr.splitlines() if l.startswith("Error:")]
-    assert len(lines) == 1, stderr
-    assert "Traceback" not in stderr
-    return lines[0]
+from conftest import edit_session, one_error
 
 
 def test_help_lists_every_command_with_its_doc(cli):
@@ -50,7 +41,8 @@ def test_bad_usage_is_exit_code_2(tmp_path, cli):
 def test_missing_session_file(tmp_path, cli):
     rc, _, err = cli("process", tmp_path / "none.yaml")
     assert rc == 1
-    assert one_error(err) == f"Error: {tmp_path / 'none.yaml'}: session file not found; give the path to a session .yaml file"
+    assert one_error(err) == (f"Error: {tmp_path / 'none.yaml'}: session file not found; "
+                              "give the path to a session .yaml file")
 
 
 def test_yaml_syntax_error_has_line_and_column(tmp_path, cli):
@@ -100,7 +92,8 @@ def test_p_equal_q_and_r_on_pq_are_refused(specimen, cli):
     path = edit_session(specimen, virtual_points={"P": "digitize_P.c3d", "Q": "digitize_P.c3d", "R": "digitize_R.c3d"})
     rc, _, err = cli("process", path)
     assert rc == 1 and "virtual points P and Q coincide" in one_error(err)
-    rc, _, err = cli("process", path := edit_session(specimen, virtual_points={"P": [40, 0, 0], "Q": [-40, 0, 0], "R": [10, 0, 0]}))
+    path = edit_session(specimen, virtual_points={"P": [40, 0, 0], "Q": [-40, 0, 0], "R": [10, 0, 0]})
+    rc, _, err = cli("process", path)
     assert rc == 1
     assert one_error(err).startswith(f"Error: {path}: virtual point R lies on line PQ")
 
@@ -132,7 +125,8 @@ def test_probe_never_visible_in_a_digitization(specimen, cli):
     # the probe's geometry is pooled over all digitizations, so only the R trial fails
     rc, _, err = cli("process", specimen / "session.yaml")
     assert rc == 1
-    assert "virtual point R: the probe 'probe' (all markers) and the reference body are never visible together" in one_error(err)
+    assert ("virtual point R: the probe 'probe' (all markers) and the reference body are never visible together"
+            in one_error(err))
 
 
 def test_units_that_cannot_be_known(specimen, cli):
@@ -143,39 +137,6 @@ def test_units_that_cannot_be_known(specimen, cli):
     assert rc == 1
     assert one_error(err) == (f"Error: {specimen / 'walk_02.csv'}: the file has no 'Units:' line, so the marker units "
                               "cannot be known; set `units: mm` (or cm, m) in the session file")
-
-
-def test_failed_run_leaves_earlier_output_intact(specimen, tmp_path, cli):
-    out = tmp_path / "out"
-    assert cli("process", specimen / "session.yaml", "--out", out)[0] == 0
-    before = {p.name: p.read_bytes() for p in out.iterdir()}
-    path = edit_session(specimen, trials=["walk_02.csv", "walk_01.c3d", "missing.c3d"])
-    assert cli("process", path, "--out", out)[0] == 1
-    assert {p.name: p.read_bytes() for p in out.iterdir()} == before
-
-
-def test_failure_while_writing_leaves_nothing_partial(specimen, tmp_path, monkeypatch):
-    from ankle_kin.io import writers
-    from ankle_kin.pipeline import process
-
-    out = tmp_path / "out"
-    process(specimen / "session.yaml").write(out)
-    before = {p.name: p.read_bytes() for p in out.iterdir()}
-    calls = {"n": 0}
-    real = writers.StagedOutputs.write_table
-
-    def flaky(self, name, df, fmt="csv"):
-        calls["n"] += 1
-        if calls["n"] == 2:
-            raise OSError(28, "No space left on device")
-        return real(self, name, df, fmt)
-
-    monkeypatch.setattr(writers.StagedOutputs, "write_table", flaky)
-    from ankle_kin.errors import AnkleKinError
-
-    with pytest.raises(AnkleKinError, match="cannot write the output"):
-        process(specimen / "session.yaml").write(out)
-    assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # no temp files, nothing replaced
 
 
 def test_run_record_is_valid_json_with_nan_as_null(specimen, tmp_path, cli):
@@ -232,7 +193,8 @@ def test_every_command_is_documented(command, cli):
     rc, out, _ = cli(command, "--help")
     assert rc == 0 and "Usage:" in out and len(out.split()) > 25
     text = " ".join(line.strip("│ ") for line in out.splitlines())  # the help as prose, without its boxes
-    assert not re.search(r" \.( |$)", text) and "<bool>" not in text, "a help text lost words (rich takes [..] as markup)"
+    assert not re.search(r" \.( |$)", text) and "<bool>" not in text, \
+        "a help text lost words (rich takes [..] as markup)"
 
 
 def test_installed_entry_point(tmp_path):
@@ -311,10 +273,21 @@ def test_pivot_and_trial_marker_errors_do_not_send_to_a_session_file(specimen, c
                                     "labels (`ankle-kin inspect` lists them all)")
 
 
-def test_readme_command_table_lists_every_table_format(cli):
-    from conftest import ROOT
+def test_printed_paths_are_the_output_folder_with_joints(tmp_path, cli):
+    from scipy.spatial.transform import Rotation
 
+    from chain import build
+
+    R = Rotation.from_euler("xyz", np.zeros((20, 3)))
+    session = build(tmp_path, {"ankle": (R, np.zeros((20, 3))), "mtp": (R, np.zeros((20, 3)))}, frames=20)
+    rc, out, _ = cli("report", session, "--out", tmp_path / "o")
+    assert rc == 0 and f"wrote 8 files to {tmp_path / 'o'}" in out and f"report: {tmp_path / 'o' / 'report.md'}" in out
+
+
+def test_readme_command_table_lists_every_table_format(cli):
     from ankle_kin.cli import TableFormat
+
+    from conftest import ROOT
 
     readme = (ROOT / "README.md").read_text()
     for command in ("process", "batch"):

@@ -12,13 +12,13 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation, Slerp
 
 import ankle_kin as ak
-from ankle_kin.config import KEYS, load_session
+from ankle_kin.config import KEYS
 from ankle_kin.geometry.rotations import rotation_jump
 from ankle_kin.io import read_trial
 from ankle_kin.io.c3d import write_c3d
 from ankle_kin.model.body import RigidBody
-from ankle_kin.model.joint import run_trial
 from ankle_kin.model.defaults import DEFAULTS
+from ankle_kin.model.joint import run_trial
 from ankle_kin.table import Table
 
 from conftest import edit_session, shared
@@ -54,7 +54,8 @@ def jump_by_scipy(R: np.ndarray) -> np.ndarray:
 @given(st.integers(0, 10_000), st.floats(0.0, 2.5))
 def test_rotation_jump_is_the_rule_written_out_with_scipy(seed, scale):
     rng = np.random.default_rng(seed)
-    R = (Rotation.from_rotvec(rng.normal(size=3)) * Rotation.from_rotvec(np.cumsum(rng.normal(scale=scale, size=(12, 3)), axis=0))).as_matrix()
+    steps = np.cumsum(rng.normal(scale=scale, size=(12, 3)), axis=0)
+    R = (Rotation.from_rotvec(rng.normal(size=3)) * Rotation.from_rotvec(steps)).as_matrix()
     ours = np.degrees(rotation_jump(R))
     truth = jump_by_scipy(R)
     assert np.isnan(ours[[0, -1]]).all()
@@ -193,7 +194,8 @@ def test_a_two_frame_swap_at_a_chunk_boundary_is_judged_as_in_one_piece(specimen
 
 
 def test_the_default_is_declared_once_for_the_session_and_the_library():
-    assert KEYS["max_jump_deg"].default == DEFAULTS.max_jump_deg == ak.Joint.__dataclass_fields__["max_jump_deg"].default
+    assert (KEYS["max_jump_deg"].default == DEFAULTS.max_jump_deg
+            == ak.Joint.__dataclass_fields__["max_jump_deg"].default)
 
 
 # --- real recordings: no frame of real motion is taken for a jump ------------------------------------
@@ -219,7 +221,8 @@ def test_no_frame_of_a_real_trial_is_a_jump(rel, bodies):
         pose = RigidBody.from_trials("b", markers, [trial]).pose(trial)
         judged = pose.trusted(10.0) & np.isfinite(pose.jump_deg)
         assert judged.sum() > 100
-        assert not (pose.trusted(10.0, np.inf) & ~pose.trusted(10.0, DEFAULTS.max_jump_deg)).any(), (markers, np.nanmax(pose.jump_deg))
+        jumped = pose.trusted(10.0, np.inf) & ~pose.trusted(10.0, DEFAULTS.max_jump_deg)
+        assert not jumped.any(), (markers, np.nanmax(pose.jump_deg))
 
 
 def test_a_real_walk_processed_has_no_jump_status(tmp_path):
