@@ -137,7 +137,7 @@ def test_a_jump_at_a_chunk_boundary_is_judged_as_in_one_piece(specimen, cut):
 
 
 def test_the_default_is_declared_once_for_the_session_and_the_library():
-    assert KEYS["max_jump_deg"].default == DEFAULTS.max_jump_deg == ak.Joint.__dataclass_fields__["max_jump_deg"].default
+    assert KEYS["max_jump_deg"].default == DEFAULTS.max_jump_deg == ak.model.Joint.__dataclass_fields__["max_jump_deg"].default
 
 
 # --- real recordings: no frame of real motion is taken for a jump ------------------------------------

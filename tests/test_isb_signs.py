@@ -161,16 +161,16 @@ def test_signed_names_that_cannot_be_columns_are_refused(tmp_path, names, messag
 
 
 def test_a_joint_built_by_hand_checks_its_names_as_a_session_does():
-    A = ak.RigidBody.from_points("A", ["a1", "a2", "a3"], SHANK[:3])
-    B = ak.RigidBody.from_points("B", ["b1", "b2", "b3"], FOOT)
-    points = {k: ak.fixed_point(v) for k, v in zip("PQR", LANDMARKS.values())}
-    joint = ak.Joint.build(A, B, points, ak.Neutral(np.eye(3)), decomposition="jcs", names=ISB_NAMES)
+    A = ak.model.RigidBody.from_points("A", ["a1", "a2", "a3"], SHANK[:3])
+    B = ak.model.RigidBody.from_points("B", ["b1", "b2", "b3"], FOOT)
+    points = {k: ak.model.fixed_point(v) for k, v in zip("PQR", LANDMARKS.values())}
+    joint = ak.model.Joint.build(A, B, points, ak.model.Neutral(np.eye(3)), decomposition="jcs", names=ISB_NAMES)
     assert joint.columns[2:9] == ["alpha_deg", "beta_deg", "gamma_deg", "dorsiflexion_deg", "internal_rotation_deg",
                                   "inversion_deg", "theta_deg"]
     with pytest.raises(ak.AnkleKinError, match=r"specimen: names.z: '-' cannot name a column"):
-        ak.Joint.build(A, B, points, ak.Neutral(np.eye(3)), names={"z": "-"})
+        ak.model.Joint.build(A, B, points, ak.model.Neutral(np.eye(3)), names={"z": "-"})
     with pytest.raises(ak.AnkleKinError, match=r"names.x: expected one of 1, 2, 3"):
-        ak.Joint.build(A, B, points, ak.Neutral(np.eye(3)), decomposition="ZXZ", names={"x": "flexion"})
+        ak.model.Joint.build(A, B, points, ak.model.Neutral(np.eye(3)), decomposition="ZXZ", names={"x": "flexion"})
     with pytest.raises(ValueError, match=r"`names`\['z'\]: '-2' cannot name a column"):
         ak.angles_from_poses(np.eye(3)[None], np.eye(3)[None], np.eye(3), np.eye(3), names={"z": "-2"})
     with pytest.raises(ValueError, match="Expected `side` to be 'right' or 'left', got 'up'"):

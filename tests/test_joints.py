@@ -205,7 +205,7 @@ def test_a_pivot_its_own_checks_do_not_trust_is_an_error_for_tip_from_and_a_warn
 
 def test_session_probe_tip_from_a_pivot_trial(specimen, tmp_path):
     """tip_from: the same tables as the given tip, within what float32 C3D storage allows."""
-    probe = ak.RigidBody.from_trials("probe", ["PR1", "PR2", "PR3"], [ak.read_trial(specimen / "digitize_P.c3d")])
+    probe = ak.model.RigidBody.from_trials("probe", ["PR1", "PR2", "PR3"], [ak.read_trial(specimen / "digitize_P.c3d")])
     rng = np.random.default_rng(1)
     R = Rotation.from_rotvec(rng.normal(0, 0.3, (400, 3)))
     tip = np.array([27.7, 136.1, 7.9])
@@ -223,7 +223,7 @@ def test_session_probe_tip_from_a_pivot_trial(specimen, tmp_path):
 def _tip_frame_definition(specimen, tip, seed=3, scale=1.0):
     """The probe's markers in a frame whose origin is the tip (another orientation, as a manufacturer's
     tool file would give them), built with scipy from the measured geometry and the tip in the eq. 1 frame."""
-    probe = ak.RigidBody.from_trials("probe", ["PR1", "PR2", "PR3"],
+    probe = ak.model.RigidBody.from_trials("probe", ["PR1", "PR2", "PR3"],
                                      [ak.read_trial(specimen / f"digitize_{k}.c3d") for k in "PQR"])
     R_T_E = Rotation.random(random_state=seed)
     p_T = R_T_E.apply(probe.geometry_mm - tip) * scale
@@ -354,11 +354,11 @@ def test_anatomical_signs_of_the_jcs_ankle(side):
     neutral = np.concatenate([shank, foot, [points["P"], points["Q"], points["R"]]])
     frames = [neutral] + [np.concatenate([shank, R.apply(foot), neutral[7:]]) for R, _ in moves.values()]
     trial = ak.Trial(labels, np.stack(frames) + 1000.0, np.arange(1, 5), 100.0, "leg")
-    A = ak.RigidBody.from_trials("shank", labels[:4], [trial])
-    B = ak.RigidBody.from_trials("foot", labels[4:7], [trial])
-    vp = {k: ak.marker_point(k, ak.Trial(labels, trial.xyz[:1], trial.frames[:1], 100.0, "static"), A, m)
+    A = ak.model.RigidBody.from_trials("shank", labels[:4], [trial])
+    B = ak.model.RigidBody.from_trials("foot", labels[4:7], [trial])
+    vp = {k: ak.model.marker_point(k, ak.Trial(labels, trial.xyz[:1], trial.frames[:1], 100.0, "static"), A, m)
           for k, m in zip("PQR", ("LM", "MM", "AT"))}
-    joint = ak.Joint.build(A, B, vp, "first", decomposition="jcs", side=side)
+    joint = ak.model.Joint.build(A, B, vp, "first", decomposition="jcs", side=side)
     table = joint.angles(trial).table
     for row, (_, expected) in enumerate(moves.values(), start=1):
         got = [table[c][row] for c in ("alpha_deg", "beta_deg", "gamma_deg")]

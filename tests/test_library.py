@@ -19,12 +19,34 @@ ANGLE_COLS = ["alpha_deg", "beta_deg", "gamma_deg", "theta_deg", "axis_x", "axis
 
 def test_public_names_resolve_lazily():
     code = ("import sys, ankle_kin as ak; assert 'numpy' not in sys.modules, 'import ankle_kin is not lazy'; "
-            "print(ak.process.__module__, ak.Specimen.__module__, ak.read_trial.__module__)")
+            "print(ak.process.__module__, ak.model.Specimen.__module__, ak.read_trial.__module__)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     assert out == ["ankle_kin.pipeline", "ankle_kin.model.specimen", "ankle_kin.io"]
     assert set(ak.__all__) <= set(dir(ak))
     with pytest.raises(AttributeError, match="has no attribute 'nope'"):
         ak.nope
+
+
+BUILDING_BLOCKS = ["Joint", "TrialAngles", "RigidBody", "Pose", "VirtualPoint", "Neutral", "digitize", "marker_point",
+                   "fixed_point", "static_neutral", "virtual_frame", "Specimen", "euler2mat", "mat2euler"]
+
+
+def test_the_public_face_is_narrow_and_the_building_blocks_live_in_model():
+    assert len(ak.__all__) <= 15
+    for name in ak.__all__:
+        assert getattr(ak, name) is not None
+    for name in [*BUILDING_BLOCKS, "Table"]:
+        assert name not in ak.__all__
+        with pytest.raises(AttributeError, match=f"has no attribute '{name}'"):
+            getattr(ak, name)
+    assert sorted(ak.model.__all__) == sorted(set(BUILDING_BLOCKS) | {"angles_from_poses", "pivot_calibration",
+                                                                       "PivotResult"})
+    for name in ak.model.__all__:
+        value = getattr(ak.model, name)
+        assert value.__module__.startswith(("ankle_kin.model.", "ankle_kin.geometry.")), name
+    assert ak.model.angles_from_poses is ak.angles_from_poses
+    with pytest.raises(AttributeError, match="ankle_kin.model' has no attribute 'nope'"):
+        ak.model.nope
 
 
 def test_process_computes_without_writing_and_equals_the_cli(specimen, tmp_path, cli):
@@ -87,12 +109,12 @@ def test_read_trial_gives_frames_markers_xyz(specimen):
 def test_a_specimen_built_by_hand_equals_the_pipeline(specimen):
     """The model is file-free: bodies, points, V and neutral from trials and values, as in a notebook."""
     static, walk = ak.read_trial(specimen / "static.c3d"), ak.read_trial(specimen / "walk_01.c3d")
-    shank = ak.RigidBody.from_trials("shank", ["SH1", "SH2", "SH3", "SH4"], [static])
-    foot = ak.RigidBody.from_trials("foot", ["FT1", "FT2", "FT3"], [static])
+    shank = ak.model.RigidBody.from_trials("shank", ["SH1", "SH2", "SH3", "SH4"], [static])
+    foot = ak.model.RigidBody.from_trials("foot", ["FT1", "FT2", "FT3"], [static])
     probe_trials = [ak.read_trial(specimen / f"digitize_{k}.c3d") for k in "PQR"]
-    probe = ak.RigidBody.from_trials("probe", ["PR1", "PR2", "PR3"], probe_trials)
-    points = {k: ak.digitize(k, t, shank, probe, [27.7, 136.1, 7.9]) for k, t in zip("PQR", probe_trials)}
-    joint = ak.Joint.build(shank, foot, points, ak.static_neutral(static, shank, foot))
+    probe = ak.model.RigidBody.from_trials("probe", ["PR1", "PR2", "PR3"], probe_trials)
+    points = {k: ak.model.digitize(k, t, shank, probe, [27.7, 136.1, 7.9]) for k, t in zip("PQR", probe_trials)}
+    joint = ak.model.Joint.build(shank, foot, points, ak.model.static_neutral(static, shank, foot))
     by_hand = joint.angles(walk).table.to_pandas()
     result = ak.process(specimen / "session.yaml")
     pd.testing.assert_frame_equal(by_hand, result.tables["walk_01"], check_exact=False, rtol=0, atol=1e-12)
@@ -118,9 +140,9 @@ def test_angles_from_poses_equals_the_table(specimen, seq, side, names):
 def _two_bodies(frames_B):
     """Bodies A and B of 80 mm (known geometry, V = A's frame) and a trial: A still, B's markers per frame."""
     geometry = np.array([[0.0, 0, 0], [80, 0, 0], [20, 50, 0]])
-    A = ak.RigidBody.from_points("A", ["a1", "a2", "a3"], geometry)
-    B = ak.RigidBody.from_points("B", ["b1", "b2", "b3"], geometry)
-    points = {"P": ak.fixed_point([40, 0, 0]), "Q": ak.fixed_point([-40, 0, 0]), "R": ak.fixed_point([0, 100, 0])}
+    A = ak.model.RigidBody.from_points("A", ["a1", "a2", "a3"], geometry)
+    B = ak.model.RigidBody.from_points("B", ["b1", "b2", "b3"], geometry)
+    points = {"P": ak.model.fixed_point([40, 0, 0]), "Q": ak.model.fixed_point([-40, 0, 0]), "R": ak.model.fixed_point([0, 100, 0])}
     xyz = np.stack([np.concatenate([geometry, b]) + 500.0 for b in frames_B(geometry)])  # (F, 6, 3)
     trial = ak.Trial(["a1", "a2", "a3", "b1", "b2", "b3"], xyz, np.arange(1, len(xyz) + 1), 100.0, "synthetic")
     return A, B, points, trial
@@ -130,13 +152,13 @@ def test_a_joint_built_by_hand_checks_the_residual_as_a_session_does():
     """B's cluster collapses to a fifth of its size in frame 2 (fit residual ~20 mm): no angles there, and
     neither the static neutral nor `first` uses that frame."""
     A, B, points, trial = _two_bodies(lambda g: [g, (g - g.mean(0)) * 0.2 + g.mean(0), g])
-    joint = ak.Joint.build(A, B, points, ak.Neutral(np.eye(3)))
+    joint = ak.model.Joint.build(A, B, points, ak.model.Neutral(np.eye(3)))
     with pytest.warns(ak.AnkleKinWarning, match="moving body 'B' fit residual above 1 mm in 1 frames"):
         table = joint.angles(trial).table
     assert table["moving_rms_mm"][1] > 10
     assert list(table["status"])[1].startswith("moving: markers do not match the body's geometry")
     assert np.isnan(table["theta_deg"][1]) and list(table["status"])[::2] == ["ok", "ok"]
-    assert ak.static_neutral(trial, A, B).frames_used == 2
+    assert ak.model.static_neutral(trial, A, B).frames_used == 2
     from ankle_kin.model.neutral import neutral_in_trial
 
     _, _, _, late = _two_bodies(lambda g: [(g - g.mean(0)) * 0.2 + g.mean(0), g])
@@ -149,7 +171,7 @@ def test_near_zero_rotation_has_no_axis_in_the_library_as_in_a_session():
 
     tiny = Rotation.from_rotvec([2e-13, -1e-13, 1e-13]).as_matrix()
     A, B, points, trial = _two_bodies(lambda g: [g, g @ tiny.T])
-    joint = ak.Joint.build(A, B, points, "first")
+    joint = ak.model.Joint.build(A, B, points, "first")
     table = joint.angles(trial).table
     poses_A, poses_B = joint.poses(trial)
     cols = ak.angles_from_poses(poses_A.R, poses_B.R, joint.R_A_V, joint.neutral_for(trial).R_A_B)
@@ -171,15 +193,15 @@ def test_each_library_default_is_the_session_default():
     for name in fields:
         assert KEYS[name].default == getattr(DEFAULTS, name), name
     session_defaults = {f.name: f.default for f in dataclasses.fields(Session)}
-    joint_defaults = {f.name: f.default for f in dataclasses.fields(ak.Joint)}
+    joint_defaults = {f.name: f.default for f in dataclasses.fields(ak.model.Joint)}
     for name in fields - {"neutral", "decomposition", "side", "warn_tip_spread_mm", "warn_origin_outside"}:
         assert session_defaults[name] == getattr(DEFAULTS, name), name  # the per-joint keys live on JointSpec
     for name in fields - {"warn_tip_spread_mm", "warn_origin_outside"}:
         assert joint_defaults[name] == getattr(DEFAULTS, name), name
     as_named = {"method": "fit", "rule": "neutral", "seq": "decomposition", "warn_spread_mm": "warn_tip_spread_mm"}
     functions = [neutral.static_neutral, neutral.neutral_in_trial, neutral.neutral_in_chunk, neutral.first_trusted,
-                 points.digitize, points.marker_point, angles.angles_from_poses, angles.net_motion, ak.Joint.build,
-                 ak.RigidBody.fit, ak.Pose.trusted, ak.Pose.codes, ak.pivot_calibration]
+                 points.digitize, points.marker_point, angles.angles_from_poses, angles.net_motion, ak.model.Joint.build,
+                 ak.model.RigidBody.fit, ak.model.Pose.trusted, ak.model.Pose.codes, ak.pivot_calibration]
     checked = 0
     for fn in functions:
         for p in inspect.signature(fn).parameters.values():
@@ -195,10 +217,10 @@ def test_each_library_default_is_the_session_default():
 def test_explicit_values_make_a_specimen():
     """Everything given: a fixed V from three points, bodies from known geometry, a given neutral."""
     geometry = np.array([[0.0, 0, 0], [80, 0, 0], [20, 50, 0]])
-    A = ak.RigidBody.from_points("A", ["a1", "a2", "a3"], geometry)
-    B = ak.RigidBody.from_points("B", ["b1", "b2", "b3"], geometry)
-    points = {"P": ak.fixed_point([40, 0, 0]), "Q": ak.fixed_point([-40, 0, 0]), "R": ak.fixed_point([0, 100, 0])}
-    spec = ak.Joint.build(A, B, points, ak.Neutral(np.eye(3)))
+    A = ak.model.RigidBody.from_points("A", ["a1", "a2", "a3"], geometry)
+    B = ak.model.RigidBody.from_points("B", ["b1", "b2", "b3"], geometry)
+    points = {"P": ak.model.fixed_point([40, 0, 0]), "Q": ak.model.fixed_point([-40, 0, 0]), "R": ak.model.fixed_point([0, 100, 0])}
+    spec = ak.model.Joint.build(A, B, points, ak.model.Neutral(np.eye(3)))
     np.testing.assert_allclose(spec.R_A_V, np.eye(3), atol=1e-15)  # x toward P, y toward R
     angle = np.radians(20.0)  # B turned 20 deg about V's x (A's x) in frame 1, A still
     Rx = np.array([[1, 0, 0], [0, np.cos(angle), -np.sin(angle)], [0, np.sin(angle), np.cos(angle)]])

@@ -4,27 +4,25 @@ The library face, for notebooks and scripts::
 
     import ankle_kin as ak
     session = ak.load_session("S01/session.yaml")     # or ak.Session.from_dict(data, base_dir="S01")
-    result = ak.process(session)                       # computes, writes nothing
+    result = ak.process(session)                       # computes; the tables stay in memory
     result.tables["walk_01"]                           # pandas DataFrame, the CSV's columns and values
     result.write("out/S01")                            # atomic, the same files as `ankle-kin process`
 
-Names are imported on first use, so ``import ankle_kin`` (and the command line) stays fast.
+The building blocks of the method (``RigidBody``, ``Joint``, ``digitize``, ``static_neutral``, ...) are in
+:mod:`ankle_kin.model` (``ak.model.Joint``). Names are imported on first use, so ``import ankle_kin`` (and
+the command line) stays fast.
 """
+
+import importlib
 
 __version__ = "0.1.0"
 
 _EXPORTS = {
     "load_session": "config", "Session": "config",
     "process": "pipeline", "Result": "pipeline",
-    "read_trial": "io", "Trial": "trial", "Table": "table",
-    "Specimen": "model.specimen", "Joint": "model.joint", "TrialAngles": "model.joint",
+    "read_trial": "io", "Trial": "trial",
+    "angles_from_poses": "model.angles",
     "pivot_calibration": "model.pivot", "PivotResult": "model.pivot",
-    "mat2euler": "geometry.euler", "euler2mat": "geometry.euler",
-    "RigidBody": "model.body", "Pose": "model.pose",
-    "VirtualPoint": "model.points", "digitize": "model.points", "marker_point": "model.points",
-    "fixed_point": "model.points",
-    "Neutral": "model.neutral", "static_neutral": "model.neutral",
-    "virtual_frame": "model.virtual", "angles_from_poses": "model.angles",
     "AnkleKinError": "errors", "AnkleKinWarning": "errors",
 }
 __all__ = ["__version__", *_EXPORTS]
@@ -32,13 +30,13 @@ __all__ = ["__version__", *_EXPORTS]
 
 def __getattr__(name: str):
     if name in _EXPORTS:
-        import importlib
-
         value = getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
         globals()[name] = value
         return value
+    if name == "model":  # ``ak.model.Joint`` without ``import ankle_kin.model``
+        return importlib.import_module(".model", __name__)
     raise AttributeError(f"module 'ankle_kin' has no attribute {name!r}")
 
 
 def __dir__():
-    return sorted(__all__)
+    return sorted([*__all__, "model"])

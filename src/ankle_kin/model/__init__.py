@@ -17,4 +17,37 @@ alpha, beta,       ``alpha``, ``beta``,        R_net_V = Rz(gamma) Ry(beta) Rx(a
 gamma                ``gamma``
 theta, ^V m        ``theta``, ``axis_V``       helical angle and axis of R_net_V
 =================  ==========================  ==============================================
+
+The building blocks, for a specimen put together by hand (``import ankle_kin as ak``, then ``ak.model.Joint``):
+:class:`RigidBody`, :class:`Pose`, :class:`VirtualPoint` (:func:`digitize`, :func:`marker_point`,
+:func:`fixed_point`), :class:`Neutral` (:func:`static_neutral`), :func:`virtual_frame`, :class:`Joint` (its
+:class:`TrialAngles`), :class:`Specimen`, :func:`angles_from_poses`, :func:`pivot_calibration`
+(:class:`PivotResult`), and the rotation sequences :func:`euler2mat` / :func:`mat2euler`. They are imported on
+first use, so ``import ankle_kin.model`` stays light.
 """
+
+import importlib
+
+_EXPORTS = {
+    "RigidBody": "body", "Pose": "pose",
+    "VirtualPoint": "points", "digitize": "points", "marker_point": "points", "fixed_point": "points",
+    "Neutral": "neutral", "static_neutral": "neutral",
+    "virtual_frame": "virtual", "angles_from_poses": "angles",
+    "Joint": "joint", "TrialAngles": "joint", "Specimen": "specimen",
+    "pivot_calibration": "pivot", "PivotResult": "pivot",
+    "euler2mat": "..geometry.euler", "mat2euler": "..geometry.euler",
+}
+__all__ = [*_EXPORTS]
+
+
+def __getattr__(name: str):
+    if name in _EXPORTS:
+        module = _EXPORTS[name]
+        value = getattr(importlib.import_module(module if module.startswith(".") else f".{module}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'ankle_kin.model' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(__all__)
