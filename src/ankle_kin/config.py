@@ -271,7 +271,7 @@ class _Checker:
         return tuple(self.number(v, f"{key}[{i}]") for i, v in enumerate(value))  # type: ignore[return-value]
 
     def mapping(self, value: Any, key: str, allowed: set[str] | None = None) -> dict:
-        """``value`` as a mapping; with ``allowed``, its other keys are warned about as unknown."""
+        """``value`` as a mapping; with ``allowed``, another key is an error (:meth:`unknown`)."""
         if not isinstance(value, dict):
             raise self.fail(key, f"expected a mapping, got {_show(value)}")
         if allowed is not None:

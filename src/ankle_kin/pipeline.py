@@ -1,6 +1,6 @@
 """Session -> tables and a run record: read the trials, build the :class:`~ankle_kin.model.Specimen`, compute
-each trial, record what was done. No printing and no exit codes (the CLI's job); nothing is written until
-:meth:`Result.write`.
+each trial, record what was done. No printing and no exit codes (the CLI's job). :func:`process` writes
+nothing (:meth:`Result.write` does); :func:`process_and_write` streams the tables into the output folder.
 """
 
 from __future__ import annotations
@@ -304,7 +304,8 @@ def specimen_from_session(session: Session, inputs: TrialSource) -> Specimen:
 
 @dataclass
 class Result:
-    """What :func:`process` computed; nothing is written until :meth:`write`.
+    """What a run computed: the tables, the summary and the run record. :func:`process` keeps the tables and
+    :meth:`write` writes them; after :func:`process_and_write` (tables streamed) only the summary and the record.
 
     ``columns`` and ``summary_table`` are the raw tables (:class:`~ankle_kin.table.Table`); ``tables`` and
     ``summary`` are pandas views of them, built on first access (pandas is imported only then). A table's

@@ -27,7 +27,6 @@ import numpy as np
 
 PAPER_TIP_MM = (27.7, 136.1, 7.9)
 PROBE_LOCAL = np.array([[0.0, 0.0, 0.0], [60.0, 0.0, 0.0], [20.0, 0.0, -40.0]])  # its eq. 1 frame
-FORMATS = ("c3d", "csv", "tsv", "mixed")
 
 
 def _R(rotvec) -> np.ndarray:

@@ -1,4 +1,6 @@
-"""Files in -> :class:`~ankle_kin.trial.Trial`; the writers are the only code that writes files."""
+"""Files in -> :class:`~ankle_kin.trial.Trial`: the format told from the file, a trial read whole
+(:func:`read_trial`) or opened as a :class:`~ankle_kin.io.stream.TrialStream` (:func:`open_trial`). Reading only;
+the outputs are written by :mod:`ankle_kin.io.writers`."""
 
 from __future__ import annotations
 

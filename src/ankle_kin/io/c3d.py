@@ -13,24 +13,10 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import AnkleKinWarning, TrialReadError
-from ..trial import Trial
 from ..trial import CHUNK_FRAMES
 from .c3d_format import C3DFormatError, parse, point_layout
 from .stream import TrialStream
 from .units import UNKNOWN, mm_per_unit, resolve_rate, resolve_units
-
-
-def read_c3d(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
-             zeros_are_missing: bool = False, point_scale: str = "header") -> Trial:
-    """Read the POINT data of a C3D file: :func:`open_c3d`, read whole.
-
-    Returns
-    -------
-    Trial
-        xyz (F, M, 3) in mm; frames = the header's 1-based first frame + index.
-    """
-    return open_c3d(path, units=units, rate_hz=rate_hz, zeros_are_missing=zeros_are_missing,
-                    point_scale=point_scale).read()
 
 
 def open_c3d(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,

@@ -73,7 +73,7 @@ class C3DFile:
     header_data_start: int
     analog_per_frame: int
     notes: list[str] = field(default_factory=list)
-    claimed_frames: int | None = None  # set by read_points: the largest count the header or parameters give
+    claimed_frames: int | None = None  # set by point_layout: the largest count the header or parameters give
 
     def get(self, group: str, name: str) -> Parameter | None:
         return self.params.get((group.upper(), name.upper()))
@@ -258,13 +258,6 @@ class PointLayout:
         # the residual word (an int16, cameras << 8 | residual; stored as a float in float files): negative = missing
         xyz[pts[..., 3] < 0] = np.nan
         return xyz
-
-
-def read_points(path: Path, info: C3DFile):
-    """POINT data: xyz (F, M, 3) float64 in the file's units, NaN where the residual is negative, the
-    1-based first frame, and notes (truncation and other repairs)."""
-    layout, first, notes = point_layout(path, info)
-    return layout.read(path), first, notes
 
 
 POINT_SCALES = ("header", "parameter")  # which of two disagreeing integer point scales is used

@@ -86,7 +86,6 @@ def mirrored(R_net_V: np.ndarray) -> np.ndarray:
     return MIRROR @ np.asarray(R_net_V) @ MIRROR
 
 
-ANGLE_COLUMNS = ("alpha_deg", "beta_deg", "gamma_deg", "theta_deg", "axis_x", "axis_y", "axis_z")
 CARDAN_COLUMNS = {"x": "alpha_deg", "y": "beta_deg", "z": "gamma_deg"}  # the angle about V's x, y, z
 EULER_COLUMNS = ("angle1_deg", "angle2_deg", "angle3_deg")  # Euler sequences: first, second, third rotation
 SCREW_COLUMNS = ("axis_px_mm", "axis_py_mm", "axis_pz_mm", "axis_shift_mm", "tx_mm", "ty_mm", "tz_mm")
@@ -219,7 +218,7 @@ def angles_from_poses(R_G_A: np.ndarray, R_G_B: np.ndarray, R_A_V: np.ndarray, R
                                 seq=seq, mirror=side == "left", axis_min_deg=axis_min_deg)
     angles = angle_columns(seq)
     return {**{c: columns[c] for c in angles}, **named_values(columns, named_columns(angles, names or {})),
-            **{c: columns[c] for c in ANGLE_COLUMNS[3:]}}
+            **{c: columns[c] for c in ("theta_deg", "axis_x", "axis_y", "axis_z")}}
 
 
 def net_motion(R_G_A: np.ndarray, R_G_B: np.ndarray, R_L: np.ndarray, R_V_B0: np.ndarray, valid: np.ndarray, *,

@@ -18,7 +18,7 @@ from .angles import (CARDAN_COLUMNS, SCREW_COLUMNS, angle_columns, decompose, de
                      named_values, names_problem, net_motion)
 from .body import RigidBody
 from .defaults import DEFAULTS
-from .neutral import Neutral, frame_not_in_trial, neutral_in_chunk, neutral_in_trial
+from .neutral import Neutral, frame_not_in_trial, late_first_warning, neutral_in_chunk, neutral_in_trial
 from .points import VirtualPoint
 from .pose import Pose, status_text
 from .virtual import origin_fraction, virtual_frame
@@ -204,9 +204,8 @@ class Joint:
         used = neutral_in_trial(trial, self.reference, self.moving, self.neutral, self.fit, self.max_residual_mm,
                                 self.max_jump_deg)
         if used is not None and self.neutral == "first" and used.index > 0:
-            warnings.warn(AnkleKinWarning(
-                f"{trial.source}: {_joint_words(self.name)}the first frame with both bodies fitted is frame {used.frame} "
-                f"(the trial starts at frame {int(trial.frames[0])}); the trial is zeroed there"), stacklevel=3)
+            warnings.warn(late_first_warning(trial.source, _joint_words(self.name), used.frame, int(trial.frames[0])),
+                          stacklevel=3)
         return used
 
     def angles(self, trial: Trial) -> TrialAngles:
@@ -410,10 +409,8 @@ class JointRun:
             self.neutral = neutral_in_chunk(chunk.frames, A, B, joint.neutral, self.rows, joint.max_residual_mm,
                                             self.source, joint.max_jump_deg)
             if self.neutral is not None and self.neutral.kind == "first" and self.neutral.index > 0:
-                warnings.warn(AnkleKinWarning(
-                    f"{self.source}: {_joint_words(joint.name)}the first frame with both bodies fitted is frame "
-                    f"{self.neutral.frame} (the trial starts at frame {self.acc.first_frame}); the trial is zeroed "
-                    "there"), stacklevel=4)
+                warnings.warn(late_first_warning(self.source, _joint_words(joint.name), self.neutral.frame,
+                                                 self.acc.first_frame), stacklevel=4)
         self.rows += chunk.n_frames
         if chunk.n_frames:
             self.last_frame = int(chunk.frames[-1])

@@ -7,12 +7,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import AnkleKinError
+from ..errors import AnkleKinError, AnkleKinWarning
 from ..geometry.rotations import mean_rotation
 from ..trial import CHUNK_FRAMES, Trial
 from .body import RigidBody
 from .defaults import DEFAULTS
 from .pose import Pose
+
+
+def late_first_warning(source: str, joint_words: str, frame: int, first_frame: int) -> AnkleKinWarning:
+    """The warning that ``neutral: first`` zeroes a trial at frame ``frame``, later than its first frame
+    ``first_frame`` (``joint_words``: how the message names the joint, e.g. ``"joint ankle: "`` or ``""``)."""
+    return AnkleKinWarning(f"{source}: {joint_words}the first frame with both bodies fitted is frame {frame} "
+                           f"(the trial starts at frame {first_frame}); the trial is zeroed there")
 
 
 @dataclass
