@@ -3,15 +3,22 @@ so that ``ankle-kin --help`` stays fast."""
 
 from __future__ import annotations
 
+import json
+import math
 import os
+import signal
 import sys
+import warnings
 from enum import Enum
 from pathlib import Path
 from typing import Optional
 
 import typer
 
+from . import __version__
 from .batch import WORKER_WAIT_S  # (batch's top imports only the standard library)
+from .errors import AnkleKinError, AnkleKinWarning, MarkerNotFoundError
+from .signals import terminate_as_interrupt
 
 FLAG = " "  # on/off options show no "<bool>" value placeholder in --help
 
@@ -44,8 +51,6 @@ def _fail(message: str) -> None:
 
 def _version(value: bool) -> None:
     if value:
-        from . import __version__
-
         typer.echo(f"ankle-kin {__version__}")
         raise typer.Exit()
 
@@ -67,10 +72,6 @@ _LEAVE: list[int] = []  # the exit code of a run stopped by a signal and cleaned
 
 def _guarded(job):
     """Run ``job()``; print its warnings as ``Warning: ...`` and a user-facing error as one ``Error:`` line."""
-    import warnings
-
-    from .errors import AnkleKinError, AnkleKinWarning
-
     def flush(caught):
         for w in caught:
             if issubclass(w.category, AnkleKinWarning):
@@ -146,14 +147,13 @@ def uncertainty(
     """Monte Carlo over marker noise and landmark digitization error on the session's own geometry: per trial
     and angle, the SD and 95% range of the error, and the sensitivity to moving P, Q or R by 1 mm.
     Writes OUT/uncertainty.csv."""
-    import math
-
     if not all(math.isfinite(v) and 0 <= v <= 100 for v in (noise_mm, tip_error_mm)):
         _fail("--noise-mm and --tip-error-mm must be finite numbers, 0 or more (mm; at most 100)")
 
     def job():
         from .config import load_session
-        from .pipeline import process as compute, reserved_output
+        from .pipeline import process as compute
+        from .pipeline import reserved_output
         from .uncertainty import monte_carlo
 
         s = load_session(session)
@@ -168,8 +168,6 @@ def uncertainty(
         try:
             return job()
         except MemoryError as err:
-            from .errors import AnkleKinError
-
             raise AnkleKinError(f"{session}: not enough memory for {draws} draws; use fewer --draws") from err
 
     result, table = _guarded(guarded_job)
@@ -213,8 +211,6 @@ def simulate(
 ) -> None:
     """Write a synthetic specimen with known ground truth: session.yaml, trials and truth/<trial>.csv."""
     from .simulate import write_ankle_specimen, write_goniometer
-
-    import math
 
     if not all(math.isfinite(v) and 0 <= v <= 100 for v in (noise_mm, tip_error_mm)):
         _fail("--noise-mm and --tip-error-mm must be finite numbers, 0 or more (mm; at most 100)")
@@ -287,8 +283,6 @@ def pivot(
         from .model.body import RigidBody
         from .model.pivot import pivot_calibration
 
-        from .errors import MarkerNotFoundError
-
         data = read_trial(trial, units=units, rate_hz=rate_hz, keep=set(labels))
         try:
             return pivot_calibration(data, RigidBody.from_trials("probe", labels, [data]))
@@ -297,8 +291,6 @@ def pivot(
 
     result = _guarded(job)
     if as_json:
-        import json
-
         from .record import to_json
 
         typer.echo(json.dumps(to_json(result.as_record())))
@@ -331,8 +323,6 @@ def inspect(
     info = _guarded(lambda: describe(file, units=units, rate_hz=rate_hz, marker_names=names,
                                      point_scale=point_scale.value))
     if as_json:
-        import json
-
         typer.echo(json.dumps(info))
         return
     claimed = f" (the file claims {info['frames_claimed']})" if info["frames_claimed"] not in (None, info["frames"]) else ""
@@ -377,7 +367,13 @@ def batch(
     """
     _default_signals()
     from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeRemainingColumn,
+    )
 
     from .batch import output_folders, run_batch, sessions_to_run, shard
 
@@ -429,10 +425,6 @@ def main() -> None:
     interrupted run, once cleaned up, leaves through ``os._exit`` with 130 (Ctrl-C) or 143 (SIGTERM): an
     interpreter shutdown while pyarrow's or numpy's threads still run can crash (seen: SIGSEGV after
     "interrupted" in 6 of 25 Ctrl-C on a 40,000-frame trial)."""
-    import signal
-
-    from .signals import terminate_as_interrupt
-
     terminate_as_interrupt(sigint=True).__enter__()  # for the whole run (not restored: see the end)
     code: int | str | None = 0
     try:
@@ -457,8 +449,6 @@ def main() -> None:
 def _default_signals() -> None:
     """Python's own Ctrl-C and the default SIGTERM, instead of main()'s (batch handles them itself:
     :func:`ankle_kin.batch.run_batch`)."""
-    import signal
-
     if getattr(signal.getsignal(signal.SIGTERM), "_ankle_kin", False):
         signal.signal(signal.SIGTERM, signal.SIG_DFL)
         signal.signal(signal.SIGINT, signal.default_int_handler)

@@ -13,6 +13,8 @@ Gap filling comes first, so a filled gap no longer splits the filter's runs.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from .trial import Trial
@@ -91,6 +93,4 @@ def apply(trial: Trial, gap_fill_max_frames: int | None, lowpass_hz: float | Non
         xyz, filled = fill_gaps(xyz, int(gap_fill_max_frames))
     if lowpass_hz:
         xyz = lowpass(xyz, trial.rate_hz, float(lowpass_hz))
-    from dataclasses import replace
-
     return replace(trial, xyz=xyz, filled=filled)  # every other attribute (format, claimed frames, ...) kept

@@ -7,6 +7,7 @@ import datetime as _dt
 import hashlib
 import json
 import platform
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -14,6 +15,7 @@ import numpy as np
 
 from . import __version__
 from .config import Session, settings
+from .model.neutral import Neutral
 
 
 def sha256_file(path: Path) -> str:
@@ -71,8 +73,6 @@ def to_json(obj):
 
 def versions() -> dict[str, str]:
     """Versions of what computed the result (module attributes: importlib.metadata costs ~40 ms)."""
-    import sys
-
     import yaml
 
     out = {"ankle-kin": __version__, "python": platform.python_version(), "numpy": np.__version__,
@@ -119,8 +119,6 @@ def run_record(session: Session, specimen, trials: list[dict[str, Any]],
 
 
 def _joint_record(joint, base: Path) -> dict[str, Any]:
-    from .model.neutral import Neutral
-
     neutral = joint.neutral if isinstance(joint.neutral, Neutral) else None
     return {
         "reference": joint.reference.name, "moving": joint.moving.name, "decomposition": joint.decomposition,

@@ -7,11 +7,18 @@ shaded bands). For a static series (trials with ``nominal_deg``): theta against 
 
 from __future__ import annotations
 
+import base64
+import html
+import re
+import textwrap
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from .model.angles import angle_columns
+from .model.joint import named_angle_values, named_table_columns
 
 FIG_SIZE_IN = (8.0, 6.0)
 DPI = 100  # figures are 800 x 600 px
@@ -22,9 +29,6 @@ ANGLES = (("alpha_deg", "alpha (about V x)"), ("beta_deg", "beta (about V y)"),
 def angle_labels(joint) -> list[tuple[str, str]]:
     """(table column, axis label) of a joint's angle panels: the named column of the per-frame table where the
     joint names an angle (:func:`~ankle_kin.model.joint.named_table_columns`), then theta."""
-    from .model.angles import angle_columns
-    from .model.joint import named_table_columns
-
     angles = angle_columns(joint.decomposition)
     shown = named_table_columns(angles, joint.names)
     return [(c, _label(c)) for c in [shown.get(c, c) for c in angles] + ["theta_deg"]]
@@ -58,8 +62,6 @@ YLABEL_CHARS = 16  # a panel's y-label wraps at this width: four panels are 150 
 
 def _trial_axes(plt, df, title: str, labels=None):
     """The figure of :func:`trial_figure`, laid out, not saved."""
-    import textwrap
-
     labels = labels or [(c, label.split(" ")[0]) for c, label in ANGLES]
     fig, axes = plt.subplots(4, 1, figsize=FIG_SIZE_IN, dpi=DPI, sharex=True)
     t = df["time_s"].to_numpy()
@@ -135,8 +137,6 @@ class PageTable:
         return "\n".join(lines + ["| " + " | ".join(r) + " |" for r in self.rows])
 
     def html(self) -> str:
-        import html
-
         row = lambda tag, cells: "<tr>" + "".join(f"<{tag}>{html.escape(c)}</{tag}>" for c in cells) + "</tr>"  # noqa: E731
         return "<table>" + row("th", self.columns) + "".join(row("td", r) for r in self.rows) + "</table>"
 
@@ -145,9 +145,6 @@ def named_angles(df, joint) -> tuple[Any, list[str]]:
     """``df`` (a summary's rows of ``joint``) with the joint's named angle columns added as its per-frame tables
     have them (:func:`~ankle_kin.model.joint.named_angle_values`), and the angle columns to show: the named
     column where the joint names an angle, else ``alpha_deg``..."""
-    from .model.angles import angle_columns
-    from .model.joint import named_angle_values, named_table_columns
-
     angles = angle_columns(joint.decomposition)
     df = df.copy()
     for col, values in named_angle_values({c: df[c].to_numpy() for c in angles}, joint.names).items():
@@ -222,10 +219,6 @@ def write_report(result, staged, folder: str = "report") -> str:
 def _html(parts: list, staged, title: str) -> str:
     """The report as one self-contained HTML page (the figures embedded), from the page's parts above (lines of
     Markdown, and tables built from the data)."""
-    import base64
-    import html
-    import re
-
     out, items = [], []
 
     def flush():

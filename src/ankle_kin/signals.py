@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import signal
+import sys
 
 
 class Terminated(KeyboardInterrupt):
@@ -29,8 +30,6 @@ class terminate_as_interrupt:
         self.sigint = sigint
 
     def __enter__(self) -> "terminate_as_interrupt":
-        import sys
-
         pool = sys.modules.get("multiprocessing")  # (not imported yet: not a pool's worker, and no time spent on it)
         if pool is not None and pool.parent_process() is not None:
             return self

@@ -25,6 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
+from .io.c3d import write_c3d
+from .io.ndi_text import format_ndi_text
+
 PAPER_TIP_MM = (27.7, 136.1, 7.9)
 PROBE_LOCAL = np.array([[0.0, 0.0, 0.0], [60.0, 0.0, 0.0], [20.0, 0.0, -40.0]])  # its eq. 1 frame
 
@@ -71,9 +74,6 @@ def truth_table(frames: np.ndarray, rate_hz: float, R_net_V: np.ndarray, nominal
 
 
 def _write_trial(path_stem: Path, fmt: str, labels, xyz, rate_hz, units="mm") -> Path:
-    from .io.c3d import write_c3d
-    from .io.ndi_text import format_ndi_text
-
     if fmt == "c3d":
         path = path_stem.with_suffix(".c3d")
         write_c3d(path, list(labels), xyz, rate_hz, units=units)

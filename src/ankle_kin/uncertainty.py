@@ -31,15 +31,22 @@ leg, anterior on a left one: V as built, before ``side: left`` reverses z), the 
 
 from __future__ import annotations
 
-import numpy as np
-
 from pathlib import Path
+
+import numpy as np
 
 from .geometry.frames import evenly_spaced, fit_eq1, fit_rigid
 from .geometry.rotations import mat2axangle, polar_rotation
-from .model.angles import angle_columns, decompose_sequence, mirrored, net_rotation_paper, net_rotation_relative
+from .model.angles import (
+    angle_columns,
+    decompose_sequence,
+    mirrored,
+    net_rotation_paper,
+    net_rotation_relative,
+)
 from .model.neutral import Neutral
 from .model.virtual import virtual_axes
+from .table import Table
 
 
 def _noisy_poses(p_body, R, t, noise_mm, draws, rng, fit="svd"):
@@ -91,8 +98,6 @@ def monte_carlo(result, noise_mm: float = 0.1, tip_error_mm: float = 1.0, draws:
     :class:`~ankle_kin.pipeline.Result`; see the module docstring. Each joint's fit, net rotation form,
     decomposition and side are honoured; the row ``axis_deg`` is the angle between the noisy and the ideal
     helical axis (frames with theta below the joint's ``axis_min_deg`` left out)."""
-    from .table import Table
-
     rng = np.random.default_rng(seed)
     rows = []
     for name, joint in result.specimen.joints.items():

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .rotations import GIMBAL_EPS, mat2axangle
+
 CHUNK = 8192  # frames per pass: keeps a kernel's temporaries in cache
 
 
@@ -126,8 +128,6 @@ def angles_T(R):
     Same conventions and gimbal-lock branch as :func:`ankle_kin.geometry.rotations.mat2rpy` and
     :func:`~ankle_kin.geometry.rotations.mat2axangle` (which handle the rare frames near 180 deg here).
     """
-    from .rotations import GIMBAL_EPS, mat2axangle
-
     r00, r10, r20 = R[0][0], R[1][0], R[2][0]
     cos_beta = np.sqrt(r00 * r00 + r10 * r10)
     gamma = np.arctan2(r10, r00)

@@ -10,6 +10,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import DegenerateGeometryError
+from ._kernels import CHUNK, PlanarBody
+from ._qcp import rotation_from_correlation
 
 # Relative size below which two vectors are "parallel" / a point set is "collinear".
 COLLINEAR_RTOL = 1e-6
@@ -169,9 +171,6 @@ def fit_rigid(p_body: np.ndarray, xyz_G: np.ndarray, min_markers: int = 3):
     -------
     R_G_body (F, 3, 3), t_G_body (F, 3), rms_mm (F,), n_visible (F,), degenerate (F,)
     """
-    from ._kernels import CHUNK, PlanarBody
-    from ._qcp import rotation_from_correlation
-
     p_body = np.asarray(p_body, dtype=float)
     xyz_G = np.asarray(xyz_G, dtype=float)
     F, M = xyz_G.shape[:2]

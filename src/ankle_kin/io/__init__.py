@@ -8,7 +8,17 @@ from pathlib import Path
 
 from ..errors import TrialReadError
 from ..trial import Trial
+from .c3d import open_c3d
+from .ndi_binary import (
+    is_old_ndi_ascii,
+    looks_like_ndi_binary,
+    read_ndi_binary,
+    read_old_ndi_ascii,
+)
+from .ndi_text import open_ndi_text
+from .nexus import is_nexus_csv, read_nexus_csv
 from .stream import CONTENT_ERRORS, TrialStream, content_error
+from .trc import is_trc, read_trc
 
 C3D_SUFFIXES = {".c3d"}
 TEXT_SUFFIXES = {".csv", ".tsv", ".txt", ".xls", ".trc"}
@@ -88,39 +98,23 @@ def _open_trial(path: str | Path, *, units: str | None = None, rate_hz: float | 
         raise TrialReadError(f"{path}: the file is empty; export the trial again")
     suffix = path.suffix.lower()
     if suffix in C3D_SUFFIXES or (len(head) >= 2 and head[1] == 0x50 and suffix not in TEXT_SUFFIXES):
-        from .c3d import open_c3d
-
         return open_c3d(path, units=units, rate_hz=rate_hz, zeros_are_missing=zeros_are_missing, keep=keep,
                         point_scale=point_scale, show_unstated=show_unstated)
-    from .ndi_binary import is_old_ndi_ascii, looks_like_ndi_binary
-    from .nexus import is_nexus_csv
-    from .trc import is_trc
-
     if head[:2] in (b"\xff\xfe", b"\xfe\xff"):  # UTF-16 text: look at its first characters as text
         head = head.decode("utf-16", errors="replace").encode("utf-8")
     if suffix == ".trc" or is_trc(head):
-        from .trc import read_trc
-
         return _tagged(read_trc(path, units=units, rate_hz=rate_hz), "trc")
     if is_nexus_csv(head):
-        from .nexus import read_nexus_csv
-
         return _tagged(read_nexus_csv(path, units=units, rate_hz=rate_hz), "vicon-nexus-csv")
 
     if looks_like_ndi_binary(path, head):
-        from .ndi_binary import read_ndi_binary
-
         return _tagged(read_ndi_binary(path, marker_names=marker_names, rate_hz=rate_hz, show_unstated=show_unstated),
                        "ndi-binary")
     if suffix in TEXT_SUFFIXES or head[:1].isalpha():
         text_head = head.decode("latin-1")
         if is_old_ndi_ascii(text_head) or (b"::START" in _more(path)):
-            from .ndi_binary import read_old_ndi_ascii
-
             return _tagged(read_old_ndi_ascii(path, marker_names=marker_names, units=units, rate_hz=rate_hz),
                            "ndi-ascii")
-        from .ndi_text import open_ndi_text
-
         return _tagged(open_ndi_text(path, units=units, rate_hz=rate_hz, keep=keep), "ndi-text")
     raise TrialReadError(
         f"{path}: not a C3D file or an NDI export (unknown type {suffix or 'without suffix'}); "

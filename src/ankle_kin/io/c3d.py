@@ -7,6 +7,7 @@ and it maps the data straight into (frames, markers, 3). ezc3d writes the simula
 
 from __future__ import annotations
 
+import os
 import warnings
 from pathlib import Path
 
@@ -185,8 +186,6 @@ def write_c3d(path: str | Path, labels: list[str], xyz_mm: np.ndarray, rate_hz: 
     if path.suffix.lower() == ".c3d":
         c.write(str(path))
     else:  # ezc3d appends .c3d to any other name (a staged temporary): write there, then rename
-        import os
-
         c.write(str(path) + ".c3d")
         os.replace(str(path) + ".c3d", path)
 

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import AnkleKinWarning
+from . import read_trial
 
 
 def describe(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
@@ -24,8 +25,6 @@ def describe(path: str | Path, *, units: str | None = None, rate_hz: float | Non
     ------
     TrialReadError
     """
-    from . import read_trial
-
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", AnkleKinWarning)
         trial = read_trial(path, units=units, rate_hz=rate_hz, marker_names=marker_names, point_scale=point_scale,

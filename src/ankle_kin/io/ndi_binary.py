@@ -9,14 +9,15 @@ The file holds no names: they come from the session (``marker_names``).
 from __future__ import annotations
 
 import re
+import warnings
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import TrialReadError
+from ..errors import AnkleKinWarning, TrialReadError
 from ..trial import Trial
 from .ndi_text import mask_missing
-from .units import frame_numbers, header_rate, resolve_rate
+from .units import frame_numbers, header_rate, mm_per_unit, resolve_rate
 
 HEADER = 256
 NDI_BINARY_SUFFIXES = {".n3d", ".dat"}
@@ -38,10 +39,6 @@ def looks_like_ndi_binary(path: Path, head: bytes) -> bool:
 
 def _names(path: Path, marker_names: list[str] | None, items: int, show_unstated: bool = False) -> list[str]:
     if marker_names is None and show_unstated:
-        import warnings
-
-        from ..errors import AnkleKinWarning
-
         warnings.warn(AnkleKinWarning(f"{path}: an NDI binary file holds no marker names: its {items} items are shown "
                                       "as item_1, item_2, ...; to process the trial, list their names in order under "
                                       "`marker_names:` in the session"), stacklevel=3)
@@ -98,10 +95,6 @@ def read_ndi_binary(path: str | Path, *, marker_names: list[str] | None = None, 
     mask_missing(xyz)
     rate = resolve_rate(path, rate, rate_hz, missing="the header gives no frequency")
     if notes:
-        import warnings
-
-        from ..errors import AnkleKinWarning
-
         for note in notes:
             warnings.warn(AnkleKinWarning(f"{path}: {note}"), stacklevel=2)
     return Trial(labels=names, xyz=xyz, frames=1 + np.arange(frames), rate_hz=rate, source=path, source_units="mm",
@@ -117,8 +110,6 @@ def read_old_ndi_ascii(path: str | Path, *, marker_names: list[str] | None = Non
     """The older NDI ASCII export: ``Key: value`` lines, ``::START``, then ``Frame, 1-1, 1-2, 1-3, 2-1, ...``
     (item-subitem columns; comma or space separated). Items are named by ``marker_names`` when given, else
     by their item number (``"1"``, ``"2"``, ...). Units: mm unless the session says otherwise."""
-    from .units import mm_per_unit
-
     path = Path(path)
     lines = path.read_text(errors="replace").splitlines()
     meta: dict[str, str] = {}

@@ -15,13 +15,16 @@ Missing samples: blank, NaN, MISSING (any case), or the BAD_FLOAT (any value bel
 from __future__ import annotations
 
 import io
+import os
 import re
+import tempfile
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import TrialReadError
+from ..errors import AnkleKinWarning, TrialReadError
 from ..trial import Trial
 from .arrow import to_float64
 from .stream import TrialStream
@@ -197,10 +200,6 @@ def _counted(layout: _Layout, claimed: int | None, notes: list[str]):
         note = f"truncated: 'Number of frames: {claimed}' but the file holds {held} data rows; reading those"
         if note not in notes:
             notes.append(note)
-            import warnings
-
-            from ..errors import AnkleKinWarning
-
             warnings.warn(AnkleKinWarning(f"{layout.path}: {note}"), stacklevel=2)
 
 
@@ -330,17 +329,10 @@ def _decimal_commas(path: Path, offset: int, delim: str) -> bool:
 
 def _read_converted(path: Path, text: str, **options) -> Trial:
     """Read ``text`` (an export converted to UTF-8 with decimal points) as if it were ``path``."""
-    import os
-    import tempfile
-
     fd, tmp = tempfile.mkstemp(suffix=path.suffix or ".txt", prefix="ankle-kin-")
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
             fh.write(text)
-        import warnings
-
-        from ..errors import AnkleKinWarning
-
         with warnings.catch_warnings(record=True) as caught:  # its warnings name the file, not the temporary
             warnings.simplefilter("always", AnkleKinWarning)
             try:

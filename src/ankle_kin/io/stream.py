@@ -10,7 +10,10 @@ disagree.
 from __future__ import annotations
 
 import math
+import queue
 import struct
+import tempfile
+import threading
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Callable, Iterator
@@ -183,8 +186,6 @@ class ChunkCache:
             return
         try:
             if self._file is None:
-                import tempfile
-
                 self._file = tempfile.TemporaryFile(prefix="ankle-kin-")
                 held, self._held = self._held, []
                 for c in held:
@@ -238,9 +239,6 @@ def read_ahead(items: Iterator, depth: int = 2) -> Iterator:
     """``items``, produced on a second thread up to ``depth`` ahead of the consumer: parsing (which releases
     the GIL) overlaps with the computing of the chunks before. An exception in the producer is raised in
     the consumer, where the item would have been; a consumer that stops early stops the producer."""
-    import queue
-    import threading
-
     q: queue.Queue = queue.Queue(maxsize=depth)
     stop = threading.Event()
     END = object()

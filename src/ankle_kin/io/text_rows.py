@@ -3,6 +3,11 @@ data cells -> frames and (F, M, 3) coordinates. One home for the readers of thos
 
 from __future__ import annotations
 
+import numpy as np
+
+from ..errors import TrialReadError
+from .units import frame_numbers
+
 
 def read_text(path) -> str:
     """A text export's content: UTF-16 when it starts with a UTF-16 byte-order mark (Excel's "Unicode Text"),
@@ -17,8 +22,6 @@ def read_text(path) -> str:
 def triple_labels(path, cells: list[str], lead: int, what: str) -> list[str]:
     """Marker names from a header row that names each marker once, over its X/Y/Z triple, after ``lead``
     columns: a name anywhere else, or a triple without a name before a named one, is an error."""
-    from ..errors import TrialReadError
-
     cells = [c.strip() for c in cells]
     while cells and not cells[-1]:
         cells.pop()
@@ -41,11 +44,6 @@ def marker_rows(path, rows: list[list[str]], n_markers: int, what: str, lead: in
     """Rows of text cells (frame, then ``lead - 1`` more columns such as time or sub frame, then x y z per
     marker; short rows and empty cells are gaps) -> (frame numbers (F,) int64, xyz (F, M, 3), NaN where any
     coordinate is missing). ``what`` names the block in errors. One home for the TRC and Vicon CSV readers."""
-    import numpy as np
-
-    from ..errors import TrialReadError
-    from .units import frame_numbers
-
     if not rows:
         raise TrialReadError(f"{path}: the {what} block has no data rows; export the trial again")
     width = lead + 3 * n_markers

@@ -2,6 +2,13 @@
 
 from __future__ import annotations
 
+import math
+import warnings
+
+import numpy as np
+
+from ..errors import AnkleKinWarning, TrialReadError
+
 _TO_MM = {
     "mm": 1.0, "millimeter": 1.0, "millimeters": 1.0, "millimetre": 1.0, "millimetres": 1.0,
     "cm": 10.0, "centimeter": 10.0, "centimeters": 10.0, "centimetre": 10.0, "centimetres": 10.0,
@@ -30,8 +37,6 @@ def resolve_units(path, file_unit: str | None, session_unit: str | None, *, unkn
     unit does not matter and is ``'unknown'`` unless given.
     Raises TrialReadError naming ``path``.
     """
-    from ..errors import TrialReadError
-
     scale = mm_per_unit(file_unit) if file_unit else None
     if scale is not None:
         return scale, str(file_unit)
@@ -39,10 +44,6 @@ def resolve_units(path, file_unit: str | None, session_unit: str | None, *, unkn
         raise TrialReadError(f"{path}: {unknown}; expected mm, cm or m")
     scale = mm_per_unit(session_unit)
     if scale is None and required and show_unstated:
-        import warnings
-
-        from ..errors import AnkleKinWarning
-
         warnings.warn(AnkleKinWarning(f"{path}: {missing}: units unknown, showing the numbers as stored (to process "
                                       "the trial, set `units: mm` (or cm, m) in the session file)"), stacklevel=3)
         return 1.0, UNKNOWN
@@ -54,10 +55,6 @@ def resolve_units(path, file_unit: str | None, session_unit: str | None, *, unkn
 
 def resolve_rate(path, rate: float | None, session_rate: float | None, *, missing: str) -> float:
     """The file's rate if positive, else the session's ``rate_hz``; ``missing`` phrases the failure."""
-    from ..errors import TrialReadError
-
-    import math
-
     if rate is not None and math.isfinite(rate) and rate > 0:  # a NaN or infinite rate counts as none
         return float(rate)
     if session_rate is None:
@@ -69,8 +66,6 @@ def header_rate(path, text: str | None, session_rate: float | None, *, key: str 
     """The rate of a ``key: text`` header line (its first word; ``text`` None: no such line), else the session's
     ``rate_hz`` (with a warning when the line is there but gives no rate); a failure names the line and says why
     its value is no rate."""
-    import math
-
     rate, why = None, "empty"
     if text is not None and text.split():
         try:
@@ -83,10 +78,6 @@ def header_rate(path, text: str | None, session_rate: float | None, *, key: str 
     missing = f"the file gives no '{key}:' line" if text is None else f"'{key}: {text}' is not a valid rate ({why})"
     chosen = resolve_rate(path, rate, session_rate, missing=missing)
     if text is not None and chosen != rate:
-        import warnings
-
-        from ..errors import AnkleKinWarning
-
         warnings.warn(AnkleKinWarning(f"{path}: {missing}; using the session's rate_hz ({chosen:g} Hz)"), stacklevel=3)
     return chosen
 
@@ -99,10 +90,6 @@ def frame_numbers(path, frame_col, where) -> "np.ndarray":
 
     Raises TrialReadError for a row without a frame number, one beyond +-(2^53 - 1) (which float64 cannot hold
     exactly, and which past 2^63 would wrap to -2^63), or one that is not a whole number."""
-    import numpy as np
-
-    from ..errors import TrialReadError
-
     bad = ~(np.abs(frame_col) <= MAX_FRAME) | (frame_col != np.round(frame_col))  # (NaN too)
     if bad.any():
         i = int(np.flatnonzero(bad)[0])

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..geometry._kernels import angles_T, net_rotation_T
+from ..geometry.euler import euler_from_elements, is_euler, parse_sequence
 from ..geometry.rotations import mat2axangle, mat2rpy
 from .defaults import DEFAULTS
 
@@ -94,8 +96,6 @@ SCREW_COLUMNS = ("axis_px_mm", "axis_py_mm", "axis_pz_mm", "axis_shift_mm", "tx_
 def angle_columns(seq: str = DEFAULTS.decomposition) -> list[str]:
     """The angle columns of a decomposition: alpha/beta/gamma (about V's x, y, z) for a Cardan sequence,
     angle1/2/3 (in the order of the sequence) for an Euler sequence."""
-    from ..geometry.euler import is_euler
-
     return list(EULER_COLUMNS) if is_euler(seq) else list(CARDAN_COLUMNS.values())
 
 
@@ -109,8 +109,6 @@ def decompose_sequence(R_net_V: np.ndarray, seq: str = DEFAULTS.decomposition) -
 def _sequence_angles(get, seq: str, rpy) -> dict[str, np.ndarray]:
     """Angles keyed by column (without ``_deg``) from elements ``get(i, j)``; ``rpy``: eq. 12's (alpha, beta,
     gamma) when already computed."""
-    from ..geometry.euler import euler_from_elements, is_euler
-
     if seq == "xyz":
         alpha, beta, gamma = rpy if rpy is not None else mat2rpy(np.stack(
             [np.stack([get(i, j) for j in range(3)], -1) for i in range(3)], -2))
@@ -146,8 +144,6 @@ def names_problem(names: dict[str, str], seq: str) -> tuple[str | None, str] | N
     """What is wrong with ``names`` for sequence ``seq``: (the key, or None for the whole mapping; the words),
     or None. The keys are x, y, z (1, 2, 3 for an Euler sequence); a name is letters, digits and _, after an
     optional leading ``-`` (the sign rule of :func:`named_columns`)."""
-    from ..geometry.euler import is_euler
-
     axes = ("1", "2", "3") if is_euler(seq) else ("x", "y", "z")
     for axis, text in names.items():
         if str(axis) not in axes:
@@ -203,8 +199,6 @@ def angles_from_poses(R_G_A: np.ndarray, R_G_B: np.ndarray, R_A_V: np.ndarray, R
         ``theta_deg``, ``axis_x``, ``axis_y``, ``axis_z`` (the helical axis in V); NaN in every column where
         a pose is missing.
     """
-    from ..geometry.euler import parse_sequence
-
     if side not in ("right", "left"):
         raise ValueError(f"Expected `side` to be 'right' or 'left', got {side!r}.")
     seq = parse_sequence(seq)
@@ -244,8 +238,6 @@ def net_motion(R_G_A: np.ndarray, R_G_B: np.ndarray, R_L: np.ndarray, R_V_B0: np
     n : int
         Frames reported (``valid`` and a finite angle).
     """
-    from ..geometry._kernels import angles_T, net_rotation_T
-
     def frames_last(R):
         return R if R.ndim == 2 else np.ascontiguousarray(R.transpose(1, 2, 0))
 
