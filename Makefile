@@ -41,9 +41,9 @@ validate: setup
 	cp build/validate/misaligned/out/report/static_rpy.png docs/goniometer_misalign5_rpy.png
 	grep "Mean |theta error|" build/validate/*/out/report.md
 
-# The README's session-key table is generated from config.SCHEMA (a test checks it is current).
+# The session-key table of docs/session.md is generated from config.SCHEMA (a test checks it is current).
 docs: setup
-	$(BIN)/python scripts/update_readme_keys.py
+	$(BIN)/python scripts/update_session_keys.py
 
 bench: setup
 	$(BIN)/python bench/run.py

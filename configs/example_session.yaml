@@ -43,7 +43,7 @@ neutral: {trial: static.c3d}
 trials: [walk_01.c3d, walk_02.csv]
 output: out/S01           # default output folder; `ankle-kin process --out DIR` overrides
 
-# How the net rotation is reported (see the README, "Joints, sequences, sides"):
+# How the net rotation is reported (see docs/conventions.md):
 # decomposition: xyz     # the paper's eq. 12, about V's fixed axes; `jcs` (= XZY): flexion, floating axis,
 #                        # moving body's long axis (Grood & Suntay's order); any of scipy's 12 + 12 sequences
 # side: right            # `left`: reported in V with z reversed, so that left and right share clinical signs

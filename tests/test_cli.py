@@ -312,12 +312,12 @@ def test_readme_command_table_lists_every_table_format(cli):
         assert "--format" in row and "--format" in out
 
 
-def test_mot_writes_the_missing_value_as_the_readme_says_and_opensim_reads(specimen, cli, tmp_path):
+def test_mot_writes_the_missing_value_as_the_docs_say_and_opensim_reads(specimen, cli, tmp_path):
     from conftest import ROOT
 
-    readme = (ROOT / "README.md").read_text()
-    said = re.search(r"tab-separated, `([^`]+)` for frames\s+without angles", readme)
-    assert said, "the README says how a .mot writes a frame without angles"
+    formats = (ROOT / "docs" / "formats.md").read_text()
+    said = re.search(r"tab-separated, `([^`]+)` for frames\s+without angles", formats)
+    assert said, "docs/formats.md says how a .mot writes a frame without angles"
     trial = read_trial(specimen / "walk_01.c3d")
     xyz = trial.xyz.copy()
     xyz[5:8, trial.labels.index("FT1"):trial.labels.index("FT1") + 3] = np.nan  # the foot lost: no angles

@@ -338,7 +338,7 @@ def test_commands_handle_joints(tmp_path, cli):
 def test_anatomical_signs_of_the_jcs_ankle(side):
     """A leg in the lab (X anterior, Y up, Z to the subject's right): P on the lateral malleolus, Q medial, R up
     the tibia. With `jcs` and the side given, dorsiflexion, eversion and internal rotation are positive on both
-    legs, as the README's table says."""
+    legs, as the table of docs/conventions.md says."""
     lateral = 1.0 if side == "right" else -1.0
     shank = np.array([[30.0, 150, 40], [-20, 170, 35], [10, 230, 50], [0, 200, -30]])
     foot = np.array([[60.0, -40, 10], [120, -60, -15], [20, -50, -30]])

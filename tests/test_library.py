@@ -243,10 +243,10 @@ def test_command_path_imports_no_pandas_scipy_or_matplotlib(specimen, tmp_path):
     assert out.strip() == "[]"
 
 
-def test_readme_key_table_is_the_schema():
-    readme = (ROOT / "README.md").read_text()
-    start, end = readme.index("<!-- session-keys:start -->"), readme.index("<!-- session-keys:end -->")
-    assert readme[start:end].split("-->", 1)[1].strip() == schema_markdown(), "run `make docs`"
+def test_session_reference_key_table_is_the_schema():
+    doc = (ROOT / "docs" / "session.md").read_text()
+    start, end = doc.index("<!-- session-keys:start -->"), doc.index("<!-- session-keys:end -->")
+    assert doc[start:end].split("-->", 1)[1].strip() == schema_markdown(), "run `make docs`"
     example = yaml.safe_load((ROOT / "configs" / "example_session.yaml").read_text())
     documented = set(example) | {k.strip("# ").split(":")[0] for k in
                                  (ROOT / "configs" / "example_session.yaml").read_text().splitlines() if k.startswith("# ")}

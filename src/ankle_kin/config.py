@@ -1,11 +1,11 @@
 """Session YAML -> a validated :class:`Session`. Errors carry the file and the key path.
 
 One declared schema, :data:`SCHEMA`, drives everything a key needs: parsing (one small parser per
-section), defaults, unknown-key warnings, the README's key table (:func:`schema_markdown`) and the
+section), defaults, unknown-key errors, the key table of docs/session.md (:func:`schema_markdown`) and the
 settings that ``run.json`` records and ``batch --skip-existing`` compares (:func:`settings`). Adding a key
 is one :class:`Key` in the table and, if it is a section, one parser.
 
-The contract (README, "The session file")::
+The contract (docs/session.md)::
 
     specimen: S01
     units: mm
@@ -730,7 +730,7 @@ SCHEMA: tuple[Key, ...] = (
         "that way)", default=False),
     Key("point_scale", lambda c, v, k: c.one_of(v, k, _point_scales()), "C3D integer data whose header scale and "
         "POINT:SCALE disagree: `header` (BTK's rule) or `parameter` (ezc3d's); a warning gives the marker cloud's "
-        "size under each (README, \"Input files\")", default="header"),
+        "size under each (docs/formats.md, \"Point scale policy\")", default="header"),
     Key("marker_names", _optional(lambda c, v, k: c.marker_names(v, k)), "names of the items of every NDI binary "
         "(`.n3d`) trial, in order; a trial entry `{file: x.n3d, marker_names: [...]}` may give its own"),
     Key("warn_tip_spread_mm", _positive, "warn when a digitized point wanders more than this (RMS) over its trial",
@@ -743,7 +743,7 @@ SCHEMA: tuple[Key, ...] = (
     Key("max_jump_deg", _positive, "a frame whose body rotation jumps away from both neighbouring frames, and "
         "from the rotation midway between them, by more than this gets no angles and a status saying so (a "
         "marker that jumps for one frame, two swapped markers); real motion that moves steadily is not a jump, "
-        "however fast (see \"Errors and warnings\")", default=DEFAULTS.max_jump_deg, setting="max_jump_deg"),
+        "however fast (docs/reliability.md)", default=DEFAULTS.max_jump_deg, setting="max_jump_deg"),
     Key("warn_origin_outside", _flag, "warn when V's origin O lies outside segment PQ (`false`: e.g. an elbow "
         "whose P is on the acromion)", default=DEFAULTS.warn_origin_outside),
     Key("axis_min_deg", _positive, "below this net rotation the helical axis columns are empty (with 0.1 mm "
@@ -811,7 +811,7 @@ def settings(session: Session) -> dict[str, Any]:
 
 
 def schema_markdown() -> str:
-    """The README's table of session keys, generated from :data:`SCHEMA`."""
+    """The table of session keys in docs/session.md, generated from :data:`SCHEMA`."""
     lines = ["| key | default | meaning |", "|---|---|---|"]
     for k in SCHEMA:
         if k.default_doc is not None:

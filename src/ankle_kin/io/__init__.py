@@ -42,7 +42,7 @@ def read_trial(path: str | Path, **options) -> Trial:
     zeros_are_missing : bool
         C3D: treat exact (0, 0, 0) samples as missing.
     point_scale : {'header', 'parameter'}
-        C3D integer data whose header scale and POINT:SCALE disagree: which one to use (README, "Input files").
+        C3D integer data whose header scale and POINT:SCALE disagree: which one to use (docs/formats.md, "Point scale policy").
     show_unstated : bool
         Describe what a file leaves unstated instead of refusing it (``inspect``): no units (and no ``units``)
         -> the stored numbers, units ``'unknown'``; NDI binary items without ``marker_names`` -> ``item_1``,

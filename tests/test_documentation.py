@@ -1,0 +1,62 @@
+"""The documentation runs: every ```python block of README.md and docs/*.md is executed (as pyomeca's
+tests/test_documentation_code_blocks.py does), and the session key table is regenerated where it lives.
+
+The blocks of one file run in order, in one namespace (a later block may use an earlier one's names), in a
+temporary folder holding a copy of ``sample_data/``, so examples name ``sample_data/...`` as a reader's copy of
+the repository would. A block that cannot run here starts with ``# doc-test: skip (<why>)``.
+"""
+
+import re
+import shutil
+import subprocess
+import sys
+import warnings
+
+import pytest
+
+from ankle_kin.config import schema_markdown
+
+from conftest import ROOT
+
+DOCUMENTS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+BLOCK = re.compile(r"^```python\n(.*?)^```", re.S | re.M)
+SKIP = "# doc-test: skip ("
+
+
+def python_blocks(text: str) -> list[str]:
+    return [m.group(1) for m in BLOCK.finditer(text)]
+
+
+def test_blocks_are_found_and_skips_say_why():
+    text = "intro\n```python\nx = 1\n```\n```\nshell, not run\n```\n```python\n# doc-test: skip (needs a cluster)\n```\n"
+    assert python_blocks(text) == ["x = 1\n", "# doc-test: skip (needs a cluster)\n"]
+    blocks = [b for doc in DOCUMENTS for b in python_blocks(doc.read_text())]
+    assert len(blocks) >= 8  # the README's and the library's examples, at least
+    skipped = [b for b in blocks if b.lstrip().startswith("# doc-test")]
+    assert all(b.lstrip().startswith(SKIP) for b in skipped), "write `# doc-test: skip (<why>)`"
+    assert len(skipped) <= 2, "the examples should run"
+
+
+@pytest.mark.parametrize("doc", DOCUMENTS, ids=lambda p: p.name)
+def test_python_blocks_run(doc, tmp_path, monkeypatch):
+    shutil.copytree(ROOT / "sample_data", tmp_path / "sample_data", ignore=shutil.ignore_patterns("out"))
+    monkeypatch.chdir(tmp_path)
+    namespace: dict = {"__name__": "__doc__"}
+    for i, code in enumerate(python_blocks(doc.read_text()), 1):
+        if code.lstrip().startswith(SKIP):
+            continue
+        with warnings.catch_warnings():
+            warnings.simplefilter("always")  # an example may show a warning on purpose
+            exec(compile(code, f"{doc.relative_to(ROOT)}, python block {i}", "exec"), namespace)
+
+
+def test_make_docs_rewrites_the_key_table_of_the_session_reference(tmp_path):
+    (tmp_path / "scripts").mkdir()
+    (tmp_path / "docs").mkdir()
+    shutil.copy(ROOT / "scripts" / "update_session_keys.py", tmp_path / "scripts")
+    doc = tmp_path / "docs" / "session.md"
+    doc.write_text("# The session file\n\n<!-- session-keys:start -->\n| stale |\n<!-- session-keys:end -->\n\nafter\n")
+    subprocess.run([sys.executable, str(tmp_path / "scripts" / "update_session_keys.py")], check=True,
+                   capture_output=True)
+    assert doc.read_text() == ("# The session file\n\n<!-- session-keys:start -->\n" + schema_markdown()
+                               + "\n<!-- session-keys:end -->\n\nafter\n")
