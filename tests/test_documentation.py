@@ -1,11 +1,14 @@
 """The documentation runs: every ```python block of README.md and docs/*.md is executed (as pyomeca's
-tests/test_documentation_code_blocks.py does), and the session key table is regenerated where it lives.
+tests/test_documentation_code_blocks.py does), every public name has a numpydoc docstring whose Examples run
+(doctest), and the session key table is regenerated where it lives.
 
 The blocks of one file run in order, in one namespace (a later block may use an earlier one's names), in a
 temporary folder holding a copy of ``sample_data/``, so examples name ``sample_data/...`` as a reader's copy of
 the repository would. A block that cannot run here starts with ``# doc-test: skip (<why>)``.
 """
 
+import doctest
+import inspect
 import re
 import shutil
 import subprocess
@@ -14,6 +17,7 @@ import warnings
 
 import pytest
 
+import ankle_kin as ak
 from ankle_kin.config import schema_markdown
 
 from conftest import ROOT
@@ -60,3 +64,28 @@ def test_make_docs_rewrites_the_key_table_of_the_session_reference(tmp_path):
                    capture_output=True)
     assert doc.read_text() == ("# The session file\n\n<!-- session-keys:start -->\n" + schema_markdown()
                                + "\n<!-- session-keys:end -->\n\nafter\n")
+
+
+PUBLIC = [f"ankle_kin.{n}" for n in ak.__all__ if n != "__version__"] + [f"ankle_kin.model.{n}" for n in ak.model.__all__
+                                                                         if n not in ak.__all__]
+
+
+def public(dotted: str):
+    module, name = dotted.rsplit(".", 1)
+    return getattr(ak if module == "ankle_kin" else ak.model, name)
+
+
+@pytest.mark.parametrize("dotted", PUBLIC)
+def test_every_public_name_has_a_docstring_with_examples_that_run(dotted, tmp_path, monkeypatch):
+    obj = public(dotted)
+    doc = inspect.getdoc(obj)
+    assert doc and "\nExamples\n--------\n>>> " in doc, f"{dotted}: no numpydoc Examples section"
+    shutil.copytree(ROOT / "sample_data", tmp_path / "sample_data", ignore=shutil.ignore_patterns("out"))
+    monkeypatch.chdir(tmp_path)
+    [test] = [t for t in doctest.DocTestFinder(recurse=False).find(obj, dotted, globs={"ak": ak}) if t.examples]
+    report: list[str] = []
+    runner = doctest.DocTestRunner(optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)
+    with warnings.catch_warnings():
+        warnings.simplefilter("always")
+        runner.run(test, out=report.append)
+    assert runner.failures == 0, "".join(report)

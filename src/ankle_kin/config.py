@@ -133,6 +133,17 @@ class Session:
 
     ``path`` is the session file (None for :meth:`from_dict` without one); relative paths in the session
     have been resolved against ``base_dir``.
+
+    Examples
+    --------
+    >>> session = ak.load_session("sample_data/session.yaml")
+    >>> session.specimen, [t.name for t in session.trials]
+    ('SIM_ANKLE', ['walk_01', 'walk_02'])
+    >>> data = {"rigid_bodies": {"shank": ["SH1", "SH2", "SH3"], "foot": ["FT1", "FT2", "FT3"]},
+    ...         "reference": "shank", "moving": "foot", "neutral": "first", "trials": ["walk_01.c3d"],
+    ...         "virtual_points": {"P": [30, 0, 0], "Q": [-30, 0, 0], "R": [0, 100, 0]}}
+    >>> ak.Session.from_dict(data, base_dir="sample_data").joints["joint"].decomposition
+    'xyz'
     """
 
     path: Path | None
@@ -901,10 +912,25 @@ def _refuse_a_trial(path: Path) -> None:
 def load_session(path: str | Path) -> Session:
     """Read and validate a session file.
 
+    Parameters
+    ----------
+    path : str or Path
+        The session's YAML file; relative paths in it resolve against its folder.
+
+    Returns
+    -------
+    Session
+
     Raises
     ------
     ConfigError
         With the file, the key path (``virtual_points.P.trial``) and what to do.
+
+    Examples
+    --------
+    >>> session = ak.load_session("sample_data/session.yaml")
+    >>> session.specimen
+    'SIM_ANKLE'
     """
     import yaml
 

@@ -15,7 +15,16 @@ MARKER_ADVICE = "use one of the trial's labels (`ankle-kin inspect` lists them a
 
 
 class AnkleKinError(Exception):
-    """Base class for every failure caused by the input rather than by a bug."""
+    """Base class for every failure caused by the input rather than by a bug.
+
+    Examples
+    --------
+    >>> try:
+    ...     ak.read_trial("sample_data/no_such_trial.c3d")
+    ... except ak.AnkleKinError as err:
+    ...     print(err)
+    sample_data/no_such_trial.c3d: trial file not found; ...
+    """
 
 
 class ConfigError(AnkleKinError):
@@ -51,7 +60,15 @@ class DegenerateGeometryError(AnkleKinError):
 
 
 class AnkleKinWarning(UserWarning):
-    """Something a user should look at, that does not stop the run."""
+    """Something a user should look at, that does not stop the run.
+
+    Examples
+    --------
+    >>> import warnings
+    >>> with warnings.catch_warnings():
+    ...     warnings.simplefilter("error", ak.AnkleKinWarning)   # stop at the first one
+    ...     result = ak.process("sample_data/session.yaml")      # the sample data gives none
+    """
 
 
 def close_matches(name: str, candidates: Iterable[str], n: int = 3) -> str:

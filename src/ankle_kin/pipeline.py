@@ -310,6 +310,14 @@ class Result:
     ``columns`` and ``summary_table`` are the raw tables (:class:`~ankle_kin.table.Table`); ``tables`` and
     ``summary`` are pandas views of them, built on first access (pandas is imported only then). A table's
     name is its path under the output folder without the suffix (``walk_01``).
+
+    Examples
+    --------
+    >>> result = ak.process("sample_data/session.yaml")
+    >>> sorted(result.tables), result.warnings
+    (['walk_01', 'walk_02'], [])
+    >>> [p.name for p in result.write("out/SIM_ANKLE")]
+    ['walk_01.csv', 'walk_02.csv', 'summary.csv', 'run.json']
     """
 
     session: Session
@@ -657,10 +665,25 @@ def process(session: Session | str | Path) -> Result:
     Every :class:`~ankle_kin.errors.AnkleKinWarning` raised on the way is passed on once and kept in
     ``Result.warnings`` and the record.
 
+    Parameters
+    ----------
+    session : Session, str or Path
+
+    Returns
+    -------
+    Result
+        The tables (kept in memory), the summary, the warnings and the run record; nothing is written.
+
     Raises
     ------
     AnkleKinError
         For any bad input: nothing has been written.
+
+    Examples
+    --------
+    >>> result = ak.process(ak.load_session("sample_data/session.yaml"))
+    >>> list(result.tables["walk_01"].columns[:5])
+    ['frame', 'time_s', 'alpha_deg', 'beta_deg', 'gamma_deg']
     """
     return _process(session)
 

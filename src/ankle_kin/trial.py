@@ -36,6 +36,15 @@ class Trial:
     source_units : str
         The unit the file stored its coordinates in (``m``, ``mm``, ...), for the run record; ``xyz`` is
         always in millimetres, whatever this says. ``units`` is the same value, under its older name.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from pathlib import Path
+    >>> xyz = np.zeros((2, 1, 3))                       # 2 frames, 1 marker, mm
+    >>> trial = ak.Trial(["M1"], xyz, np.array([1, 2]), 100.0, Path("made_up.c3d"))
+    >>> trial.n_frames, trial.marker_index("M1"), trial.to_pandas().columns.tolist()
+    (2, 0, ['frame', 'time_s', 'marker', 'x_mm', 'y_mm', 'z_mm'])
     """
 
     labels: list[str]

@@ -46,7 +46,15 @@ def is_euler(seq: str) -> bool:
 
 
 def euler2mat(angles, seq: str) -> np.ndarray:
-    """The rotation (..., 3, 3) of ``angles`` (..., 3) in radians, in the order of ``seq``."""
+    """The rotation (..., 3, 3) of ``angles`` (..., 3) in radians, in the order of ``seq``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> R = ak.model.euler2mat(np.radians([90, 0, 0]), "xyz")   # 90 deg about x
+    >>> np.round(R @ [0, 1, 0], 12).tolist()                    # y goes to z
+    [0.0, 0.0, 1.0]
+    """
     seq = parse_sequence(seq)
     angles = np.asarray(angles, dtype=float)
     rot = {"x": rot_x, "y": rot_y, "z": rot_z}
@@ -60,6 +68,13 @@ def mat2euler(R: np.ndarray, seq: str) -> np.ndarray:
     """Angles (..., 3) of rotations ``R`` (..., 3, 3), in radians, in the order of ``seq``.
 
     NaN in gives NaN out. See the module docstring for ranges and gimbal lock.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> R = ak.model.euler2mat(np.radians([10, 20, 30]), "XZY")
+    >>> np.degrees(ak.model.mat2euler(R, "XZY")).round(9).tolist()
+    [10.0, 20.0, 30.0]
     """
     R = np.asarray(R, dtype=float)
     first, middle, last = euler_from_elements(lambda i, j: R[..., i, j], parse_sequence(seq))

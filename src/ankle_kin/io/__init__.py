@@ -52,6 +52,14 @@ def read_trial(path: str | Path, **options) -> Trial:
     ------
     TrialReadError
         Missing, unreadable, unrecognised or corrupt file (the message names it).
+
+    Examples
+    --------
+    >>> trial = ak.read_trial("sample_data/walk_01.c3d")
+    >>> trial.xyz.shape, trial.rate_hz, trial.labels[:2]
+    ((400, 7, 3), 100.0, ['SH1', 'SH2'])
+    >>> ak.read_trial("sample_data/walk_02.csv", keep={"SH1", "FT1"}).labels
+    ['SH1', 'FT1']
     """
     return open_trial(path, **options).read()
 

@@ -198,6 +198,15 @@ def angles_from_poses(R_G_A: np.ndarray, R_G_B: np.ndarray, R_A_V: np.ndarray, R
         In the table's column order: the angle columns (:func:`angle_columns`), the named ones,
         ``theta_deg``, ``axis_x``, ``axis_y``, ``axis_z`` (the helical axis in V); NaN in every column where
         a pose is missing.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> R_G_A = np.repeat(np.eye(3)[None], 2, axis=0)                           # the shank still
+    >>> R_G_B = ak.model.euler2mat(np.radians([[0, 0, 0], [0, 0, 15]]), "xyz")  # the foot 15 deg about z
+    >>> columns = ak.angles_from_poses(R_G_A, R_G_B, np.eye(3), np.eye(3), names={"z": "-inversion"})
+    >>> np.round(columns["gamma_deg"], 6).tolist(), np.round(columns["inversion_deg"], 6).tolist()
+    ([0.0, 15.0], [-0.0, -15.0])
     """
     if side not in ("right", "left"):
         raise ValueError(f"Expected `side` to be 'right' or 'left', got {side!r}.")

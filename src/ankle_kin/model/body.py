@@ -27,6 +27,13 @@ class RigidBody:
         The markers in the body's own eq. 1 frame (see :func:`~ankle_kin.geometry.frames.reference_geometry`).
     sources : list of str
         Where the geometry was measured (trial files or a ``.rig`` file), for the record.
+
+    Examples
+    --------
+    >>> probe = ak.model.RigidBody.from_points("probe", ["PR1", "PR2", "PR3"], [[0, 0, 0], [60, 0, 0], [20, 0, -40]])
+    >>> probe.geometry_mm.round(9).tolist()               # its eq. 1 frame: p at 0, q on x, y normal to pqr
+    [[0.0, 0.0, 0.0], [60.0, 0.0, 0.0], [20.0, 0.0, -40.0]]
+    >>> shank = ak.model.RigidBody.from_trials("shank", ["SH1", "SH2", "SH3", "SH4"], [ak.read_trial("sample_data/static.c3d")])
     """
 
     name: str

@@ -62,7 +62,15 @@ def _joint_words(name: str) -> str:
 @dataclass
 class TrialAngles:
     """One trial's result for one joint: the per-frame table, the neutral used, the sum of ``R_net_V``
-    over its ``n_valid`` reported frames (for the trial's mean pose), and the sums the summary needs."""
+    over its ``n_valid`` reported frames (for the trial's mean pose), and the sums the summary needs.
+
+    Examples
+    --------
+    >>> joint = ak.process("sample_data/session.yaml").specimen.joints["joint"]
+    >>> result = joint.angles(ak.read_trial("sample_data/walk_01.c3d"))
+    >>> result.neutral is joint.neutral, result.n_valid, len(result.table.to_pandas())
+    (True, 383, 400)
+    """
 
     table: Table | None  # None: streamed to a file, not kept
     neutral: Neutral | None
@@ -116,6 +124,17 @@ class Joint:
     max_jump_deg : float
         A frame whose body rotation jumps away from both neighbouring frames (and from the midway between
         them) by more than this has no angles (status ``... pose jumps away from both neighbouring frames ...``).
+
+    Examples
+    --------
+    >>> bodies = ak.process("sample_data/session.yaml").specimen.bodies      # shank, foot, probe
+    >>> points = {"P": ak.model.fixed_point([40.0, -60, 30]), "Q": ak.model.fixed_point([-20.0, -60, 30]),
+    ...           "R": ak.model.fixed_point([10.0, 60, 40])}
+    >>> ankle = ak.model.Joint.build(bodies["shank"], bodies["foot"], points, "first", name="ankle",
+    ...                              decomposition="jcs", names={"x": "dorsiflexion", "z": "-inversion"})
+    >>> table = ankle.angles(ak.read_trial("sample_data/walk_01.c3d")).table.to_pandas()
+    >>> table.columns[:7].tolist()
+    ['frame', 'time_s', 'alpha_deg', 'beta_deg', 'gamma_deg', 'dorsiflexion_deg', 'inversion_deg']
     """
 
     reference: RigidBody

@@ -44,6 +44,12 @@ class Neutral:
         The source frame number (``first``, ``frame``).
     index : int or None
         The row of that frame in its trial (``first``, ``frame``).
+
+    Examples
+    --------
+    >>> neutral = ak.process("sample_data/session.yaml").specimen.joints["joint"].neutral
+    >>> neutral.kind, neutral.trial.endswith("static.c3d"), neutral.frames_used, neutral.R_A_B.shape
+    ('trial', True, 100, (3, 3))
     """
 
     R_A_B: np.ndarray
@@ -68,10 +74,35 @@ def static_neutral(trial: Trial, reference: RigidBody, moving: RigidBody, fit: s
     residual of at most ``max_residual_mm``, not jumping away from their neighbours by more than
     ``max_jump_deg``).
 
+    Parameters
+    ----------
+    trial : Trial
+        The static trial.
+    reference, moving : RigidBody
+        Segments A and B.
+    fit : {'svd', 'eq1'}
+    max_residual_mm, max_jump_deg : float
+        Frames beyond these are not averaged (as in a joint's table).
+
+    Returns
+    -------
+    Neutral
+        ``kind`` ``trial``; ``R_A_B`` the mean, ``R_G_B`` and ``t_A_B`` too.
+
     Raises
     ------
     AnkleKinError
         No frame has both bodies.
+
+    Examples
+    --------
+    >>> static = ak.read_trial("sample_data/static.c3d")
+    >>> shank = ak.model.RigidBody.from_trials("shank", ["SH1", "SH2", "SH3", "SH4"], [static])
+    >>> foot = ak.model.RigidBody.from_trials("foot", ["FT1", "FT2", "FT3"], [static])
+    >>> neutral = ak.model.static_neutral(static, shank, foot)
+    >>> import numpy as np
+    >>> bool(np.allclose(neutral.R_A_B @ neutral.R_A_B.T, np.eye(3)))    # a rotation, not a mean of matrices
+    True
     """
     A, B = reference.pose(trial, fit), moving.pose(trial, fit)
     ok = A.trusted(max_residual_mm, max_jump_deg) & B.trusted(max_residual_mm, max_jump_deg)

@@ -33,6 +33,14 @@ class PivotResult:
     tip_sd_mm : ndarray, shape (3,)
         Standard errors of ``tip_mm`` from the fit.
     frames_used : int
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> narrow = ak.PivotResult(tip_mm=np.array([27.7, 136.1, 7.9]), pivot_G_mm=np.zeros(3), rms_mm=0.2,
+    ...                         sweep_deg=4.0, tip_sd_mm=np.full(3, 0.1), frames_used=50)
+    >>> narrow.doubt                                      # a tip its own checks do not trust
+    'pivot sweep too small to trust the tip (the probe tilts 4.0 deg, tip standard error up to 0.10 mm; want >= 10 deg and <= 0.5 mm)'
     """
 
     tip_mm: np.ndarray
@@ -64,10 +72,38 @@ def pivot_calibration(trial: Trial, probe: RigidBody, fit: str = DEFAULTS.fit, s
     error over 0.5 mm) is a warning (AnkleKinWarning), or with ``strict`` an error (a session's ``tip_from``,
     whose tip every digitized point and so every angle depends on).
 
+    Parameters
+    ----------
+    trial : Trial
+        The probe pivoting about its tip, which stays still.
+    probe : RigidBody
+    fit : {'svd', 'eq1'}
+    strict : bool
+        An untrusted tip is an error, not a warning.
+
+    Returns
+    -------
+    PivotResult
+
     Raises
     ------
     AnkleKinError
         Fewer than 3 frames with the probe fitted; with ``strict``, a tip that is not trusted.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from pathlib import Path
+    >>> probe_local = np.array([[0.0, 0, 0], [60, 0, 0], [20, 0, -40]])    # PR1..PR3 in the probe's eq. 1 frame
+    >>> tip = np.array([27.7, 136.1, 7.9])
+    >>> rng = np.random.default_rng(0)
+    >>> R = ak.model.euler2mat(rng.normal(0, 0.4, (50, 3)), "xyz")         # 50 frames pivoting about the tip
+    >>> xyz = np.einsum("fij,mj->fmi", R, probe_local - tip) + [100.0, 200.0, 300.0]
+    >>> trial = ak.Trial(["PR1", "PR2", "PR3"], xyz, np.arange(1, 51), 100.0, Path("pivot.c3d"))
+    >>> probe = ak.model.RigidBody.from_trials("probe", ["PR1", "PR2", "PR3"], [trial])
+    >>> result = ak.pivot_calibration(trial, probe)
+    >>> np.round(result.tip_mm, 6).tolist(), np.round(result.pivot_G_mm, 6).tolist()
+    ([27.7, 136.1, 7.9], [100.0, 200.0, 300.0])
     """
     pose = probe.pose(trial, fit)
     R, t = pose.R[pose.ok], pose.t[pose.ok]

@@ -31,6 +31,12 @@ class VirtualPoint:
         Frames where the point and A were both seen, of the trial's frames.
     spread_rms_mm, spread_max_mm : float or None
         Distance of the per-frame locations from the reduced point (RMS and largest).
+
+    Examples
+    --------
+    >>> point = ak.model.fixed_point([10.5, 131.0, 35.2])
+    >>> point.source, point.xyz_A_mm.tolist()
+    ('fixed', [10.5, 131.0, 35.2])
     """
 
     xyz_A_mm: np.ndarray
@@ -60,7 +66,21 @@ def to_body_frame(pose_A: Pose, p_G: np.ndarray) -> np.ndarray:
 
 
 def fixed_point(xyz_A_mm) -> VirtualPoint:
-    """A point already known in A, mm."""
+    """A point already known in A, mm.
+
+    Parameters
+    ----------
+    xyz_A_mm : array_like, shape (3,)
+
+    Returns
+    -------
+    VirtualPoint
+
+    Examples
+    --------
+    >>> ak.model.fixed_point([10.5, 131.0, 35.2]).as_record()["source"]
+    'fixed'
+    """
     return VirtualPoint(np.asarray(xyz_A_mm, dtype=float))
 
 
@@ -68,10 +88,38 @@ def digitize(name: str, trial: Trial, reference: RigidBody, probe: RigidBody, ti
              warn_spread_mm: float = DEFAULTS.warn_tip_spread_mm) -> VirtualPoint:
     """The probe tip (``tip_mm`` in the probe's eq. 1 frame) over a digitization trial, taken into A.
 
+    Parameters
+    ----------
+    name : str
+        ``P``, ``Q`` or ``R``, for messages.
+    trial : Trial
+        The digitization: the probe's tip held on the landmark while A is seen.
+    reference, probe : RigidBody
+        Segment A and the probe.
+    tip_mm : array_like, shape (3,)
+        The tip in the probe's eq. 1 frame, mm.
+    fit : {'svd', 'eq1'}
+    warn_spread_mm : float
+        Warn when the per-frame tip wanders more than this (RMS) from the reduced point.
+
+    Returns
+    -------
+    VirtualPoint
+        The geometric median of the per-frame tip in A, with its spread.
+
     Raises
     ------
     AnkleKinError
         The probe and A are never fitted in the same frame.
+
+    Examples
+    --------
+    >>> trial = ak.read_trial("sample_data/digitize_P.c3d")
+    >>> shank = ak.model.RigidBody.from_trials("shank", ["SH1", "SH2", "SH3", "SH4"], [trial])
+    >>> probe = ak.model.RigidBody.from_trials("probe", ["PR1", "PR2", "PR3"], [trial])
+    >>> P = ak.model.digitize("P", trial, shank, probe, [27.7, 136.1, 7.9])
+    >>> P.source, P.frames_used, P.spread_rms_mm < 0.01
+    ('digitize', 60, True)
     """
     pose_A, pose_P = reference.pose(trial, fit), probe.pose(trial, fit)
     tip_G = np.einsum("fij,j->fi", pose_P.R, np.asarray(tip_mm, float)) + pose_P.t
@@ -81,7 +129,33 @@ def digitize(name: str, trial: Trial, reference: RigidBody, probe: RigidBody, ti
 
 def marker_point(name: str, trial: Trial, reference: RigidBody, marker: str, fit: str = DEFAULTS.fit,
                  warn_spread_mm: float = DEFAULTS.warn_tip_spread_mm) -> VirtualPoint:
-    """A marker of a calibration trial (e.g. on the medial malleolus), taken into A."""
+    """A marker of a calibration trial (e.g. on the medial malleolus), taken into A.
+
+    Parameters
+    ----------
+    name : str
+        ``P``, ``Q`` or ``R``, for messages.
+    trial : Trial
+    reference : RigidBody
+        Segment A.
+    marker : str
+        The marker's label in ``trial``.
+    fit : {'svd', 'eq1'}
+    warn_spread_mm : float
+        Warn when the marker moves more than this (RMS) in A over the trial.
+
+    Returns
+    -------
+    VirtualPoint
+
+    Examples
+    --------
+    >>> static = ak.read_trial("sample_data/static.c3d")
+    >>> shank = ak.model.RigidBody.from_trials("shank", ["SH1", "SH2", "SH3", "SH4"], [static])
+    >>> Q = ak.model.marker_point("Q", static, shank, "MED_MALL")
+    >>> Q.source, Q.marker, Q.xyz_A_mm.shape
+    ('marker', 'MED_MALL', (3,))
+    """
     pose_A = reference.pose(trial, fit)
     p_G = trial.markers([marker])[:, 0, :]
     return _reduce(name, "marker", trial, marker, to_body_frame(pose_A, p_G), f"marker {marker!r}", warn_spread_mm)

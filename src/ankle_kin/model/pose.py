@@ -38,6 +38,14 @@ class Pose:
         How far the frame's rotation jumps away from both neighbouring frames, degrees
         (:func:`~ankle_kin.geometry.rotations.rotation_jump`; NaN where not judged): a one-frame glitch (a
         marker that jumps, two markers swapped) shows here even when the geometry still fits.
+
+    Examples
+    --------
+    >>> trial = ak.read_trial("sample_data/walk_01.c3d")
+    >>> foot = ak.model.RigidBody.from_trials("foot", ["FT1", "FT2", "FT3"], [trial])
+    >>> pose = foot.pose(trial)
+    >>> pose.R.shape, pose.t.shape, int(pose.ok.sum())     # no pose where a foot marker is missing
+    ((400, 3, 3), (400, 3), 388)
     """
 
     R: np.ndarray

@@ -23,6 +23,15 @@ class Specimen:
         The digitizing probe (for the record).
     probe_tip : dict or None
         How the probe tip was obtained (``tip_mm``; from a pivot calibration also ``rms_mm``, ``sweep_deg``).
+
+    Examples
+    --------
+    >>> result = ak.process("sample_data/session.yaml")
+    >>> specimen = result.specimen                         # the session's joints
+    >>> list(specimen.joints), list(specimen.bodies)
+    (['joint'], ['shank', 'foot', 'probe'])
+    >>> sorted(specimen.angles(ak.read_trial("sample_data/walk_02.csv")))
+    ['joint']
     """
 
     joints: dict[str, Joint]

@@ -46,6 +46,12 @@ def virtual_frame(P_A: np.ndarray, Q_A: np.ndarray, R_A: np.ndarray) -> tuple[np
     ------
     DegenerateGeometryError
         P = Q, or R on line PQ.
+
+    Examples
+    --------
+    >>> O_A, R_A_V = ak.model.virtual_frame([30, 0, 0], [-30, 0, 0], [10, 100, 0])
+    >>> O_A.tolist(), R_A_V[:, 0].tolist(), R_A_V[:, 1].tolist()     # O below R on PQ; x from Q to P; y to R
+    ([10.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0])
     """
     P_A, Q_A, R_A = (np.asarray(v, dtype=float) for v in (P_A, Q_A, R_A))
     QP = P_A - Q_A
