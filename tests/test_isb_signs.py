@@ -22,7 +22,7 @@ from ankle_kin.io.c3d import write_c3d
 F = 60
 RATE = 100.0
 TRUTH = {"dorsiflexion": 25.0, "inversion": 15.0, "internal_rotation": 10.0}  # deg at the last frame
-ISB_NAMES = {"x": "dorsiflexion", "y": "internal_rotation", "z": "-inversion"}  # the README's ankle example
+ISB_NAMES = {"x": "dorsiflexion", "y": "internal_rotation", "z": "-inversion"}  # the documented ankle example (docs/conventions.md)
 ANT, SUP, RIGHT = np.eye(3)
 # markers in the right leg's anatomical frame, mm (joint centre at the origin); a left leg is their mirror
 SHANK = np.array([[30.0, 160.0, 40.0], [-25.0, 185.0, 45.0], [12.0, 240.0, 30.0], [0.0, 210.0, -20.0]])
@@ -161,16 +161,16 @@ def test_signed_names_that_cannot_be_columns_are_refused(tmp_path, names, messag
 
 
 def test_a_joint_built_by_hand_checks_its_names_as_a_session_does():
-    A = ak.RigidBody.from_points("A", ["a1", "a2", "a3"], SHANK[:3])
-    B = ak.RigidBody.from_points("B", ["b1", "b2", "b3"], FOOT)
-    points = {k: ak.fixed_point(v) for k, v in zip("PQR", LANDMARKS.values())}
-    joint = ak.Joint.build(A, B, points, ak.Neutral(np.eye(3)), decomposition="jcs", names=ISB_NAMES)
+    A = ak.model.RigidBody.from_points("A", ["a1", "a2", "a3"], SHANK[:3])
+    B = ak.model.RigidBody.from_points("B", ["b1", "b2", "b3"], FOOT)
+    points = {k: ak.model.fixed_point(v) for k, v in zip("PQR", LANDMARKS.values())}
+    joint = ak.model.Joint.build(A, B, points, ak.model.Neutral(np.eye(3)), decomposition="jcs", names=ISB_NAMES)
     assert joint.columns[2:9] == ["alpha_deg", "beta_deg", "gamma_deg", "dorsiflexion_deg", "internal_rotation_deg",
                                   "inversion_deg", "theta_deg"]
     with pytest.raises(ak.AnkleKinError, match=r"specimen: names.z: '-' cannot name a column"):
-        ak.Joint.build(A, B, points, ak.Neutral(np.eye(3)), names={"z": "-"})
+        ak.model.Joint.build(A, B, points, ak.model.Neutral(np.eye(3)), names={"z": "-"})
     with pytest.raises(ak.AnkleKinError, match=r"names.x: expected one of 1, 2, 3"):
-        ak.Joint.build(A, B, points, ak.Neutral(np.eye(3)), decomposition="ZXZ", names={"x": "flexion"})
+        ak.model.Joint.build(A, B, points, ak.model.Neutral(np.eye(3)), decomposition="ZXZ", names={"x": "flexion"})
     with pytest.raises(ValueError, match=r"`names`\['z'\]: '-2' cannot name a column"):
         ak.angles_from_poses(np.eye(3)[None], np.eye(3)[None], np.eye(3), np.eye(3), names={"z": "-2"})
     with pytest.raises(ValueError, match="Expected `side` to be 'right' or 'left', got 'up'"):
@@ -190,10 +190,10 @@ def test_euler_names_keyed_by_integers_are_used_not_dropped():
     assert list(cols)[3:5] == ["flex_deg", "twist_deg"]
     np.testing.assert_allclose(cols["flex_deg"], -expected[:, 0], atol=1e-9)
     np.testing.assert_allclose(cols["twist_deg"], expected[:, 2], atol=1e-9)
-    A = ak.RigidBody.from_points("A", ["a1", "a2", "a3"], SHANK[:3])
-    B = ak.RigidBody.from_points("B", ["b1", "b2", "b3"], FOOT)
-    points = {k: ak.fixed_point(v) for k, v in zip("PQR", LANDMARKS.values())}
-    joint = ak.Joint.build(A, B, points, ak.Neutral(np.eye(3)), decomposition="ZXZ", names={2: "-tilt"})
+    A = ak.model.RigidBody.from_points("A", ["a1", "a2", "a3"], SHANK[:3])
+    B = ak.model.RigidBody.from_points("B", ["b1", "b2", "b3"], FOOT)
+    points = {k: ak.model.fixed_point(v) for k, v in zip("PQR", LANDMARKS.values())}
+    joint = ak.model.Joint.build(A, B, points, ak.model.Neutral(np.eye(3)), decomposition="ZXZ", names={2: "-tilt"})
     assert "tilt_deg" in joint.columns and joint.named == {"angle2_deg": ("tilt_deg", -1.0)}
 
 

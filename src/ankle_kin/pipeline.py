@@ -1,6 +1,6 @@
 """Session -> tables and a run record: read the trials, build the :class:`~ankle_kin.model.Specimen`, compute
-each trial, record what was done. No printing and no exit codes (the CLI's job); nothing is written until
-:meth:`Result.write`.
+each trial, record what was done. No printing and no exit codes (the CLI's job). :func:`process` writes
+nothing (:meth:`Result.write` does); :func:`process_and_write` streams the tables into the output folder.
 """
 
 from __future__ import annotations
@@ -304,11 +304,20 @@ def specimen_from_session(session: Session, inputs: TrialSource) -> Specimen:
 
 @dataclass
 class Result:
-    """What :func:`process` computed; nothing is written until :meth:`write`.
+    """What a run computed: the tables, the summary and the run record. :func:`process` keeps the tables and
+    :meth:`write` writes them; after :func:`process_and_write` (tables streamed) only the summary and the record.
 
     ``columns`` and ``summary_table`` are the raw tables (:class:`~ankle_kin.table.Table`); ``tables`` and
     ``summary`` are pandas views of them, built on first access (pandas is imported only then). A table's
     name is its path under the output folder without the suffix (``walk_01``).
+
+    Examples
+    --------
+    >>> result = ak.process("sample_data/session.yaml")
+    >>> sorted(result.tables), result.warnings
+    (['walk_01', 'walk_02'], [])
+    >>> [p.name for p in result.write("out/SIM_ANKLE")]
+    ['walk_01.csv', 'walk_02.csv', 'summary.csv', 'run.json']
     """
 
     session: Session
@@ -656,10 +665,25 @@ def process(session: Session | str | Path) -> Result:
     Every :class:`~ankle_kin.errors.AnkleKinWarning` raised on the way is passed on once and kept in
     ``Result.warnings`` and the record.
 
+    Parameters
+    ----------
+    session : Session, str or Path
+
+    Returns
+    -------
+    Result
+        The tables (kept in memory), the summary, the warnings and the run record; nothing is written.
+
     Raises
     ------
     AnkleKinError
         For any bad input: nothing has been written.
+
+    Examples
+    --------
+    >>> result = ak.process(ak.load_session("sample_data/session.yaml"))
+    >>> list(result.tables["walk_01"].columns[:5])
+    ['frame', 'time_s', 'alpha_deg', 'beta_deg', 'gamma_deg']
     """
     return _process(session)
 

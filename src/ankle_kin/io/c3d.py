@@ -7,29 +7,17 @@ and it maps the data straight into (frames, markers, 3). ezc3d writes the simula
 
 from __future__ import annotations
 
+import os
 import warnings
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import AnkleKinWarning, TrialReadError
-from ..trial import CHUNK_FRAMES, Trial
+from ..trial import CHUNK_FRAMES
 from .c3d_format import C3DFormatError, parse, point_layout
 from .stream import TrialStream
 from .units import UNKNOWN, mm_per_unit, resolve_rate, resolve_units
-
-
-def read_c3d(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
-             zeros_are_missing: bool = False, point_scale: str = "header") -> Trial:
-    """Read the POINT data of a C3D file: :func:`open_c3d`, read whole.
-
-    Returns
-    -------
-    Trial
-        xyz (F, M, 3) in mm; frames = the header's 1-based first frame + index.
-    """
-    return open_c3d(path, units=units, rate_hz=rate_hz, zeros_are_missing=zeros_are_missing,
-                    point_scale=point_scale).read()
 
 
 def open_c3d(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
@@ -199,8 +187,6 @@ def write_c3d(path: str | Path, labels: list[str], xyz_mm: np.ndarray, rate_hz: 
     if path.suffix.lower() == ".c3d":
         c.write(str(path))
     else:  # ezc3d appends .c3d to any other name (a staged temporary): write there, then rename
-        import os
-
         c.write(str(path) + ".c3d")
         os.replace(str(path) + ".c3d", path)
 

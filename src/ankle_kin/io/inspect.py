@@ -8,7 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import AnkleKinWarning
+from ..errors import AnkleKinWarning, TrialReadError
+from . import read_trial
 
 
 def describe(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
@@ -24,9 +25,6 @@ def describe(path: str | Path, *, units: str | None = None, rate_hz: float | Non
     ------
     TrialReadError
     """
-    from ..errors import TrialReadError
-    from . import read_trial
-
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", AnkleKinWarning)
         try:

@@ -18,7 +18,7 @@ from .angles import (CARDAN_COLUMNS, SCREW_COLUMNS, angle_columns, decompose, de
                      named_values, names_problem, net_motion)
 from .body import RigidBody
 from .defaults import DEFAULTS
-from .neutral import Neutral, frame_not_in_trial, neutral_in_chunk, neutral_in_trial
+from .neutral import Neutral, frame_not_in_trial, late_first_warning, neutral_in_chunk, neutral_in_trial
 from .points import VirtualPoint
 from .pose import Pose, status_text
 from .virtual import origin_fraction, virtual_frame
@@ -62,7 +62,15 @@ def _joint_words(name: str) -> str:
 @dataclass
 class TrialAngles:
     """One trial's result for one joint: the per-frame table, the neutral used, the sum of ``R_net_V``
-    over its ``n_valid`` reported frames (for the trial's mean pose), and the sums the summary needs."""
+    over its ``n_valid`` reported frames (for the trial's mean pose), and the sums the summary needs.
+
+    Examples
+    --------
+    >>> joint = ak.process("sample_data/session.yaml").specimen.joints["joint"]
+    >>> result = joint.angles(ak.read_trial("sample_data/walk_01.c3d"))
+    >>> result.neutral is joint.neutral, result.n_valid, len(result.table.to_pandas())
+    (True, 383, 400)
+    """
 
     table: Table | None  # None: streamed to a file, not kept
     neutral: Neutral | None
@@ -116,6 +124,17 @@ class Joint:
     max_jump_deg : float
         A frame whose body rotation jumps away from both neighbouring frames (and from the midway between
         them) by more than this has no angles (status ``... pose jumps away from both neighbouring frames ...``).
+
+    Examples
+    --------
+    >>> bodies = ak.process("sample_data/session.yaml").specimen.bodies      # shank, foot, probe
+    >>> points = {"P": ak.model.fixed_point([40.0, -60, 30]), "Q": ak.model.fixed_point([-20.0, -60, 30]),
+    ...           "R": ak.model.fixed_point([10.0, 60, 40])}
+    >>> ankle = ak.model.Joint.build(bodies["shank"], bodies["foot"], points, "first", name="ankle",
+    ...                              decomposition="jcs", names={"x": "dorsiflexion", "z": "-inversion"})
+    >>> table = ankle.angles(ak.read_trial("sample_data/walk_01.c3d")).table.to_pandas()
+    >>> table.columns[:7].tolist()
+    ['frame', 'time_s', 'alpha_deg', 'beta_deg', 'gamma_deg', 'dorsiflexion_deg', 'inversion_deg']
     """
 
     reference: RigidBody
@@ -204,9 +223,8 @@ class Joint:
         used = neutral_in_trial(trial, self.reference, self.moving, self.neutral, self.fit, self.max_residual_mm,
                                 self.max_jump_deg, joint=_joint_words(self.name))
         if used is not None and self.neutral == "first" and used.index > 0:
-            warnings.warn(AnkleKinWarning(
-                f"{trial.source}: {_joint_words(self.name)}the first frame with both bodies fitted is frame {used.frame} "
-                f"(the trial starts at frame {int(trial.frames[0])}); the trial is zeroed there"), stacklevel=3)
+            warnings.warn(late_first_warning(trial.source, _joint_words(self.name), used.frame, int(trial.frames[0])),
+                          stacklevel=3)
         return used
 
     def angles(self, trial: Trial) -> TrialAngles:
@@ -411,10 +429,8 @@ class JointRun:
                                             self.source, joint.max_jump_deg, joint=_joint_words(joint.name),
                                             bodies=(joint.reference.name, joint.moving.name))
             if self.neutral is not None and self.neutral.kind == "first" and self.neutral.index > 0:
-                warnings.warn(AnkleKinWarning(
-                    f"{self.source}: {_joint_words(joint.name)}the first frame with both bodies fitted is frame "
-                    f"{self.neutral.frame} (the trial starts at frame {self.acc.first_frame}); the trial is zeroed "
-                    "there"), stacklevel=4)
+                warnings.warn(late_first_warning(self.source, _joint_words(joint.name), self.neutral.frame,
+                                                 self.acc.first_frame), stacklevel=4)
         self.rows += chunk.n_frames
         if chunk.n_frames:
             self.last_frame = int(chunk.frames[-1])
