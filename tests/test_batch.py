@@ -233,6 +233,19 @@ def test_an_unreachable_scheduler_is_one_line(specimens, cli):
     assert "Traceback" not in err
 
 
+@pytest.mark.parametrize("address,why", [
+    ("tcp://127.0.0.1:0", "(connection refused at 127.0.0.1:0)"),  # was: 'at 127.0.0.1:8786', a port not given
+    ("tcp://:8786", "(no host in the address)"),  # was: distributed's retries for 10 s, then 'Timed out'
+    ("ucx://127.0.0.1:1", "(TypeError: "),  # was: 'a TLS address needs Dask's TLS settings'
+])
+def test_a_scheduler_address_is_refused_for_what_is_wrong_with_it(specimens, cli, address, why):
+    pytest.importorskip("distributed")
+    rc, _, err = cli("batch", specimens, "--scheduler", address)
+    errors = [line for line in err.splitlines() if line.startswith("Error:")]
+    assert rc == 1 and len(errors) == 1 and "Traceback" not in err, err
+    assert errors[0].startswith(f"Error: {address}: cannot reach a Dask scheduler there {why}") and "TLS" not in errors[0]
+
+
 @pytest.mark.parametrize("dies", ["once", "always"])
 def test_a_worker_that_dies_fails_only_its_own_specimen(specimens, tmp_path, dies):
     """A killed worker breaks the whole local pool: the others are run again, in a fresh pool; a specimen that

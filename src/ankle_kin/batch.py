@@ -455,6 +455,9 @@ def _dask_executor(scheduler: str, workers: int, worker_wait: float = WORKER_WAI
         raise AnkleKinError(f"{scheduler}: cannot reach a Dask scheduler there ({err}); start one (dask scheduler) "
                             "or check the address") from err
     except TypeError as err:  # distributed's way of saying that a tls:// address has no TLS settings
+        if scheduler.split("://")[0].lower() not in ("tls", "wss"):
+            raise AnkleKinError(f"{scheduler}: cannot reach a Dask scheduler there ({type(err).__name__}: {err}); "
+                                "start one (dask scheduler) or check the address") from err
         raise AnkleKinError(f"{scheduler}: a TLS address needs Dask's TLS settings (distributed.comm.tls: the CA "
                             "file and the client's certificate and key, in the Dask config); set them, or give a "
                             "tcp:// address") from err
@@ -521,11 +524,14 @@ def _listening(scheduler: str) -> None:
     from urllib.parse import urlsplit
 
     url = urlsplit(scheduler if "://" in scheduler else f"tcp://{scheduler}")
-    if url.scheme != "tcp" or not url.hostname:
+    if url.scheme != "tcp":
         return
-    where = f"{url.hostname}:{url.port or 8786}"
+    if not url.hostname:
+        raise OSError("no host in the address")
+    port = 8786 if url.port is None else url.port  # (port 0 is a port, not the default)
+    where = f"{url.hostname}:{port}"
     try:
-        socket.create_connection((url.hostname, url.port or 8786), timeout=CONNECT_TIMEOUT_S).close()
+        socket.create_connection((url.hostname, port), timeout=CONNECT_TIMEOUT_S).close()
     except OSError as err:
         why = "no answer" if isinstance(err, TimeoutError) else (err.strerror or str(err)).lower()
         raise OSError(f"{why} at {where}" + (f" within {CONNECT_TIMEOUT_S:g} s" if isinstance(err, TimeoutError)
