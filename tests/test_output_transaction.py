@@ -305,6 +305,24 @@ def test_output_folders_no_file_system_can_hold_are_one_line(short, tmp_path, cl
         assert rc == 1 and one_error(err) == f"Error: {text}: {message}"
 
 
+def test_an_output_folder_that_is_a_file_or_a_dangling_link_says_so(short, tmp_path, cli):
+    """Were: 'cannot write the output (File exists)' (mkdir's words, for a folder name that exists but is none)."""
+    (tmp_path / "a_file").write_text("x")
+    (tmp_path / "link").symlink_to(tmp_path / "nowhere")
+    cases = [
+        (tmp_path / "a_file", "not a folder (a file of that name is there); choose another output folder"),
+        (tmp_path / "link", f"{tmp_path / 'link'} is a symbolic link to {tmp_path / 'nowhere'}, which does not "
+                            "exist; create that folder, fix the link or choose another output folder"),
+        (tmp_path / "link" / "sub", f"{tmp_path / 'link'} is a symbolic link to {tmp_path / 'nowhere'}, which does "
+                                    "not exist; create that folder, fix the link or choose another output folder"),
+    ]
+    for out, message in cases:
+        rc, _, err = cli("process", short / "session.yaml", "--out", out)
+        text = lambda p: str(p) if len(str(p)) <= 80 else f"{str(p)[:40]}...{str(p)[-36:]}"  # noqa: E731
+        assert rc == 1 and one_error(err) == f"Error: {text(out)}: {message.replace(str(tmp_path / 'link'), text(tmp_path / 'link'), 1)}"
+    assert (tmp_path / "a_file").read_text() == "x" and not (tmp_path / "nowhere").exists()
+
+
 def test_a_session_file_name_over_255_bytes_is_one_line(tmp_path, cli):
     path = tmp_path / ("s" * 300 + ".yaml")
     rc, _, err = cli("process", path)

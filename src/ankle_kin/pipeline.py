@@ -555,7 +555,11 @@ def check_folder(target: Path) -> None:
         Path(target).resolve()
         os.stat(target)
     except FileNotFoundError:
-        pass
+        dangling = next((p for p in [Path(target), *Path(target).parents] if p.is_symlink() and not p.exists()), None)
+        if dangling is not None:  # (mkdir would say "File exists")
+            raise ConfigError(f"{_shown(target)}: {_shown(dangling)} is a symbolic link to {os.readlink(dangling)}, "
+                              "which does not exist; create that folder, fix the link or choose another output "
+                              "folder") from None
     except RuntimeError as err:  # (Python before 3.13: a loop while resolving)
         raise ConfigError(f"{_shown(target)}: a symbolic link loop in the path; fix the links or choose another "
                           "output folder") from err
@@ -563,6 +567,10 @@ def check_folder(target: Path) -> None:
         what = "a symbolic link loop in the path" if err.errno == errno.ELOOP else err.strerror or str(err)
         raise ConfigError(f"{_shown(target)}: cannot be the output folder ({what}); fix the path or choose another "
                           "output folder") from err
+    else:
+        if not os.path.isdir(target):  # (mkdir would say "File exists")
+            raise ConfigError(f"{_shown(target)}: not a folder (a file of that name is there); choose another output "
+                              "folder")
 
 
 def _check_names(session: Session, target: Path, fmt: str, report: bool, extra: list[str] | None) -> None:
