@@ -4,7 +4,7 @@ from pathlib import Path
 
 import pytest
 
-from ankle_kin.config import load_session
+from ankle_kin.config import DigitizedPoint, FixedPoint, MarkerPoint, load_session
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -18,7 +18,7 @@ def test_example_sessions_validate(path, recwarn):
 
 def test_example_uses_every_point_form():
     s = load_session(ROOT / "configs" / "example_session.yaml")
-    assert [s.virtual_points[k].kind for k in "PQR"] == ["digitize", "marker", "fixed"]
+    assert [type(s.virtual_points[k]) for k in "PQR"] == [DigitizedPoint, MarkerPoint, FixedPoint]
 
 
 def test_the_foot_chain_example_has_two_joints_with_their_own_settings():

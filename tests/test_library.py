@@ -172,11 +172,14 @@ def test_each_library_default_is_the_session_default():
         assert KEYS[name].default == getattr(DEFAULTS, name), name
     session_defaults = {f.name: f.default for f in dataclasses.fields(Session)}
     joint_defaults = {f.name: f.default for f in dataclasses.fields(ak.Joint)}
-    for name in fields - {"neutral", "decomposition", "side", "warn_tip_spread_mm", "warn_origin_outside"}:
-        assert session_defaults[name] == getattr(DEFAULTS, name), name  # the per-joint keys live on JointSpec
+    for name in fields - {"neutral", "decomposition", "side", "warn_tip_spread_mm", "warn_origin_outside",
+                          "joint_name"}:  # the per-joint keys live on JointSpec; joint_name is always parsed
+        assert session_defaults[name] == getattr(DEFAULTS, name), name
     for name in fields - {"warn_tip_spread_mm", "warn_origin_outside"}:
-        assert joint_defaults[name] == getattr(DEFAULTS, name), name
-    as_named = {"method": "fit", "rule": "neutral", "seq": "decomposition", "warn_spread_mm": "warn_tip_spread_mm"}
+        field_name = {"joint_name": "name"}.get(name, name)
+        assert joint_defaults[field_name] == getattr(DEFAULTS, name), name
+    as_named = {"method": "fit", "rule": "neutral", "seq": "decomposition", "warn_spread_mm": "warn_tip_spread_mm",
+                "name": "joint_name"}
     functions = [neutral.static_neutral, neutral.neutral_in_trial, neutral.neutral_in_chunk, neutral.first_trusted,
                  points.digitize, points.marker_point, angles.angles_from_poses, angles.net_motion, ak.Joint.build,
                  ak.RigidBody.fit, ak.Pose.trusted, ak.Pose.codes, ak.pivot_calibration]

@@ -27,7 +27,7 @@ import re
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Union
 
 from .errors import AnkleKinWarning, ConfigError, close_matches
 from .model.defaults import DEFAULTS
@@ -69,22 +69,75 @@ class Probe:
 
 
 @dataclass(frozen=True)
-class PointSpec:
-    """How one virtual point is obtained: ``kind`` is 'digitize', 'marker' or 'fixed'."""
+class DigitizedPoint:
+    """A virtual point digitized with the probe's tip in ``trial``."""
 
-    kind: str
-    trial: Path | None = None
-    marker: str | None = None
-    xyz: tuple[float, float, float] | None = None
+    trial: Path
 
 
 @dataclass(frozen=True)
-class NeutralSpec:
-    """``kind`` is 'trial' (mean pose of a static trial), 'first' or 'frame'."""
+class MarkerPoint:
+    """A virtual point at ``marker`` of a calibration ``trial`` (e.g. on the medial malleolus)."""
 
-    kind: str
-    trial: Path | None = None
-    frame: int | None = None
+    trial: Path
+    marker: str
+
+
+@dataclass(frozen=True)
+class FixedPoint:
+    """A virtual point given in A, mm."""
+
+    xyz: tuple[float, float, float]
+
+
+PointSpec = Union[DigitizedPoint, MarkerPoint, FixedPoint]
+"""How one virtual point is obtained: one class per way, matched by type."""
+
+
+@dataclass(frozen=True)
+class StaticNeutral:
+    """The neutral is the mean pose of a static ``trial``."""
+
+    trial: Path
+
+
+@dataclass(frozen=True)
+class FirstFrameNeutral:
+    """Each trial is zeroed at its first frame where both bodies are fitted."""
+
+
+@dataclass(frozen=True)
+class FrameNeutral:
+    """Each trial is zeroed at its source frame number ``frame``."""
+
+    frame: int
+
+
+NeutralSpec = Union[StaticNeutral, FirstFrameNeutral, FrameNeutral]
+"""Where a joint's neutral comes from: one class per rule, matched by type."""
+
+
+def neutral_setting(spec: NeutralSpec) -> str:
+    """The neutral's entry in ``run.json``'s settings: ``trial``, ``first`` or ``frame``."""
+    match spec:
+        case StaticNeutral():
+            return "trial"
+        case FirstFrameNeutral():
+            return "first"
+        case FrameNeutral():
+            return "frame"
+    raise TypeError(f"not a neutral spec: {spec!r}")
+
+
+def neutral_rule(spec: NeutralSpec) -> str | int | None:
+    """The rule a :class:`~ankle_kin.model.joint.Joint` takes for a per-trial neutral (``"first"`` or a frame
+    number); None for a static trial's neutral (computed from that trial)."""
+    match spec:
+        case FirstFrameNeutral():
+            return "first"
+        case FrameNeutral(frame=frame):
+            return frame
+    return None
 
 
 @dataclass(frozen=True)
@@ -122,6 +175,13 @@ class Processing:
 
     gap_fill_max_frames: int | None = None
     lowpass_hz: float | None = None
+
+
+def table_name(trial: str, joint: str | None = None) -> str:
+    """The naming rule of the output tables: a trial's table is ``<trial>``, or ``<joint>/<trial>`` when the
+    session names its joints (``joints:``; pass ``joint`` only then). Also how the run record's, the summary's
+    and the uncertainty table's rows (a ``joint`` entry only with ``joints:``) name their table."""
+    return trial if joint is None else f"{joint}/{trial}"
 
 
 REPR_TRIALS = 5  # trials a session's repr names
@@ -214,8 +274,8 @@ class Session:
 
     def table_name(self, joint: str, trial: TrialSpec) -> str:
         """A table's path under the output folder, without suffix: ``walk_01``, or ``ankle/walk_01`` with
-        ``joints:``."""
-        return f"{joint}/{trial.name}" if self.joints_given else trial.name
+        ``joints:`` (:func:`table_name`)."""
+        return table_name(trial.name, joint if self.joints_given else None)
 
     def table_names(self) -> list[str]:
         return [self.table_name(j, t) for j in self.joints for t in self.trials]
@@ -224,9 +284,12 @@ class Session:
         """Every trial file the session reads, without repeats, in a stable order."""
         files: list[Path] = []
         for joint in self.joints.values():
-            files += [spec.trial for spec in joint.virtual_points.values() if spec.trial is not None]
-        files += [j.neutral.trial for j in self.joints.values() if j.neutral.trial is not None]
-        files += [p for p in (self.neutral.trial, self.geometry_trial) if p is not None]
+            files += [spec.trial for spec in joint.virtual_points.values() if not isinstance(spec, FixedPoint)]
+        files += [j.neutral.trial for j in self.joints.values() if isinstance(j.neutral, StaticNeutral)]
+        if isinstance(self.neutral, StaticNeutral):
+            files.append(self.neutral.trial)
+        if self.geometry_trial is not None:
+            files.append(self.geometry_trial)
         if self.probe is not None and self.probe.tip_from is not None:
             files.append(self.probe.tip_from)
         files += self.trial_paths
@@ -520,18 +583,18 @@ def _virtual_points(c: _Checker, value: Any, key: str) -> dict[str, PointSpec]:
         if isinstance(spec, str):
             spec = {"trial": spec}
         if isinstance(spec, (list, tuple)):
-            points[name] = PointSpec("fixed", xyz=c.vec3(spec, here))
+            points[name] = FixedPoint(c.vec3(spec, here))
         elif isinstance(spec, dict):
             c.unknown(spec, {"trial", "marker"}, f"{here}.")
             if "trial" not in spec:
                 raise c.fail(here, "expected {trial: FILE} or {trial: FILE, marker: LABEL} or [x, y, z]")
             trial = c.resolve(c.string(spec["trial"], f"{here}.trial"))
             if "marker" in spec:
-                points[name] = PointSpec("marker", trial=trial, marker=c.string(str(spec["marker"]), f"{here}.marker"))
+                points[name] = MarkerPoint(trial, c.string(str(spec["marker"]), f"{here}.marker"))
             elif c.parsed.get("probe") is None:
                 raise c.fail(here, "a digitization trial needs the `probe` key (body and tip)")
             else:
-                points[name] = PointSpec("digitize", trial=trial)
+                points[name] = DigitizedPoint(trial)
         else:
             raise c.fail(here, f"expected a trial file, {{trial, marker}} or [x, y, z], got {_show(spec)}")
     return points
@@ -539,16 +602,16 @@ def _virtual_points(c: _Checker, value: Any, key: str) -> dict[str, PointSpec]:
 
 def _neutral(c: _Checker, value: Any, key: str) -> NeutralSpec:
     if value == "first":
-        return NeutralSpec("first")
+        return FirstFrameNeutral()
     if isinstance(value, dict) and "trial" in value:
         c.unknown(value, {"trial"}, f"{key}.")
-        return NeutralSpec("trial", trial=c.resolve(c.string(value["trial"], f"{key}.trial")))
+        return StaticNeutral(c.resolve(c.string(value["trial"], f"{key}.trial")))
     if isinstance(value, dict) and "frame" in value:
         c.unknown(value, {"frame"}, f"{key}.")
         fr = value["frame"]
         if isinstance(fr, bool) or not isinstance(fr, int):
             raise c.fail(f"{key}.frame", f"expected a whole frame number, got {_show(fr)}")
-        return NeutralSpec("frame", frame=int(fr))
+        return FrameNeutral(int(fr))
     raise c.fail(key, f"expected `first`, {{trial: FILE}} or {{frame: N}}, got {_show(value)}")
 
 
@@ -690,7 +753,7 @@ SCHEMA: tuple[Key, ...] = (
     Key("neutral", _neutral, "`{trial: FILE}` (mean pose of a static trial), `first` (first valid frame of each "
         "trial; a warning says so when the key is absent), or `{frame: N}`", default=DEFAULTS.neutral,
         setting="neutral",
-        record=lambda n: n.kind),
+        record=neutral_setting),
     Key("decomposition", _decomposition, "rotation sequence of the angles, scipy's notation: `xyz` (fixed axes, "
         "the paper's eq. 12), `XZY` (rotating axes), any of the 12 Cardan/Euler orders; presets `jcs` (= `XZY`) "
         "and `paper` (= `xyz`); a joint may give its own", default=DEFAULTS.decomposition, setting="decomposition"),
@@ -702,7 +765,7 @@ SCHEMA: tuple[Key, ...] = (
         "sign (`inversion_deg = -gamma_deg`); a joint may give its own",
         default_doc="none"),
     Key("joint_name", lambda c, v, k: _plain_name(c, c.string(str(v), k), k), "name of the top-level form's one joint (exports, the "
-        "library face)", default="joint"),
+        "library face)", default=DEFAULTS.joint_name),
     Key("joints", _joints, "`{NAME: {reference, moving, virtual_points, decomposition, side, names, neutral}}`: "
         "several joints of one specimen; tables go to `OUT/<joint>/<trial>.csv`", default_doc="one joint from "
         "the top-level keys", setting="joints",
@@ -792,9 +855,9 @@ def _parse_quietly(data: Any, path: Path | None, base: Path) -> Session:
                                                         p["side"], p["names"])}
     nominal = [t for t in p["trials"] if t.nominal_deg is not None]
     for j in joints.values():
-        if nominal and j.neutral.kind != "trial":
+        if nominal and not isinstance(j.neutral, StaticNeutral):
             where = f"joints.{j.name}.neutral" if c.has_joints and j.neutral is not p["neutral"] else "neutral"
-            how = "`first`" if j.neutral.kind == "first" else "{frame: N}"
+            how = "`first`" if isinstance(j.neutral, FirstFrameNeutral) else "{frame: N}"
             raise c.fail(where, f"a static series (trials[].nominal_deg, e.g. {nominal[0].name}) needs one neutral "
                                 f"for all its trials, but {how} zeroes each trial at its own frame; give "
                                 "neutral: {trial: FILE} (the neutral position's trial)")

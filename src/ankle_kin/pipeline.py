@@ -16,7 +16,7 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from .config import Session
+from .config import DigitizedPoint, FixedPoint, MarkerPoint, Session, StaticNeutral, neutral_rule
 from .errors import (AnkleKinError, AnkleKinWarning, ConfigError, DegenerateGeometryError, MarkerNotFoundError,
                      TrialReadError)
 from .io.stream import join_uninterrupted
@@ -49,7 +49,8 @@ class TrialSource:
         used = {name for j in session.joints.values() for name in (j.reference, j.moving)}  # a body no joint uses
         used |= {session.probe.body} if session.probe is not None else set()               # is not read
         self.keep = {m for name, body in session.rigid_bodies.items() if name in used for m in body.markers}
-        self.keep |= {sp.marker for j in session.joints.values() for sp in j.virtual_points.values() if sp.marker}
+        self.keep |= {sp.marker for j in session.joints.values() for sp in j.virtual_points.values()
+                      if isinstance(sp, MarkerPoint)}
 
     def _options(self, path: Path, processed: bool = True) -> dict[str, Any]:
         s = self.session
@@ -216,13 +217,13 @@ def body_from_session(session: Session, inputs: TrialSource, name: str) -> Rigid
     paths = None
     if session.probe is not None and name == session.probe.body:
         paths = list(dict.fromkeys(sp.trial for j in session.joints.values() for sp in j.virtual_points.values()
-                                   if sp.kind == "digitize"))
+                                   if isinstance(sp, DigitizedPoint)))
     if not paths:
         statics = [j.neutral.trial for j in session.joints.values()
-                   if j.neutral.kind == "trial" and name in (j.reference, j.moving)]
+                   if isinstance(j.neutral, StaticNeutral) and name in (j.reference, j.moving)]
         if session.geometry_trial is not None:
             paths = [session.geometry_trial]
-        elif session.neutral.kind == "trial":
+        elif isinstance(session.neutral, StaticNeutral):
             paths = [session.neutral.trial]
         elif statics:
             paths = [statics[0]]
@@ -257,7 +258,7 @@ def specimen_from_session(session: Session, inputs: TrialSource) -> Specimen:
     """The session's bodies, probe, and joints (virtual points, V, neutral), every check done before any
     trial is computed."""
     s = session
-    digitized = any(sp.kind == "digitize" for j in s.joints.values() for sp in j.virtual_points.values())
+    digitized = any(isinstance(sp, DigitizedPoint) for j in s.joints.values() for sp in j.virtual_points.values())
     bodies: dict[str, RigidBody] = {}
     for j in s.joints.values():
         for name in (j.reference, j.moving):
@@ -283,19 +284,18 @@ def specimen_from_session(session: Session, inputs: TrialSource) -> Specimen:
         points = {}
         for name, sp in spec.virtual_points.items():
             said = f"{name} of joint {spec.name}" if s.joints_given else name  # how messages name the point
-            if sp.kind == "fixed":
+            if isinstance(sp, FixedPoint):
                 points[name] = fixed_point(sp.xyz)
-            elif sp.kind == "digitize":
+            elif isinstance(sp, DigitizedPoint):
                 points[name] = digitize(said, inputs.get(sp.trial), A, probe, tip, s.fit, s.warn_tip_spread_mm)
             else:
                 points[name] = marker_point(said, inputs.get(sp.trial), A, sp.marker, s.fit, s.warn_tip_spread_mm)
-        rule = {"first": "first", "frame": spec.neutral.frame}.get(spec.neutral.kind)
-        joint = Joint.build(A, B, points, rule, label=s.label, warn_origin_outside=s.warn_origin_outside,
-                            fit=s.fit, net_rotation=s.net_rotation, warn_residual_mm=s.warn_residual_mm, probe=probe,
+        joint = Joint.build(A, B, points, neutral_rule(spec.neutral), label=s.label,
+                            warn_origin_outside=s.warn_origin_outside, fit=s.fit, net_rotation=s.net_rotation, warn_residual_mm=s.warn_residual_mm, probe=probe,
                             name=spec.name, decomposition=spec.decomposition, side=spec.side, names=spec.names,
                             axis_min_deg=s.axis_min_deg, max_residual_mm=s.max_residual_mm,
                             max_jump_deg=s.max_jump_deg)
-        if spec.neutral.kind == "trial":
+        if isinstance(spec.neutral, StaticNeutral):
             joint.neutral = static_neutral(inputs.get(spec.neutral.trial), A, B, s.fit, s.max_residual_mm,
                                            s.max_jump_deg)
         joints[spec.name] = joint

@@ -178,12 +178,14 @@ def _trials_tables(result) -> list[str | PageTable]:
 def write_report(result, staged, folder: str = "report") -> str:
     """Write the figures, ``report.md`` and ``report.html`` of a :class:`~ankle_kin.pipeline.Result` through
     ``staged`` (StagedOutputs); returns the page's name."""
+    from .model.neutral import Neutral
+
     session = result.session
     summary = result.summary
     parts: list[str | PageTable] = [
         f"# ankle-kin report: {session.specimen}", "",
         f"Session `{Path(session.label).name}`; fit `{session.fit}`, net rotation `{session.net_rotation}`, "
-        "neutral " + ", ".join(f"`{j.neutral.kind if hasattr(j.neutral, 'kind') else j.neutral}`"
+        "neutral " + ", ".join(f"`{j.neutral.kind if isinstance(j.neutral, Neutral) else j.neutral}`"
                                + (f" ({name})" if session.joints_given else "")
                                for name, j in result.specimen.joints.items()) + ".", ""]
     if result.warnings:

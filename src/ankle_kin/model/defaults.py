@@ -27,6 +27,8 @@ class Defaults:
         ``right`` or ``left``.
     neutral : str
         ``first``: each trial zeroed at its first frame with both bodies fitted.
+    joint_name : str
+        The name of a session's only joint (messages do not name a joint so named).
     max_residual_mm : float
         A frame whose body fit residual (or an inter-marker distance) is off by more than this has no pose.
     max_jump_deg : float
@@ -47,6 +49,7 @@ class Defaults:
     decomposition: str = "xyz"
     side: str = "right"
     neutral: str = "first"
+    joint_name: str = "joint"
     max_residual_mm: float = 10.0
     max_jump_deg: float = 30.0
     axis_min_deg: float = 1.0

@@ -56,7 +56,7 @@ TABLE_COLUMNS = table_columns()
 
 def _joint_words(name: str) -> str:
     """How messages name a joint: not at all for the default name of a session's only joint."""
-    return "" if name == "joint" else f"joint {name}: "
+    return "" if name == DEFAULTS.joint_name else f"joint {name}: "
 
 
 @dataclass
@@ -128,21 +128,27 @@ class Joint:
     net_rotation: str = DEFAULTS.net_rotation
     warn_residual_mm: float = DEFAULTS.warn_residual_mm
     probe: RigidBody | None = None
-    name: str = "joint"
+    name: str = DEFAULTS.joint_name
     decomposition: str = DEFAULTS.decomposition
     side: str = DEFAULTS.side
     names: dict[str, str] = field(default_factory=dict)
-    axis_min_deg: float = 1.0
+    axis_min_deg: float = DEFAULTS.axis_min_deg
     max_residual_mm: float = DEFAULTS.max_residual_mm
     max_jump_deg: float = DEFAULTS.max_jump_deg
 
     @classmethod
     def build(cls, reference: RigidBody, moving: RigidBody, points: dict[str, VirtualPoint],
               neutral: NeutralRule = DEFAULTS.neutral, *, label: str = "specimen",
-              warn_origin_outside: bool = DEFAULTS.warn_origin_outside,
-              **options: Any) -> "Joint":
-        """V from the points (eqs. 2-5), with the checks; ``label`` starts the messages; ``options`` are the
-        other attributes (``fit``, ``decomposition``, ``side``, ...).
+              warn_origin_outside: bool = DEFAULTS.warn_origin_outside, fit: str = DEFAULTS.fit,
+              net_rotation: str = DEFAULTS.net_rotation, warn_residual_mm: float = DEFAULTS.warn_residual_mm,
+              probe: RigidBody | None = None, name: str = DEFAULTS.joint_name,
+              decomposition: str = DEFAULTS.decomposition, side: str = DEFAULTS.side,
+              names: dict[str, str] | None = None, axis_min_deg: float = DEFAULTS.axis_min_deg,
+              max_residual_mm: float = DEFAULTS.max_residual_mm,
+              max_jump_deg: float = DEFAULTS.max_jump_deg) -> "Joint":
+        """V from the points (eqs. 2-5), with the checks; ``label`` starts the messages; the other keywords
+        are the attributes of the same name (see :class:`Joint`; ``decomposition`` may be a preset such as
+        ``jcs``).
 
         Raises
         ------
@@ -153,8 +159,9 @@ class Joint:
         """
         from ..geometry.euler import parse_sequence
 
-        options["decomposition"] = parse_sequence(options.get("decomposition", DEFAULTS.decomposition))
-        problem = names_problem(options.get("names") or {}, options["decomposition"])
+        decomposition = parse_sequence(decomposition)
+        names = dict(names or {})
+        problem = names_problem(names, decomposition)
         if problem is not None:
             raise AnkleKinError(f"{label}: names{'' if problem[0] is None else f'.{problem[0]}'}: {problem[1]}")
         P, Q, R = (points[k].xyz_A_mm for k in "PQR")
@@ -165,10 +172,13 @@ class Joint:
         frac = origin_fraction(P, Q, O_A)
         if warn_origin_outside and not 0.0 <= frac <= 1.0:
             warnings.warn(AnkleKinWarning(
-                f"{label}: {_joint_words(options.get('name', 'joint'))}the origin O of V lies outside segment PQ (at {frac:.2f} of the way from P "
+                f"{label}: {_joint_words(name)}the origin O of V lies outside segment PQ (at {frac:.2f} of the way from P "
                 "to Q), as the foot of the perpendicular from R; check the digitization of P, Q and R, or set "
                 "warn_origin_outside: false if that is where they are"), stacklevel=2)
-        return cls(reference, moving, points, O_A, R_A_V, neutral, **options)
+        return cls(reference, moving, points, O_A, R_A_V, neutral, fit=fit, net_rotation=net_rotation,
+                   warn_residual_mm=warn_residual_mm, probe=probe, name=name, decomposition=decomposition, side=side,
+                   names=names, axis_min_deg=axis_min_deg, max_residual_mm=max_residual_mm,
+                   max_jump_deg=max_jump_deg)
 
     @property
     def O_fraction(self) -> float:

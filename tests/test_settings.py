@@ -1,0 +1,113 @@
+"""One declaration per setting: the method's defaults are read from one place by the session schema and by the
+model's constructors alike; point and neutral specs are typed variants (one class per kind, matched by type);
+``Joint.build`` names its keywords."""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from hypothesis import given, strategies as st
+
+from ankle_kin.config import (DigitizedPoint, FirstFrameNeutral, FixedPoint, FrameNeutral, MarkerPoint, Session,
+                              StaticNeutral, neutral_rule, settings)
+from ankle_kin.model.defaults import DEFAULTS, Defaults
+from ankle_kin.model.joint import Joint
+
+BASE = {"rigid_bodies": {"shank": ["S1", "S2", "S3"], "foot": ["F1", "F2", "F3"], "probe": ["T1", "T2", "T3"]},
+        "reference": "shank", "moving": "foot", "probe": {"body": "probe", "tip": [1, 2, 3]},
+        "virtual_points": {"P": "dig.c3d", "Q": {"trial": "cal.c3d", "marker": "MED"}, "R": [1.0, 2.0, 3.0]},
+        "neutral": "first", "trials": ["walk.c3d"]}
+
+
+def parse(**changes) -> Session:
+    return Session.from_dict({**BASE, **changes}, base_dir="/data")
+
+
+def test_point_forms_are_one_class_each():
+    vp = parse().virtual_points
+    assert vp["P"] == DigitizedPoint(Path("/data/dig.c3d"))
+    assert vp["Q"] == MarkerPoint(Path("/data/cal.c3d"), "MED")
+    assert vp["R"] == FixedPoint((1.0, 2.0, 3.0))
+    for spec in vp.values():  # frozen, and no kind string to dispatch on
+        assert dataclasses.is_dataclass(spec) and not hasattr(spec, "kind")
+        with pytest.raises(dataclasses.FrozenInstanceError):
+            setattr(spec, dataclasses.fields(spec)[0].name, None)
+
+
+@pytest.mark.parametrize("given_as, spec, rule, recorded", [
+    ("first", FirstFrameNeutral(), "first", "first"),
+    ({"trial": "static.c3d"}, StaticNeutral(Path("/data/static.c3d")), None, "trial"),
+    ({"frame": 12}, FrameNeutral(12), 12, "frame"),
+])
+def test_neutral_forms_are_one_class_each_and_record_as_before(given_as, spec, rule, recorded):
+    s = parse(neutral=given_as)
+    assert s.neutral == spec and type(s.neutral) is type(spec) and not hasattr(s.neutral, "kind")
+    assert neutral_rule(s.neutral) == rule
+    assert settings(s)["neutral"] == recorded  # run.json's settings: the same strings as before
+
+
+@given(st.integers(min_value=-(2**62), max_value=2**62))
+def test_any_frame_number_becomes_the_joints_rule(frame):
+    s = parse(neutral={"frame": frame})
+    assert s.neutral == FrameNeutral(frame) and neutral_rule(s.neutral) == frame
+
+
+def test_files_read_follow_the_spec_types():
+    s = parse(neutral={"trial": "static.c3d"})
+    assert s.input_files() == [Path(f"/data/{n}") for n in ("dig.c3d", "cal.c3d", "static.c3d", "walk.c3d")]
+    assert parse().input_files() == [Path(f"/data/{n}") for n in ("dig.c3d", "cal.c3d", "walk.c3d")]
+
+
+def test_joint_build_names_every_keyword_with_the_methods_defaults():
+    params = inspect.signature(Joint.build).parameters
+    assert not any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values())
+    joint_fields = {f.name for f in dataclasses.fields(Joint)}
+    shared = [f.name for f in dataclasses.fields(Defaults) if f.name in params]
+    assert len(shared) >= 9
+    for name in shared:  # the builder's default, the dataclass's default and a session's default agree
+        assert params[name].default == getattr(DEFAULTS, name), name
+    for f in dataclasses.fields(Joint):
+        if f.name in params and f.default is not dataclasses.MISSING:
+            assert params[f.name].default == f.default, f.name
+    s = parse()
+    for name in ("fit", "net_rotation", "axis_min_deg", "max_residual_mm", "max_jump_deg", "warn_residual_mm",
+                 "warn_origin_outside", "decomposition", "side"):
+        assert getattr(s, name) == getattr(DEFAULTS, name), name
+    assert s.joint_name == DEFAULTS.joint_name and "joint_name" not in joint_fields
+
+
+def test_a_changed_default_reaches_schema_session_and_model(tmp_path):
+    """Every default of a setting is written once: change DEFAULTS before the rest is imported, and the schema,
+    a parsed session, ``Joint``, ``Joint.build`` and the model functions all follow (a literal copy would not)."""
+    changed = {"axis_min_deg": 2.5, "max_residual_mm": 7.0, "max_jump_deg": 12.0, "warn_residual_mm": 0.5,
+               "warn_tip_spread_mm": 0.25, "fit": "eq1", "side": "left", "joint_name": "ankle"}
+    code = f"""
+import dataclasses, inspect, json
+import ankle_kin.model.defaults as d
+d.DEFAULTS = dataclasses.replace(d.DEFAULTS, **{changed!r})
+from ankle_kin.config import KEYS, Session
+from ankle_kin.model import joint, neutral, points
+s = Session.from_dict({BASE!r})
+build = inspect.signature(joint.Joint.build).parameters
+fields = {{f.name: f.default for f in dataclasses.fields(joint.Joint)}}
+out = {{}}
+for k in {sorted(changed)!r}:
+    out[k] = [KEYS[k].default if k in KEYS else None, getattr(s, k, None), build[k].default if k in build else None,
+              fields.get("name" if k == "joint_name" else k), build.get("name").default if k == "joint_name" else None]
+out["static_neutral"] = inspect.signature(neutral.static_neutral).parameters["max_residual_mm"].default
+out["digitize"] = inspect.signature(points.digitize).parameters["warn_spread_mm"].default
+print(json.dumps(out))
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=tmp_path)
+    out = json.loads(done.stdout)
+    for k, v in changed.items():
+        seen = [x for x in out[k] if x is not None]
+        assert seen and all(x == v for x in seen), (k, out[k])
+    assert out["axis_min_deg"][3] == 2.5 and out["joint_name"][3] == "ankle"  # Joint's own fields too
+    assert out["static_neutral"] == 7.0 and out["digitize"] == 0.25
