@@ -74,12 +74,12 @@ def test_skip_existing_notices_changed_content(specimens, tmp_path):
     out = tmp_path / "out"
     target = str(out / "S00")
     session = str(specimens / "S00" / "session.yaml")
-    assert run_one(session, target)["status"] == "ok"
-    assert run_one(session, target, skip_existing=True)["status"] == "skipped"
+    assert run_one(session, target).status == "ok"
+    assert run_one(session, target, skip_existing=True).status == "skipped"
     record = Path(target) / "run.json"
     record.write_text(record.read_text().replace('"sha256": "', '"sha256": "0', 1))  # hashes no longer match
     os.utime(record, None)
-    assert run_one(session, target, skip_existing=True)["status"] == "ok"
+    assert run_one(session, target, skip_existing=True).status == "ok"
 
 
 def test_fail_fast_stops_early(tmp_path, cli):

@@ -1,18 +1,20 @@
 """``ankle-kin batch``: many specimens in one process pool.
 
 The unit of work is :func:`run_one`: a plain function of (session path, output folder, settings) that
-returns a plain dict and never raises for a bad specimen. It needs nothing from the parent process, so
-any executor with a ``submit`` interface can run it. :func:`run_batch` runs it over a process pool, with
-a callback per finished specimen (for a progress display) and a clean stop on Ctrl-C.
+returns a :class:`SpecimenResult` and never raises for a bad specimen. It needs nothing from the parent
+process, so any :class:`Executor` can run it: :class:`LocalPool` (the process pool) or :class:`DaskCluster`.
+:func:`run_batch` runs it with a callback per finished specimen (for a progress display) and a clean stop on
+Ctrl-C.
 """
 
 from __future__ import annotations
 
 import os
 import time
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 from .errors import AnkleKinError
 
@@ -125,62 +127,109 @@ def nested_folders(folders: dict[str, Path], summary_dir: Path) -> dict[str, str
     return errors
 
 
-def run_one(session_path: str, out_dir: str | None, fmt: str = "csv", skip_existing: bool = False) -> dict:
-    """Process one specimen; never raises for bad input (the error is in the result).
+@dataclass(frozen=True)
+class TrialOutcome:
+    """One table a specimen wrote: its name (``walk_01``, ``ankle/walk_01`` with ``joints:``), frames and the
+    fraction of them with angles."""
 
-    Returns
-    -------
-    dict with ``session``, ``specimen``, ``status`` ('ok', 'skipped' or 'failed'), ``error``, ``seconds``,
-    ``out``, ``warnings`` and ``trials`` (list of {trial, frames, valid_frac}).
+    trial: str
+    frames: int
+    valid_frac: float
+
+
+@dataclass
+class SpecimenResult:
+    """What became of one specimen of a batch (one or more rows of ``batch_summary.csv``).
+
+    Attributes
+    ----------
+    session : str
+        The session file.
+    specimen : str
+        Its ``specimen`` (the file stem when the session does not load).
+    status : str
+        ``ok``, ``skipped`` (``--skip-existing``: up to date) or ``failed``.
+    error : str
+        Why it failed, on one line (empty otherwise).
+    trials : list of TrialOutcome
+        The tables written (none when skipped or failed).
+    out : str or None
+        Its output folder (None: not known, the session did not load).
+    warnings : list of str
+        The warnings raised while it ran.
+    seconds : float
+        How long it ran.
     """
+
+    session: str
+    specimen: str
+    status: str = "ok"
+    error: str = ""
+    trials: list[TrialOutcome] = field(default_factory=list)
+    out: str | None = None
+    warnings: list[str] = field(default_factory=list)
+    seconds: float = 0.0
+
+    @classmethod
+    def failed(cls, session: str | Path, error: str, out: str | Path | None = None,
+               specimen: str | None = None) -> "SpecimenResult":
+        """A specimen that did not run, or did not finish (its specimen name: the session's stem unless given)."""
+        return cls(str(session), specimen if specimen is not None else Path(session).stem, "failed", error,
+                   out=None if out is None else str(out))
+
+    def summary_rows(self) -> list[dict[str, Any]]:
+        """Its rows of the batch summary, :data:`SUMMARY_COLUMNS` (one per trial; one without trials)."""
+        base = {"specimen": self.specimen, "session": self.session, "status": self.status, "error": self.error,
+                "warnings": " | ".join(self.warnings), "seconds": self.seconds}
+        trials = [{"trial": t.trial, "frames": t.frames, "valid_frac": t.valid_frac} for t in self.trials]
+        rows = [{**base, **t} for t in trials or [{"trial": "", "frames": None, "valid_frac": None}]]
+        return [{k: row.get(k) for k in SUMMARY_COLUMNS} for row in rows]
+
+
+def run_one(session_path: str, out_dir: str | None, fmt: str = "csv", skip_existing: bool = False) -> SpecimenResult:
+    """Process one specimen; never raises for bad input (the error is in the result)."""
     import warnings
 
-    from .config import load_session
+    from .config import load_session, table_name
     from .errors import AnkleKinWarning
     from .pipeline import process_and_write
     from .record import is_up_to_date
 
     start = time.perf_counter()
-    result: dict[str, Any] = {"session": str(session_path), "specimen": Path(session_path).stem, "status": "ok",
-                              "error": "", "trials": [], "out": out_dir, "warnings": []}
+    result = SpecimenResult(str(session_path), Path(session_path).stem, out=out_dir)
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", AnkleKinWarning)
             s = load_session(session_path)
-            result["specimen"] = s.specimen
+            result.specimen = s.specimen
             target = Path(out_dir) if out_dir else s.output
-            result["out"] = str(target)
+            result.out = str(target)
             if skip_existing and is_up_to_date(s, target, fmt):
-                result["status"] = "skipped"
+                result.status = "skipped"
             else:
                 run = process_and_write(s, target, fmt)
-                result["trials"] = [{"trial": _table_name(t), "frames": t["frames"], "valid_frac": t["valid_frac"]}
-                                    for t in run.record["trials"]]
-        result["warnings"] = [str(w.message) for w in caught if issubclass(w.category, AnkleKinWarning)]
+                result.trials = [TrialOutcome(table_name(t["trial"], t.get("joint")), t["frames"], t["valid_frac"])
+                                 for t in run.record["trials"]]
+        result.warnings = [str(w.message) for w in caught if issubclass(w.category, AnkleKinWarning)]
     except AnkleKinError as err:
-        result["status"], result["error"] = "failed", " ".join(str(err).split())
+        result.status, result.error = "failed", " ".join(str(err).split())
     except Exception as err:  # a bug: keep the batch going, but say so plainly
-        result["status"], result["error"] = "failed", f"internal error {type(err).__name__}: {err}"
-    result["seconds"] = round(time.perf_counter() - start, 4)
+        result.status, result.error = "failed", f"internal error {type(err).__name__}: {err}"
+    result.seconds = round(time.perf_counter() - start, 4)
     return result
 
 
-def _table_name(entry: dict) -> str:
-    """A run record's trial entry as its table's name (``ankle/walk_01`` with several joints)."""
-    return f"{entry['joint']}/{entry['trial']}" if "joint" in entry else entry["trial"]
-
-
-def run_many(jobs: list[tuple]) -> list[dict]:
+def run_many(jobs: list[tuple]) -> list[SpecimenResult]:
     """:func:`run_one` over a few specimens: one task per few specimens keeps the pool's traffic small."""
     return [run_one(*job) for job in jobs]
 
 
 @dataclass
 class BatchOutcome:
-    """What :func:`run_batch` did: one result dict per specimen that ran (in session order)."""
+    """What :func:`run_batch` did: one :class:`SpecimenResult` per specimen that ran (in session order)."""
 
     sessions: list[Path]
-    results: list[dict] = field(default_factory=list)
+    results: list[SpecimenResult] = field(default_factory=list)
     workers: int = 1
     seconds: float = 0.0
     interrupted: bool = False
@@ -188,7 +237,7 @@ class BatchOutcome:
 
     @property
     def counts(self) -> dict[str, int]:
-        return {k: sum(r["status"] == k for r in self.results) for k in STATUSES}
+        return {k: sum(r.status == k for r in self.results) for k in STATUSES}
 
     @property
     def not_run(self) -> int:
@@ -202,9 +251,10 @@ class BatchOutcome:
 
 def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | None = None, fmt: str = "csv",
               skip_existing: bool = False, fail_fast: bool = False,
-              on_result: Callable[[dict, BatchOutcome], None] | None = None,
+              on_result: Callable[[SpecimenResult, BatchOutcome], None] | None = None,
               folders: dict[str, Path] | None = None, summary_name: str = "batch_summary.csv",
-              scheduler: str | None = None, worker_wait: float = WORKER_WAIT_S) -> BatchOutcome:
+              scheduler: str | None = None, worker_wait: float = WORKER_WAIT_S,
+              executor: Executor | None = None) -> BatchOutcome:
     """Every session in a process pool, then ``batch_summary.csv`` (in ``out_root``, else the current folder).
 
     ``on_result(result, outcome)`` is called in the parent for each finished specimen. ``folders``: session ->
@@ -216,9 +266,8 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
     ``worker_wait`` seconds, the specimens not yet done fail (:class:`NoWorkerLeft`). Ctrl-C stops handing
     out work: specimens already running finish whole (workers ignore the signal), the summary lists what
     finished, and ``outcome.interrupted`` is set. With ``fail_fast`` the first failure stops the same way.
+    ``executor``: run the tasks there instead (any :class:`Executor`; closed at the end).
     """
-    import concurrent.futures as cf
-
     workers = max(1, min(jobs or os.cpu_count() or 1, len(sessions)))  # never more workers than specimens
     outcome = BatchOutcome(list(sessions), workers=workers)
     if out_root is not None and folders is None:
@@ -231,39 +280,34 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
             on_result(r, outcome)
     runnable = [] if (fail_fast and refused) else [s for s in sessions if str(s) not in refused]
     started = time.perf_counter()
-    if scheduler is not None:
-        submit, as_done, close, workers = _dask_executor(scheduler, workers, worker_wait)
-        outcome.workers = workers
-    else:
-        preload()  # import the pipeline once here: forked workers inherit it instead of importing it each
-        pool = _pool(workers)
-        submit, as_done = pool.submit, lambda fs: ((f, f) for f in cf.as_completed(fs))
-        close = lambda: pool.shutdown(wait=True, cancel_futures=True)  # noqa: E731 (twice is harmless)
+    if executor is None:
+        executor = DaskCluster(scheduler, workers, worker_wait) if scheduler is not None else LocalPool(workers)
+    workers = outcome.workers = executor.workers  # (a cluster's own count)
     futures: list = []
     chunk_of: dict = {}
     try:
         jobs_list = [(str(s), None if folders is None else str(folders[str(s)]), fmt, skip_existing) for s in runnable]
         per_task = 1 if fail_fast else max(1, min(2, len(jobs_list) // (8 * workers)))  # small: even ends
         for i in range(0, len(jobs_list), per_task):
-            fut = submit(run_many, jobs_list[i : i + per_task])
+            fut = executor.submit(run_many, jobs_list[i : i + per_task])
             futures.append(fut)
             chunk_of[fut] = jobs_list[i : i + per_task]
         stop = False
         broken: list[tuple] = []  # jobs of tasks whose worker died (the local pool is broken for all of them)
-        for fut, done in as_done(futures):  # (done: the finished future, or its result where Dask gathered it)
-            if scheduler is None and _worker_died(fut):
+        for fut, done in executor.results(futures):
+            if executor.died(done):
                 broken += chunk_of[fut]
                 continue
             for r in _task_results(done, chunk_of[fut]):
                 outcome.results.append(r)
-                stop = stop or (fail_fast and r["status"] == "failed")
+                stop = stop or (fail_fast and r.status == "failed")
                 if on_result is not None:
                     on_result(r, outcome)
             if stop:
                 for f in futures:
                     f.cancel()
                 break
-        close()
+        executor.close()
         if broken and not stop:  # again, in a fresh pool; what dies again, alone: each death is then its own
             for r in _run_again(broken, workers):
                 outcome.results.append(r)
@@ -272,7 +316,7 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
         elif broken:
             outcome.results.extend(_died(job, "the worker running it failed") for job in broken)
     except NoWorkerLeft as err:  # nothing will run what is left: fail it, rather than wait for good
-        seen = {r["session"] for r in outcome.results}
+        seen = {r.session for r in outcome.results}
         for f in futures:
             f.cancel()  # (a result not gathered yet is on a worker that is gone)
             for r in [_died(job, str(err)) for job in chunk_of[f] if job[0] not in seen]:
@@ -284,14 +328,14 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
         for f in futures:
             f.cancel()
     finally:
-        close()
-    seen = {r["session"] for r in outcome.results}
+        executor.close()
+    seen = {r.session for r in outcome.results}
     for f in futures:  # specimens that were running at Ctrl-C or --fail-fast finished whole: keep them
         if f.done() and not f.cancelled():
             if any(job[0] not in seen for job in chunk_of[f]):
-                outcome.results.extend(r for r in _task_results(f, chunk_of[f]) if r["session"] not in seen)
+                outcome.results.extend(r for r in _task_results(f, chunk_of[f]) if r.session not in seen)
     order = {str(s): i for i, s in enumerate(sessions)}
-    outcome.results.sort(key=lambda r: order.get(r["session"], 0))
+    outcome.results.sort(key=lambda r: order.get(r.session, 0))
     outcome.summary_path = summary
     try:
         write_summary(outcome.summary_path, outcome.results)
@@ -303,7 +347,8 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
 
 
 def refuse_collisions(sessions: list[Path], folders: dict[str, Path] | None, fmt: str = "csv",
-                      summary: Path = Path("batch_summary.csv"), every: list[Path] | None = None) -> dict[str, dict]:
+                      summary: Path = Path("batch_summary.csv"),
+                      every: list[Path] | None = None) -> dict[str, SpecimenResult]:
     """Specimens that must not run, as failed results: one whose outputs would replace a file that any
     session of the batch reads, or whose folder is, lies inside or holds another specimen's folder or the
     summary's (:func:`nested_folders`). ``folders``: session -> output folder (``--out-root``; None: each
@@ -338,7 +383,7 @@ def refuse_collisions(sessions: list[Path], folders: dict[str, Path] | None, fmt
                             "choose another --out-root (or run batch from another folder)")
     targets = {str(p): folders[str(p)] if folders is not None else s.output for p, s in loaded.items()}
     layout = nested_folders(targets, summary.parent)
-    refused: dict[str, dict] = {}
+    refused: dict[str, SpecimenResult] = {}
     for path in sessions:
         if path not in loaded:
             continue
@@ -348,8 +393,7 @@ def refuse_collisions(sessions: list[Path], folders: dict[str, Path] | None, fmt
         if hit is not None:
             error = f"{target}: writing {hit[0]} there would replace an input of {hit[1]}; choose another --out-root"
         if error:
-            refused[str(path)] = {"session": str(path), "specimen": s.specimen, "status": "failed", "error": error,
-                                  "trials": [], "out": str(target), "warnings": [], "seconds": 0.0}
+            refused[str(path)] = SpecimenResult.failed(path, error, target, s.specimen)
     return refused
 
 
@@ -360,10 +404,9 @@ def _worker_died(future) -> bool:
     return not future.cancelled() and isinstance(future.exception(), BrokenProcessPool)
 
 
-def _died(job: tuple, why: str) -> dict:
+def _died(job: tuple, why: str) -> SpecimenResult:
     """The failed result of a specimen whose worker, not the specimen, failed."""
-    return {"session": job[0], "specimen": Path(job[0]).stem, "status": "failed", "trials": [], "out": job[1],
-            "error": why, "warnings": [], "seconds": 0.0}
+    return SpecimenResult.failed(job[0], why, job[1])
 
 
 def _pool(workers: int):
@@ -374,7 +417,7 @@ def _pool(workers: int):
                                   mp_context=_fork_context())
 
 
-def _run_again(jobs: list[tuple], workers: int) -> list[dict]:
+def _run_again(jobs: list[tuple], workers: int) -> list[SpecimenResult]:
     """The specimens of tasks whose worker died (a dead worker breaks the whole pool, so most of them are
     innocent): each as its own task in a fresh pool; those whose pool breaks again, each alone in a one-worker
     pool, so that a specimen that kills its worker fails by itself and the others run as they would have."""
@@ -403,7 +446,7 @@ def _run_again(jobs: list[tuple], workers: int) -> list[dict]:
     return results
 
 
-def _task_results(future, jobs: list[tuple]) -> list[dict]:
+def _task_results(future, jobs: list[tuple]) -> list[SpecimenResult]:
     """A finished task's results; a task that died (a killed worker, a lost connection) fails its specimens,
     not the batch."""
     try:
@@ -417,51 +460,114 @@ class NoWorkerLeft(Exception):
     """The Dask cluster has had no worker for the batch's whole ``worker_wait``: what is not done cannot run."""
 
 
-def _dask_executor(scheduler: str, workers: int, worker_wait: float = WORKER_WAIT_S):
-    """(submit, as_completed, close, workers) on a Dask distributed cluster; the as_completed raises
-    :class:`NoWorkerLeft` once the cluster has had no worker for ``worker_wait`` seconds (a scheduler keeps the
-    tasks of dead workers waiting for new ones, for good).
+class Executor(ABC):
+    """Where a batch's tasks run: :class:`LocalPool` (a process pool on this machine) or :class:`DaskCluster`.
+
+    ``workers`` is how many run at once; :meth:`submit` hands out one task (``fn(arg)``, both picklable);
+    :meth:`results` yields ``(future, done)`` as tasks finish, ``done`` a finished
+    :class:`concurrent.futures.Future` holding the task's result or error; :meth:`close` stops the workers
+    (cancelling what has not started) and may be called again.
+    """
+
+    workers: int
+
+    @abstractmethod
+    def submit(self, fn: Callable[[Any], Any], arg: Any) -> Any:
+        """Start ``fn(arg)``; returns its future (with ``cancel``, ``done`` and ``cancelled``)."""
+
+    @abstractmethod
+    def results(self, futures: list) -> Iterator[tuple[Any, Any]]:
+        """``(future, done)`` for each of ``futures`` as it finishes."""
+
+    @abstractmethod
+    def close(self) -> None:
+        """Stop: cancel what has not started, let what runs finish, free the workers."""
+
+    def died(self, done) -> bool:
+        """The task's worker died and took the executor with it (its specimens are innocent: run them again)."""
+        return False
+
+
+class LocalPool(Executor):
+    """The local process pool: forked workers that inherit the preloaded pipeline and ignore Ctrl-C; a worker
+    that dies (killed, out of memory) breaks the pool for every task (:meth:`died`)."""
+
+    def __init__(self, workers: int):
+        preload()  # import the pipeline once here: forked workers inherit it instead of importing it each
+        self.workers = workers
+        self._pool = _pool(workers)
+
+    def submit(self, fn, arg):
+        return self._pool.submit(fn, arg)
+
+    def results(self, futures):
+        import concurrent.futures as cf
+
+        return ((f, f) for f in cf.as_completed(futures))
+
+    def close(self) -> None:
+        self._pool.shutdown(wait=True, cancel_futures=True)  # (twice is harmless)
+
+    def died(self, done) -> bool:
+        return _worker_died(done)
+
+
+class DaskCluster(Executor):
+    """Tasks on a Dask distributed cluster: at ``scheduler`` (``tcp://HOST:PORT``), or a ``LocalCluster`` of
+    ``workers`` processes started here (``local``). :meth:`results` raises :class:`NoWorkerLeft` once the cluster
+    has had no worker for ``worker_wait`` seconds (a scheduler keeps the tasks of dead workers waiting for new
+    ones, for good).
 
     Raises
     ------
     AnkleKinError
         dask.distributed is not installed, or the scheduler cannot be reached.
     """
-    try:
-        from distributed import Client, LocalCluster, as_completed
-    except ImportError as err:
-        raise AnkleKinError("--scheduler needs dask.distributed; install it with pip install 'ankle-kin[dask]'") from err
-    cluster = None
-    try:
-        if scheduler == "local":
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None)
-            client = Client(cluster)
-        else:
-            _listening(scheduler)
-            client = Client(scheduler, timeout=10)
-    except (OSError, TimeoutError, ValueError) as err:
-        if cluster is not None:
-            cluster.close()
-        raise AnkleKinError(f"{scheduler}: cannot reach a Dask scheduler there ({err}); start one (dask scheduler) "
-                            "or check the address") from err
-    except TypeError as err:  # distributed's way of saying that a tls:// address has no TLS settings
-        raise AnkleKinError(f"{scheduler}: a TLS address needs Dask's TLS settings (distributed.comm.tls: the CA "
-                            "file and the client's certificate and key, in the Dask config); set them, or give a "
-                            "tcp:// address") from err
-    n = max(len(client.scheduler_info().get("workers", {})), 1)
 
-    closed = []
+    def __init__(self, scheduler: str, workers: int, worker_wait: float = WORKER_WAIT_S):
+        try:
+            from distributed import Client, LocalCluster
+        except ImportError as err:
+            raise AnkleKinError("--scheduler needs dask.distributed; install it with pip install "
+                                "'ankle-kin[dask]'") from err
+        self.scheduler, self.worker_wait = scheduler, worker_wait
+        self._cluster = None
+        self._closed = False
+        try:
+            if scheduler == "local":
+                self._cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                             dashboard_address=None)
+                self._client = Client(self._cluster)
+            else:
+                _listening(scheduler)
+                self._client = Client(scheduler, timeout=10)
+        except (OSError, TimeoutError, ValueError) as err:
+            if self._cluster is not None:
+                self._cluster.close()
+            raise AnkleKinError(f"{scheduler}: cannot reach a Dask scheduler there ({err}); start one (dask "
+                                "scheduler) or check the address") from err
+        except TypeError as err:  # distributed's way of saying that a tls:// address has no TLS settings
+            raise AnkleKinError(f"{scheduler}: a TLS address needs Dask's TLS settings (distributed.comm.tls: the CA "
+                                "file and the client's certificate and key, in the Dask config); set them, or give "
+                                "a tcp:// address") from err
+        self.workers = max(len(self._client.scheduler_info().get("workers", {})), 1)
 
-    def close():  # (called twice by run_batch: after the tasks, and on the way out)
-        if closed:
+    def submit(self, fn, arg):
+        return self._client.submit(fn, arg, pure=False)
+
+    def close(self) -> None:
+        if self._closed:
             return
-        closed.append(True)
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        self._closed = True
+        self._client.close()
+        if self._cluster is not None:
+            self._cluster.close()
 
-    def as_done(futures):  # (future, a concurrent future holding its result): gathered as each finishes, so that
-        ready = as_completed(futures, with_results=True, raise_errors=False)  # a dead worker cannot take it along
+    def results(self, futures):
+        """Gathered as each finishes, so that a dead worker cannot take a finished result along."""
+        from distributed import as_completed
+
+        ready = as_completed(futures, with_results=True, raise_errors=False)
         looked, alone_since = 0.0, None  # when the cluster was first seen without a worker
         while not ready.is_empty():
             batch = ready.next_batch(block=False)
@@ -472,17 +578,15 @@ def _dask_executor(scheduler: str, workers: int, worker_wait: float = WORKER_WAI
                 continue
             looked = now
             try:
-                has_workers = bool(client.nthreads())
+                has_workers = bool(self._client.nthreads())
             except Exception:  # (the scheduler is gone: the futures fail by themselves)
                 has_workers = True
             alone_since = None if has_workers else alone_since or now
-            if alone_since is not None and now - alone_since >= worker_wait:
+            if alone_since is not None and now - alone_since >= self.worker_wait:
                 yield from (_resolved(f, value) for f, value in ready.next_batch(block=False))
-                raise NoWorkerLeft(f"not done: the Dask cluster at {scheduler} has had no worker for "
-                                   f"{worker_wait:g} s (--worker-wait); start workers (dask worker {scheduler}) "
-                                   "and run the batch again (--skip-existing skips what finished)")
-
-    return (lambda fn, arg: client.submit(fn, arg, pure=False)), as_done, close, n
+                raise NoWorkerLeft(f"not done: the Dask cluster at {self.scheduler} has had no worker for "
+                                   f"{self.worker_wait:g} s (--worker-wait); start workers (dask worker "
+                                   f"{self.scheduler}) and run the batch again (--skip-existing skips what finished)")
 
 
 def _resolved(future, value) -> tuple:
@@ -522,21 +626,12 @@ def _listening(scheduler: str) -> None:
                                              else "")) from err
 
 
-def summary_rows(results: list[dict]) -> list[dict]:
+def summary_rows(results: list[SpecimenResult]) -> list[dict]:
     """One row per trial of each specimen (one row for a specimen without trials), :data:`SUMMARY_COLUMNS`."""
-    rows = []
-    for r in results:
-        base = {"specimen": r["specimen"], "session": r["session"], "status": r["status"], "error": r["error"],
-                "warnings": " | ".join(r.get("warnings", [])), "seconds": r["seconds"]}
-        if r["trials"]:
-            for t in r["trials"]:
-                rows.append({**base, "trial": t["trial"], "frames": t["frames"], "valid_frac": t["valid_frac"]})
-        else:
-            rows.append({**base, "trial": "", "frames": None, "valid_frac": None})
-    return [{k: row.get(k) for k in SUMMARY_COLUMNS} for row in rows]
+    return [row for r in results for row in r.summary_rows()]
 
 
-def write_summary(path: Path, results: list[dict]) -> None:
+def write_summary(path: Path, results: list[SpecimenResult]) -> None:
     """``batch_summary.csv``, written atomically (through :mod:`ankle_kin.io.writers`)."""
     from .io.writers import StagedOutputs
     from .table import Table

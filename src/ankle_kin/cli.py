@@ -96,9 +96,10 @@ def _guarded(job):
 def _print_run(result, quiet: bool) -> None:
     if quiet:
         return
+    from .config import table_name
+
     for t in result.record["trials"]:
-        name = f"{t['joint']}/{t['trial']}" if "joint" in t else t["trial"]
-        typer.echo(f"{name}: {t['valid_frames']}/{t['frames']} frames valid")
+        typer.echo(f"{table_name(t['trial'], t.get('joint'))}: {t['valid_frames']}/{t['frames']} frames valid")
     typer.echo(f"wrote {len(result.written)} files to {result.out_dir}")
 
 
@@ -175,7 +176,9 @@ def uncertainty(
     result, table = _guarded(guarded_job)
     typer.echo(f"Monte Carlo: {draws} draws, marker noise {noise_mm:g} mm, landmark error {tip_error_mm:g} mm")
     rows = table.rows()
-    names = [f"{r['joint']}/{r['trial']}" if "joint" in r else r["trial"] for r in rows]
+    from .config import table_name
+
+    names = [table_name(r["trial"], r.get("joint")) for r in rows]
     width = max([len(n) for n in names] + [5]) + 2  # long trial names never run into the next column
     typer.echo(f"{'trial':<{width}}{'angle':<12}{'SD':>8}{'95% range':>20}{'mean SD':>9}{'dP/mm':>8}{'dQ/mm':>8}"
                f"{'dR/mm':>8}")
@@ -397,10 +400,10 @@ def batch(
         task = progress.add_task("specimens", total=len(sessions), failed=0)
 
         def show(r, outcome):
-            if r["status"] == "failed":
-                progress.console.print(f"failed: {r['session']}: {r['error']}", markup=False, highlight=False,
+            if r.status == "failed":
+                progress.console.print(f"failed: {r.session}: {r.error}", markup=False, highlight=False,
                                        soft_wrap=True)
-            for w in r.get("warnings", []):
+            for w in r.warnings:
                 progress.console.print(f"Warning: {w}", markup=False, highlight=False, soft_wrap=True)
             progress.update(task, completed=len(outcome.results), failed=outcome.counts["failed"])
 
