@@ -111,3 +111,29 @@ print(json.dumps(out))
         assert seen and all(x == v for x in seen), (k, out[k])
     assert out["axis_min_deg"][3] == 2.5 and out["joint_name"][3] == "ankle"  # Joint's own fields too
     assert out["static_neutral"] == 7.0 and out["digitize"] == 0.25
+
+
+def test_monte_carlo_defaults_are_declared_once(tmp_path):
+    """``ankle-kin uncertainty``'s options and :func:`monte_carlo` take their defaults from MONTE_CARLO: changed
+    there (before the rest is imported), both follow."""
+    code = """
+import dataclasses, inspect, json
+import ankle_kin.model.defaults as d
+d.MONTE_CARLO = dataclasses.replace(d.MONTE_CARLO, noise_mm=0.3, tip_error_mm=2.5, draws=17, seed=5)
+from ankle_kin import cli, uncertainty
+options = inspect.signature(cli.uncertainty).parameters
+library = inspect.signature(uncertainty.monte_carlo).parameters
+print(json.dumps({k: [options[k].default.default, library[k].default] for k in ("noise_mm", "tip_error_mm", "draws",
+                                                                                "seed")}))
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=tmp_path)
+    assert json.loads(done.stdout) == {"noise_mm": [0.3, 0.3], "tip_error_mm": [2.5, 2.5], "draws": [17, 17],
+                                       "seed": [5, 5]}
+
+
+def test_reader_keys_default_to_the_sessions_fields():
+    from ankle_kin.config import KEYS
+
+    defaults = {f.name: f.default for f in dataclasses.fields(Session)}
+    for name in ("point_scale", "zeros_are_missing"):
+        assert KEYS[name].default == defaults[name] == getattr(parse(), name)

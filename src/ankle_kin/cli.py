@@ -12,6 +12,7 @@ from typing import Optional
 import typer
 
 from .batch import WORKER_WAIT_S  # (batch's top imports only the standard library)
+from .model.defaults import MONTE_CARLO  # (imports only dataclasses)
 
 FLAG = " "  # on/off options show no "<bool>" value placeholder in --help
 
@@ -139,10 +140,11 @@ def report(session: Path = SESSION_ARG, out: Optional[Path] = OUT_OPT, quiet: bo
 def uncertainty(
     session: Path = SESSION_ARG,
     out: Optional[Path] = OUT_OPT,
-    noise_mm: float = typer.Option(0.1, "--noise-mm", help="Marker noise SD per coordinate, mm."),
-    tip_error_mm: float = typer.Option(1.0, "--tip-error-mm", help="Landmark digitization error SD per coordinate, mm."),
-    draws: int = typer.Option(200, "--draws", min=2, max=100_000, help="Monte Carlo draws."),
-    seed: int = typer.Option(0, help="Random seed."),
+    noise_mm: float = typer.Option(MONTE_CARLO.noise_mm, "--noise-mm", help="Marker noise SD per coordinate, mm."),
+    tip_error_mm: float = typer.Option(MONTE_CARLO.tip_error_mm, "--tip-error-mm",
+                                       help="Landmark digitization error SD per coordinate, mm."),
+    draws: int = typer.Option(MONTE_CARLO.draws, "--draws", min=2, max=100_000, help="Monte Carlo draws."),
+    seed: int = typer.Option(MONTE_CARLO.seed, help="Random seed."),
 ) -> None:
     """Monte Carlo over marker noise and landmark digitization error on the session's own geometry: per trial
     and angle, the SD and 95% range of the error, and the sensitivity to moving P, Q or R by 1 mm.

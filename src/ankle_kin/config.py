@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 import re
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any, Callable, Union
 
@@ -715,6 +715,11 @@ def _flag(c: _Checker, value: Any, key: str) -> bool:
 REQUIRED = object()
 
 
+def _session_default(name: str) -> Any:
+    """The default a :class:`Session` field declares (for the keys whose default is not the method's)."""
+    return next(f.default for f in fields(Session) if f.name == name)
+
+
 @dataclass(frozen=True)
 class Key:
     """One top-level session key.
@@ -790,10 +795,10 @@ SCHEMA: tuple[Key, ...] = (
         default_doc="off", setting="processing",
         record=lambda p: {"gap_fill_max_frames": p.gap_fill_max_frames, "lowpass_hz": p.lowpass_hz}),
     Key("zeros_are_missing", _flag, "`true`: exact (0, 0, 0) C3D samples are gaps (some exporters write gaps "
-        "that way)", default=False),
+        "that way)", default=_session_default("zeros_are_missing")),
     Key("point_scale", lambda c, v, k: c.one_of(v, k, _point_scales()), "C3D integer data whose header scale and "
         "POINT:SCALE disagree: `header` (BTK's rule) or `parameter` (ezc3d's); a warning gives the marker cloud's "
-        "size under each (README, \"Input files\")", default="header"),
+        "size under each (README, \"Input files\")", default=_session_default("point_scale")),
     Key("marker_names", _optional(lambda c, v, k: c.marker_names(v, k)), "names of the items of every NDI binary "
         "(`.n3d`) trial, in order; a trial entry `{file: x.n3d, marker_names: [...]}` may give its own"),
     Key("warn_tip_spread_mm", _positive, "warn when a digitized point wanders more than this (RMS) over its trial",

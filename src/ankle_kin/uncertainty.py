@@ -38,11 +38,12 @@ from pathlib import Path
 from .geometry.frames import evenly_spaced, fit_eq1, fit_rigid
 from .geometry.rotations import mat2axangle, polar_rotation
 from .model.angles import angle_columns, decompose_sequence, mirrored, net_rotation_paper, net_rotation_relative
+from .model.defaults import MONTE_CARLO
 from .model.neutral import Neutral
 from .model.virtual import virtual_axes
 
 
-def _noisy_poses(p_body, R, t, noise_mm, draws, rng, fit="svd"):
+def _noisy_poses(p_body, R, t, noise_mm, draws, rng, fit):
     """Refit a body on rebuilt markers plus noise: R (D, F, 3, 3)."""
     F = R.shape[0]
     ideal = np.einsum("fij,mj->fmi", R, p_body) + t[:, None]
@@ -85,8 +86,8 @@ def _axis_error(axis, ideal) -> np.ndarray:
     return np.degrees(np.arccos(np.clip(np.abs((axis * ideal).sum(-1)), 0.0, 1.0)))
 
 
-def monte_carlo(result, noise_mm: float = 0.1, tip_error_mm: float = 1.0, draws: int = 200,
-                max_frames: int = 200, seed: int = 0):
+def monte_carlo(result, noise_mm: float = MONTE_CARLO.noise_mm, tip_error_mm: float = MONTE_CARLO.tip_error_mm,
+                draws: int = MONTE_CARLO.draws, max_frames: int = MONTE_CARLO.max_frames, seed: int = MONTE_CARLO.seed):
     """Per-joint, per-trial, per-angle uncertainty :class:`~ankle_kin.table.Table` of a
     :class:`~ankle_kin.pipeline.Result`; see the module docstring. Each joint's fit, net rotation form,
     decomposition and side are honoured; the row ``axis_deg`` is the angle between the noisy and the ideal

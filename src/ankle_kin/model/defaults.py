@@ -64,3 +64,32 @@ class Defaults:
 
 
 DEFAULTS = Defaults()
+
+
+@dataclass(frozen=True)
+class MonteCarloDefaults:
+    """The defaults of the Monte Carlo uncertainty (:func:`ankle_kin.uncertainty.monte_carlo`, ``ankle-kin
+    uncertainty``).
+
+    Attributes
+    ----------
+    noise_mm : float
+        Marker noise SD per coordinate, mm.
+    tip_error_mm : float
+        Landmark digitization error SD per coordinate, mm.
+    draws : int
+        Monte Carlo draws.
+    max_frames : int
+        Frames sampled per trial.
+    seed : int
+        Random seed.
+    """
+
+    noise_mm: float = 0.1
+    tip_error_mm: float = 1.0
+    draws: int = 200
+    max_frames: int = 200
+    seed: int = 0
+
+
+MONTE_CARLO = MonteCarloDefaults()
