@@ -101,3 +101,24 @@ def test_the_session_names_its_tables_by_the_rule():
     root = Path(__file__).resolve().parents[1]
     s = load_session(root / "configs" / "foot_chain_session.yaml")
     assert s.table_names() == [table_name(t.name, j) for j in s.joints for t in s.trials]
+
+
+def test_the_tables_of_a_run_by_format():
+    """One rule for "which tables a run writes": a C3D file per trial (every joint in it), else a table per
+    joint and trial; the run record, --skip-existing and the output check all use it."""
+    root = Path(__file__).resolve().parents[1]
+    s = load_session(root / "configs" / "foot_chain_session.yaml")
+    trials = [t.name for t in s.trials]
+    assert s.table_names("c3d") == trials and len(s.table_names("csv")) == len(trials) * len(s.joints) > len(trials)
+    assert s.table_names("parquet") == s.table_names()
+
+
+def test_files_read_are_the_inputs_then_the_rig_files(tmp_path):
+    data = {"rigid_bodies": {"shank": {"markers": ["S1", "S2", "S3"], "rig": "z.rig"},
+                             "foot": {"markers": ["F1", "F2", "F3"], "rig": "a.rig"}},
+            "reference": "shank", "moving": "foot", "virtual_points": {"P": [0, 0, 0], "Q": [1, 0, 0], "R": [0, 1, 0]},
+            "neutral": {"trial": "static.c3d"}, "trials": ["walk.c3d"]}
+    from ankle_kin.config import Session
+
+    s = Session.from_dict(data, base_dir=tmp_path)
+    assert s.files_read() == [tmp_path / "static.c3d", tmp_path / "walk.c3d", tmp_path / "a.rig", tmp_path / "z.rig"]

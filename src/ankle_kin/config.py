@@ -277,7 +277,11 @@ class Session:
         ``joints:`` (:func:`table_name`)."""
         return table_name(trial.name, joint if self.joints_given else None)
 
-    def table_names(self) -> list[str]:
+    def table_names(self, fmt: str | None = None) -> list[str]:
+        """The names of the run's tables (:meth:`table_name`): one per joint and trial; in format ``c3d``, one
+        per trial (a C3D file holds every joint's angles)."""
+        if fmt == "c3d":
+            return [t.name for t in self.trials]
         return [self.table_name(j, t) for j in self.joints for t in self.trials]
 
     def input_files(self) -> list[Path]:
@@ -294,6 +298,11 @@ class Session:
             files.append(self.probe.tip_from)
         files += self.trial_paths
         return list(dict.fromkeys(files))
+
+    def files_read(self) -> list[Path]:
+        """Every file a run of the session reads, besides the session file: :meth:`input_files`, then the
+        ``.rig`` files (sorted)."""
+        return self.input_files() + sorted(set(self.rig_files().values()))
 
 
 # --- the checker: key paths in errors, the small value parsers -------------------------------------

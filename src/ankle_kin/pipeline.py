@@ -469,14 +469,14 @@ def planned_outputs(session: Session, fmt: str = "csv", report: bool = False, ex
     """The files a run writes into its output folder, relative to it (the report's figures: under ``report/``)."""
     from .io.writers import summary_name
 
-    tables = [t.name for t in session.trials] if fmt == "c3d" else session.table_names()  # C3D: one file per trial
+    tables = session.table_names(fmt)
     names = [f"{name}.{fmt}" for name in tables] + [summary_name(fmt), *(extra or []), "run.json"]
     return names + (["report.md"] if report else [])
 
 
 def files_read(session: Session) -> dict[Path, Path]:
     """Every file the session reads (the session file, trials, .rig files): real path -> as named."""
-    reads = [p for p in [session.path, *session.input_files(), *session.rig_files().values()] if p is not None]
+    reads = [p for p in [session.path, *session.files_read()] if p is not None]
     return {Path(os.path.realpath(p)): p for p in reads}
 
 

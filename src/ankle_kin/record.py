@@ -104,7 +104,7 @@ def run_record(session: Session, specimen, trials: list[dict[str, Any]],
         "session": {"file": session.path, "sha256": session_sha256(session), "specimen": session.specimen},
         "settings": settings(session),
         "inputs": [{"file": relative(p, base), "sha256": sha, "bytes": size}
-                   for p in session.input_files() + sorted(set(session.rig_files().values()))
+                   for p in session.files_read()
                    for sha, size in [digest(p)]],
         "bodies": {b.name: {"markers": b.markers, "geometry_mm": b.geometry_mm,
                             "geometry_trials": [relative(p, base) for p in b.sources]}
@@ -141,7 +141,7 @@ def is_up_to_date(session: Session, out_dir: Path, fmt: str) -> bool:
     record_path = out_dir / "run.json"
     from .io.writers import summary_name
 
-    names = [t.name for t in session.trials] if fmt == "c3d" else session.table_names()
+    names = session.table_names(fmt)
     tables = [out_dir / f"{name}.{fmt}" for name in names] + [out_dir / summary_name(fmt)]
     if session.path is None or not record_path.is_file() or not all(t.is_file() for t in tables):
         return False
@@ -149,7 +149,7 @@ def is_up_to_date(session: Session, out_dir: Path, fmt: str) -> bool:
         record = json.loads(record_path.read_text())
     except (OSError, ValueError):
         return False
-    files = session.input_files() + sorted(set(session.rig_files().values()))
+    files = session.files_read()
     inputs = [session.path] + files
     if not all(p.is_file() for p in inputs):
         return False
