@@ -122,3 +122,11 @@ def test_files_read_are_the_inputs_then_the_rig_files(tmp_path):
 
     s = Session.from_dict(data, base_dir=tmp_path)
     assert s.files_read() == [tmp_path / "static.c3d", tmp_path / "walk.c3d", tmp_path / "a.rig", tmp_path / "z.rig"]
+
+
+@given(st.integers(1, 99), st.integers(1, 99))
+def test_one_naming_rule_for_batch_summaries(k, n):
+    from ankle_kin.batch import SUMMARY_NAME, summary_name
+
+    assert summary_name() == SUMMARY_NAME == "batch_summary.csv"
+    assert summary_name(f"{k}/{n}") == f"batch_summary_{k}of{n}.csv"

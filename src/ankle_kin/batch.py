@@ -22,6 +22,12 @@ SUMMARY_COLUMNS = ["specimen", "session", "trial", "frames", "valid_frac", "stat
 STATUSES = ("ok", "skipped", "failed")
 WORKER_WAIT_S = 60.0  # --worker-wait: how long a Dask batch waits for a worker when it has none left
 WORKER_POLL_S = 0.5  # how often it looks, while no task finishes
+SUMMARY_NAME = "batch_summary.csv"
+
+
+def summary_name(shard_spec: str | None = None) -> str:
+    """The batch summary's file name: ``batch_summary.csv``, or ``batch_summary_KofN.csv`` for shard ``K/N``."""
+    return SUMMARY_NAME if not shard_spec else SUMMARY_NAME.replace(".csv", f"_{shard_spec.replace('/', 'of')}.csv")
 
 
 def find_sessions(paths: list[Path]) -> list[Path]:
@@ -252,7 +258,7 @@ class BatchOutcome:
 def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | None = None, fmt: str = "csv",
               skip_existing: bool = False, fail_fast: bool = False,
               on_result: Callable[[SpecimenResult, BatchOutcome], None] | None = None,
-              folders: dict[str, Path] | None = None, summary_name: str = "batch_summary.csv",
+              folders: dict[str, Path] | None = None, summary_name: str = SUMMARY_NAME,
               scheduler: str | None = None, worker_wait: float = WORKER_WAIT_S,
               executor: Executor | None = None) -> BatchOutcome:
     """Every session in a process pool, then ``batch_summary.csv`` (in ``out_root``, else the current folder).
@@ -347,7 +353,7 @@ def run_batch(sessions: list[Path], out_root: Path | None = None, jobs: int | No
 
 
 def refuse_collisions(sessions: list[Path], folders: dict[str, Path] | None, fmt: str = "csv",
-                      summary: Path = Path("batch_summary.csv"),
+                      summary: Path = Path(SUMMARY_NAME),
                       every: list[Path] | None = None) -> dict[str, SpecimenResult]:
     """Specimens that must not run, as failed results: one whose outputs would replace a file that any
     session of the batch reads, or whose folder is, lies inside or holds another specimen's folder or the
