@@ -12,7 +12,7 @@ from __future__ import annotations
 import os
 import time
 from abc import ABC, abstractmethod
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterator
 
@@ -187,9 +187,8 @@ class SpecimenResult:
         """Its rows of the batch summary, :data:`SUMMARY_COLUMNS` (one per trial; one without trials)."""
         base = {"specimen": self.specimen, "session": self.session, "status": self.status, "error": self.error,
                 "warnings": " | ".join(self.warnings), "seconds": self.seconds}
-        trials = [{"trial": t.trial, "frames": t.frames, "valid_frac": t.valid_frac} for t in self.trials]
-        rows = [{**base, **t} for t in trials or [{"trial": "", "frames": None, "valid_frac": None}]]
-        return [{k: row.get(k) for k in SUMMARY_COLUMNS} for row in rows]
+        trials = [asdict(t) for t in self.trials] or [{"trial": "", "frames": None, "valid_frac": None}]
+        return [{k: row[k] for k in SUMMARY_COLUMNS} for row in ({**base, **t} for t in trials)]
 
 
 def run_one(session_path: str, out_dir: str | None, fmt: str = "csv", skip_existing: bool = False) -> SpecimenResult:
