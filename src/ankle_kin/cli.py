@@ -19,6 +19,7 @@ from . import __version__
 from .batch import WORKER_WAIT_S  # (batch's top imports only the standard library)
 from .errors import AnkleKinError, AnkleKinWarning, MarkerNotFoundError
 from .signals import terminate_as_interrupt
+from .model.defaults import MONTE_CARLO  # (imports only dataclasses)
 
 FLAG = " "  # on/off options show no "<bool>" value placeholder in --help
 
@@ -97,9 +98,10 @@ def _guarded(job):
 def _print_run(result, quiet: bool) -> None:
     if quiet:
         return
+    from .config import table_name
+
     for t in result.record["trials"]:
-        name = f"{t['joint']}/{t['trial']}" if "joint" in t else t["trial"]
-        typer.echo(f"{name}: {t['valid_frames']}/{t['frames']} frames valid")
+        typer.echo(f"{table_name(t['trial'], t.get('joint'))}: {t['valid_frames']}/{t['frames']} frames valid")
     typer.echo(f"wrote {len(result.written)} files to {result.out_dir}")
 
 
@@ -139,10 +141,11 @@ def report(session: Path = SESSION_ARG, out: Optional[Path] = OUT_OPT, quiet: bo
 def uncertainty(
     session: Path = SESSION_ARG,
     out: Optional[Path] = OUT_OPT,
-    noise_mm: float = typer.Option(0.1, "--noise-mm", help="Marker noise SD per coordinate, mm."),
-    tip_error_mm: float = typer.Option(1.0, "--tip-error-mm", help="Landmark digitization error SD per coordinate, mm."),
-    draws: int = typer.Option(200, "--draws", min=2, max=100_000, help="Monte Carlo draws."),
-    seed: int = typer.Option(0, help="Random seed."),
+    noise_mm: float = typer.Option(MONTE_CARLO.noise_mm, "--noise-mm", help="Marker noise SD per coordinate, mm."),
+    tip_error_mm: float = typer.Option(MONTE_CARLO.tip_error_mm, "--tip-error-mm",
+                                       help="Landmark digitization error SD per coordinate, mm."),
+    draws: int = typer.Option(MONTE_CARLO.draws, "--draws", min=2, max=100_000, help="Monte Carlo draws."),
+    seed: int = typer.Option(MONTE_CARLO.seed, help="Random seed."),
 ) -> None:
     """Monte Carlo over marker noise and landmark digitization error on the session's own geometry: per trial
     and angle, the SD and 95% range of the error, and the sensitivity to moving P, Q or R by 1 mm.
@@ -173,7 +176,9 @@ def uncertainty(
     result, table = _guarded(guarded_job)
     typer.echo(f"Monte Carlo: {draws} draws, marker noise {noise_mm:g} mm, landmark error {tip_error_mm:g} mm")
     rows = table.rows()
-    names = [f"{r['joint']}/{r['trial']}" if "joint" in r else r["trial"] for r in rows]
+    from .config import table_name
+
+    names = [table_name(r["trial"], r.get("joint")) for r in rows]
     width = max([len(n) for n in names] + [5]) + 2  # long trial names never run into the next column
     typer.echo(f"{'trial':<{width}}{'angle':<12}{'SD':>8}{'95% range':>20}{'mean SD':>9}{'dP/mm':>8}{'dQ/mm':>8}"
                f"{'dR/mm':>8}")
@@ -376,7 +381,7 @@ def batch(
         TimeRemainingColumn,
     )
 
-    from .batch import output_folders, run_batch, sessions_to_run, shard
+    from .batch import output_folders, run_batch, sessions_to_run, shard, summary_name
 
     every = _guarded(lambda: sessions_to_run(paths))
     sessions = _guarded(lambda: shard(every, shard_spec))
@@ -394,18 +399,17 @@ def batch(
         task = progress.add_task("specimens", total=len(sessions), failed=0)
 
         def show(r, outcome):
-            if r["status"] == "failed":
-                progress.console.print(f"failed: {r['session']}: {r['error']}", markup=False, highlight=False,
+            if r.status == "failed":
+                progress.console.print(f"failed: {r.session}: {r.error}", markup=False, highlight=False,
                                        soft_wrap=True)
-            for w in r.get("warnings", []):
+            for w in r.warnings:
                 progress.console.print(f"Warning: {w}", markup=False, highlight=False, soft_wrap=True)
             progress.update(task, completed=len(outcome.results), failed=outcome.counts["failed"])
 
         outcome = _guarded(lambda: run_batch(sessions, out_root, jobs, fmt.value, skip_existing, fail_fast,
                                              on_result=show, folders=folders, scheduler=scheduler,
                                              worker_wait=worker_wait, every=every if shard_spec else None,
-                                             summary_name=f"batch_summary_{shard_spec.replace('/', 'of')}.csv"
-                                             if shard_spec else "batch_summary.csv"))
+                                             summary_name=summary_name(shard_spec)))
     counts = outcome.counts
     if not quiet:
         typer.echo(f"{counts['ok']} processed, {counts['skipped']} skipped, {counts['failed']} failed, "

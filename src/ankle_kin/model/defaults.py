@@ -27,6 +27,8 @@ class Defaults:
         ``right`` or ``left``.
     neutral : str
         ``first``: each trial zeroed at its first frame with both bodies fitted.
+    joint_name : str
+        The name of a session's only joint (messages do not name a joint so named).
     max_residual_mm : float
         A frame whose body fit residual (or an inter-marker distance) is off by more than this has no pose.
     max_jump_deg : float
@@ -47,6 +49,7 @@ class Defaults:
     decomposition: str = "xyz"
     side: str = "right"
     neutral: str = "first"
+    joint_name: str = "joint"
     max_residual_mm: float = 10.0
     max_jump_deg: float = 30.0
     axis_min_deg: float = 1.0
@@ -61,3 +64,32 @@ class Defaults:
 
 
 DEFAULTS = Defaults()
+
+
+@dataclass(frozen=True)
+class MonteCarloDefaults:
+    """The defaults of the Monte Carlo uncertainty (:func:`ankle_kin.uncertainty.monte_carlo`, ``ankle-kin
+    uncertainty``).
+
+    Attributes
+    ----------
+    noise_mm : float
+        Marker noise SD per coordinate, mm.
+    tip_error_mm : float
+        Landmark digitization error SD per coordinate, mm.
+    draws : int
+        Monte Carlo draws.
+    max_frames : int
+        Frames sampled per trial.
+    seed : int
+        Random seed.
+    """
+
+    noise_mm: float = 0.1
+    tip_error_mm: float = 1.0
+    draws: int = 200
+    max_frames: int = 200
+    seed: int = 0
+
+
+MONTE_CARLO = MonteCarloDefaults()
