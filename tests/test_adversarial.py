@@ -154,7 +154,7 @@ def test_output_folder_that_holds_the_inputs_is_refused_before_computing(specime
     path = edit_session(specimen, output=".")
     before = snapshot(specimen)
     computed = []
-    monkeypatch.setattr("ankle_kin.pipeline._compute", lambda s: computed.append(s))
+    monkeypatch.setattr("ankle_kin.pipeline.compute", lambda *a: computed.append(a))
     rc, _, err = cli("process", path)
     assert rc == 1 and "would replace" in one_error(err) and not computed  # refused before any work
     assert snapshot(specimen) == before
@@ -171,7 +171,7 @@ def test_batch_into_the_specimens_own_folders_is_refused(specimen, tmp_path, cli
 
 
 def test_a_failed_rename_puts_the_earlier_set_back(specimen, tmp_path, monkeypatch):
-    from ankle_kin.io import writers
+    from ankle_kin import persistence
 
     out = tmp_path / "out"
     ak.process(specimen / "session.yaml").write(out)
@@ -185,7 +185,7 @@ def test_a_failed_rename_puts_the_earlier_set_back(specimen, tmp_path, monkeypat
         return real(src, dst)
 
     result = ak.process(edit_session(specimen, fit="eq1"))
-    monkeypatch.setattr(writers.os, "replace", immutable)
+    monkeypatch.setattr(persistence.os, "replace", immutable)
     with pytest.raises(ak.AnkleKinError, match="cannot write the output"):
         result.write(out)
     assert any(str(c).endswith("walk_01.csv") for c in calls)  # walk_01 had been replaced, then put back
@@ -218,7 +218,7 @@ def test_a_second_run_into_a_folder_in_use_is_refused(specimen, tmp_path, cli):
 def test_ctrl_c_during_commit_finishes_the_set_first(specimen, tmp_path, monkeypatch):
     import signal
 
-    from ankle_kin.io import writers
+    from ankle_kin import persistence
 
     out = tmp_path / "out"
     ak.process(specimen / "session.yaml").write(out)
@@ -231,7 +231,7 @@ def test_ctrl_c_during_commit_finishes_the_set_first(specimen, tmp_path, monkeyp
             os.kill(os.getpid(), signal.SIGINT)  # held back until the commit is done
         return real(src, dst)
 
-    monkeypatch.setattr(writers.os, "replace", interrupted)
+    monkeypatch.setattr(persistence.os, "replace", interrupted)
     with pytest.raises(KeyboardInterrupt):
         result.write(out)
     monkeypatch.undo()
@@ -249,9 +249,9 @@ def test_a_commit_killed_half_way_is_finished_by_the_next_run(specimen, tmp_path
 
     out = tmp_path / "out"
     ak.process(specimen / "session.yaml").write(out)
-    code = ("import os, sys\nfrom ankle_kin.io import writers\nimport ankle_kin as ak\nreal, n = os.replace, [0]\n"
+    code = ("import os, sys\nfrom ankle_kin import persistence\nimport ankle_kin as ak\nreal, n = os.replace, [0]\n"
             "def dying(src, dst):\n    n[0] += 1\n    if n[0] == 3:\n        os._exit(9)  # as SIGKILL: nothing runs after\n"
-            "    return real(src, dst)\nwriters.os.replace = dying\n"
+            "    return real(src, dst)\npersistence.os.replace = dying\n"
             "ak.process(sys.argv[1]).write(sys.argv[2])\n")
     path = edit_session(specimen, fit="eq1")
     proc = subprocess.run([sys.executable, "-c", code, str(path), str(out)], capture_output=True, text=True)
@@ -263,7 +263,7 @@ def test_a_commit_killed_half_way_is_finished_by_the_next_run(specimen, tmp_path
 
 
 def writers_journal():
-    from ankle_kin.io.writers import JOURNAL_NAME
+    from ankle_kin.persistence import JOURNAL_NAME
 
     return JOURNAL_NAME
 
@@ -353,7 +353,7 @@ def test_a_frame_number_that_cannot_be_kept_exactly_is_refused(tmp_path, cli, fr
 def test_a_name_with_a_line_break_cannot_split_a_mot_header(specimen, cli, tmp_path):
     """A specimen (or joint) name with a control character is refused; a .mot header's name line is one line
     whatever the caller passes (issue 17.14)."""
-    from ankle_kin.io.writers import write_motion
+    from ankle_kin.io.formats import write_motion
     from ankle_kin.table import Table
 
     rc, _, err = cli("process", edit_session(specimen, specimen="S01\nversion=2"), "--format", "mot")
@@ -538,9 +538,9 @@ def test_a_half_done_commit_recovers_after_the_folder_was_moved(specimen, tmp_pa
     import sys
 
     out = tmp_path / "J"
-    code = ("import os, sys\nfrom ankle_kin.io import writers\nimport ankle_kin as ak\nreal, n = os.replace, [0]\n"
+    code = ("import os, sys\nfrom ankle_kin import persistence\nimport ankle_kin as ak\nreal, n = os.replace, [0]\n"
             "def dying(src, dst):\n    n[0] += 1\n    if n[0] == 3:\n        os._exit(9)\n    return real(src, dst)\n"
-            "writers.os.replace = dying\nak.process(sys.argv[1]).write(sys.argv[2])\n")
+            "persistence.os.replace = dying\nak.process(sys.argv[1]).write(sys.argv[2])\n")
     proc = subprocess.run([sys.executable, "-c", code, str(specimen / "session.yaml"), str(out)], capture_output=True)
     assert proc.returncode == 9
     shutil.move(out, tmp_path / "J2")
@@ -590,7 +590,7 @@ def test_ctrl_c_during_process_says_so(specimen, cli, monkeypatch):
     def interrupted(*args, **kw):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr("ankle_kin.pipeline._compute", interrupted)
+    monkeypatch.setattr("ankle_kin.pipeline.compute", interrupted)
     rc, _, err = cli("process", specimen / "session.yaml")
     assert rc == 130 and one_error(err).startswith("Error: interrupted")
 
@@ -614,7 +614,7 @@ def test_a_recursive_anchor_is_refused(tmp_path, cli):
 
 
 def test_a_file_system_without_hard_links_still_commits_and_rolls_back(specimen, tmp_path, monkeypatch):
-    from ankle_kin.io import writers
+    from ankle_kin import persistence
 
     out = tmp_path / "out"
     ak.process(specimen / "session.yaml").write(out)
@@ -623,7 +623,7 @@ def test_a_file_system_without_hard_links_still_commits_and_rolls_back(specimen,
     def no_links(*args):
         raise PermissionError(1, "Operation not permitted")
 
-    monkeypatch.setattr(writers.os, "link", no_links)
+    monkeypatch.setattr(persistence.os, "link", no_links)
     real = os.replace
 
     def immutable(src, dst):
@@ -632,10 +632,10 @@ def test_a_file_system_without_hard_links_still_commits_and_rolls_back(specimen,
         return real(src, dst)
 
     result = ak.process(edit_session(specimen, fit="eq1"))
-    monkeypatch.setattr(writers.os, "replace", immutable)
+    monkeypatch.setattr(persistence.os, "replace", immutable)
     with pytest.raises(ak.AnkleKinError):
         result.write(out)
-    monkeypatch.setattr(writers.os, "replace", real)
+    monkeypatch.setattr(persistence.os, "replace", real)
     assert snapshot(out) == before  # rolled back from copies
     result.write(out)  # and without the failing rename, the new set lands
     assert '"fit": "eq1"' in (out / "run.json").read_text()

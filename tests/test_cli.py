@@ -155,22 +155,22 @@ def test_failed_run_leaves_earlier_output_intact(specimen, tmp_path, cli):
 
 
 def test_failure_while_writing_leaves_nothing_partial(specimen, tmp_path, monkeypatch):
-    from ankle_kin.io import writers
+    from ankle_kin.io import formats
     from ankle_kin.pipeline import process
 
     out = tmp_path / "out"
     process(specimen / "session.yaml").write(out)
     before = {p.name: p.read_bytes() for p in out.iterdir()}
     calls = {"n": 0}
-    real = writers.StagedOutputs.write_table
+    real = formats.write_table
 
-    def flaky(self, name, df, fmt="csv"):
+    def flaky(path, df, fmt="csv"):
         calls["n"] += 1
         if calls["n"] == 2:
             raise OSError(28, "No space left on device")
-        return real(self, name, df, fmt)
+        return real(path, df, fmt)
 
-    monkeypatch.setattr(writers.StagedOutputs, "write_table", flaky)
+    monkeypatch.setattr(formats, "write_table", flaky)
     from ankle_kin.errors import AnkleKinError
 
     with pytest.raises(AnkleKinError, match="cannot write the output"):

@@ -17,7 +17,7 @@ from ankle_kin.geometry.rotations import rotation_jump
 from ankle_kin.io import read_trial
 from ankle_kin.io.c3d import write_c3d
 from ankle_kin.model.body import RigidBody
-from ankle_kin.model.joint import run_trial
+from ankle_kin.engine import run_trial
 from ankle_kin.model.defaults import DEFAULTS
 from ankle_kin.table import Table
 

@@ -281,7 +281,8 @@ def test_help_of_the_library_face_names_no_private_or_unexported_names():
     for option in ("units :", "rate_hz :", "keep :", "marker_names :", "zeros_are_missing :"):
         assert option in read
     process = pydoc.render_doc(ak.process, renderer=pydoc.plaintext)
-    assert "staged" not in process and "process(session: 'Session | str | Path') -> 'Result'" in process
+    assert "staged" not in process and ("process(session: 'Session | str | Path', out: 'str | Path | None' = None, "
+                                        "format: 'str' = 'csv', report: 'bool' = False) -> 'Result'") in process
 
 
 def test_trial_units_say_what_the_file_stored_and_xyz_is_in_mm(tmp_path):

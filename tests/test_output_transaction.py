@@ -1,4 +1,4 @@
-"""The output transaction (io/writers.py, pipeline's checks) under adversarial use, second round (issue 17):
+"""The output transaction (persistence.py) under adversarial use, second round (issue 17):
 extra outputs, long names, several hosts on shared storage, names that differ only in case, signals and
 one-line errors. Each test failed on the code before the fix it guards."""
 
@@ -17,7 +17,7 @@ import yaml
 
 import ankle_kin as ak
 from ankle_kin.errors import AnkleKinError
-from ankle_kin.io import writers
+from ankle_kin import persistence
 from ankle_kin.simulate import write_ankle_specimen
 
 from conftest import edit_session
@@ -125,7 +125,7 @@ def test_a_250_character_stem_in_every_format(long_stem, tmp_path, cli, fmt):
 def test_a_failed_run_leaves_no_staging_list(short, tmp_path, monkeypatch):
     """A temporary that cannot even be created (so that removing it fails too) used to stop the cleanup
     before the staging list was removed."""
-    monkeypatch.setattr(writers, "temp_name", lambda name, kind="tmp", owner=None: "x" * 300)
+    monkeypatch.setattr(persistence, "temp_name", lambda name, kind="tmp", owner=None: "x" * 300)
     out = tmp_path / "o"
     with pytest.raises(AnkleKinError, match="File name too long"):
         ak.process(short / "session.yaml").write(out)
@@ -141,7 +141,7 @@ def test_another_hosts_recent_staging_is_left_and_an_old_one_removed(short, tmp_
     owner = f"{pid}-{tag(OTHER_HOST)}"
     temp = out / f".walk_01.csv.tmp-{owner}"
     temp.write_text("theirs")
-    listing = out / f"{writers.STAGING_PREFIX}{owner}.json"
+    listing = out / f"{persistence.STAGING_PREFIX}{owner}.json"
     listing.write_text(json.dumps({"host": OTHER_HOST, "pid": pid, "files": [temp.name]}))
     with pytest.warns(ak.AnkleKinWarning, match=f"a run on another host \\(pid {pid}\\) has files staged"):
         ak.process(short / "session.yaml").write(out)
@@ -158,7 +158,7 @@ def test_another_hosts_journal_is_not_replayed_until_it_is_old(short, tmp_path, 
     owner = f"{dead_pid()}-{tag(OTHER_HOST)}"
     staged = out / f".walk_01.csv.tmp-{owner}"
     staged.write_text("theirs")
-    journal = out / writers.JOURNAL_NAME
+    journal = out / persistence.JOURNAL_NAME
     journal.write_text(json.dumps({"pid": int(owner.split("-")[0]), "host": OTHER_HOST,
                                    "renames": [[staged.name, "walk_01.csv"]], "remove": []}))
     before = snapshot(out)
@@ -166,7 +166,7 @@ def test_another_hosts_journal_is_not_replayed_until_it_is_old(short, tmp_path, 
     assert rc == 1
     assert one_error(err) == (f"Error: {out}: a commit by pid {owner.split('-')[0]} on host {OTHER_HOST} is under way "
                               f"or was cut off; run ankle-kin into this folder on {OTHER_HOST} to finish it (or here, "
-                              f"once its journal {writers.JOURNAL_NAME} is 24 h old); wait for it to finish or choose "
+                              f"once its journal {persistence.JOURNAL_NAME} is 24 h old); wait for it to finish or choose "
                               "another folder")
     assert snapshot(out) == before
     age(journal, 25)
@@ -177,15 +177,15 @@ def test_another_hosts_journal_is_not_replayed_until_it_is_old(short, tmp_path, 
 
 def test_journals_staging_lists_and_temporaries_name_their_host(short, tmp_path, monkeypatch):
     seen = {}
-    real = writers._write_atomically
+    real = persistence._write_atomically
 
     def spy(path, text):
         seen["journal"] = json.loads(text)
-        seen["listing"] = json.loads(next(path.parent.glob(f"{writers.STAGING_PREFIX}*.json")).read_text())
+        seen["listing"] = json.loads(next(path.parent.glob(f"{persistence.STAGING_PREFIX}*.json")).read_text())
         seen["temps"] = sorted(p.name for p in path.parent.glob(".*.tmp-*"))
         return real(path, text)
 
-    monkeypatch.setattr(writers, "_write_atomically", spy)
+    monkeypatch.setattr(persistence, "_write_atomically", spy)
     ak.process(short / "session.yaml").write(tmp_path / "o")
     me = f"{os.getpid()}-{tag(HOST)}"
     assert seen["journal"]["host"] == HOST and seen["journal"]["pid"] == os.getpid()
@@ -206,13 +206,13 @@ def test_without_flock_a_lock_file_keeps_a_second_run_out(short, tmp_path, monke
     no_flock(monkeypatch)
     out = tmp_path / "o"
     held = {}
-    real = writers.StagedOutputs.commit
+    real = persistence.StagedOutputs.commit
 
     def commit(self):
         held["lock"] = json.loads((self.folder / LOCK).read_text())
         return real(self)
 
-    monkeypatch.setattr(writers.StagedOutputs, "commit", commit)
+    monkeypatch.setattr(persistence.StagedOutputs, "commit", commit)
     ak.process(short / "session.yaml").write(out)
     assert held["lock"]["host"] == HOST and held["lock"]["pid"] == os.getpid()
     assert not (out / LOCK).exists()  # released
@@ -327,7 +327,7 @@ def test_a_session_written_by_json_dumps_with_an_emoji(short, tmp_path, cli):
 def test_a_journal_with_a_pid_that_is_not_one_leaves_the_folder_usable(short, tmp_path, cli, pid):
     out = tmp_path / "o"
     ak.process(short / "session.yaml").write(out)
-    journal = out / writers.JOURNAL_NAME
+    journal = out / persistence.JOURNAL_NAME
     journal.write_text(json.dumps({"pid": pid, "renames": [], "remove": []}))
     for _ in range(2):
         rc, _, err = cli("process", short / "session.yaml", "--out", out)
@@ -339,10 +339,10 @@ def test_a_journal_with_a_pid_that_is_not_one_leaves_the_folder_usable(short, tm
 def test_a_journal_with_a_pid_that_is_not_one_is_named_in_a_warning(short, tmp_path, cli):
     out = tmp_path / "o"
     out.mkdir()
-    (out / writers.JOURNAL_NAME).write_text(json.dumps({"pid": "abc", "renames": [], "remove": []}))
+    (out / persistence.JOURNAL_NAME).write_text(json.dumps({"pid": "abc", "renames": [], "remove": []}))
     rc, _, err = cli("process", short / "session.yaml", "--out", out)
     assert rc == 0
-    assert (f"Warning: {out / writers.JOURNAL_NAME}: not a commit journal this tool wrote (ValueError: abc); removed "
+    assert (f"Warning: {out / persistence.JOURNAL_NAME}: not a commit journal this tool wrote (ValueError: abc); removed "
             "it, so the folder's files are as they were") in err.splitlines()
 
 

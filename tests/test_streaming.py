@@ -15,9 +15,10 @@ from hypothesis import strategies as st
 
 import ankle_kin as ak
 from ankle_kin import pipeline
+from ankle_kin.io import source
 from ankle_kin.geometry.frames import EvenSample, evenly_spaced
 from ankle_kin.io.stream import ChunkCache, TrialStream, read_ahead
-from ankle_kin.io.writers import TableWriter, write_table
+from ankle_kin.io.formats import TableWriter, write_table
 from ankle_kin.simulate import write_ankle_specimen
 from ankle_kin.table import Categorical, Table
 from ankle_kin.trial import CHUNK_FRAMES, Trial
@@ -49,7 +50,7 @@ def _both(session_path, tmp_path, fmt="csv"):
     """(folder written from memory, folder streamed) for one session."""
     in_memory, streamed = tmp_path / "memory", tmp_path / "streamed"
     ak.process(session_path).write(in_memory, format=fmt)
-    result = pipeline.process_and_write(session_path, streamed, fmt)
+    result = pipeline.process(session_path, streamed, fmt)
     assert result.columns == {}  # streamed: no table was held
     return in_memory, streamed
 
@@ -80,10 +81,11 @@ def _hidden_foot(specimen, tmp_path, frames):
                                            ("frame", 2), ("frame", 0), ("never", 2)])
 def test_streamed_files_equal_the_in_memory_ones(long_specimen, tmp_path, monkeypatch, neutral, hold):
     """hold 0: a neutral not in the first chunk makes the trial be searched, then read again for its rows."""
+    from ankle_kin import engine
     from ankle_kin.model import joint
 
-    monkeypatch.setattr(pipeline, "CACHE_BYTES", 1 << 20)  # the geometry pass spills to a temporary file
-    monkeypatch.setattr(joint, "HOLD_CHUNKS", hold)
+    monkeypatch.setattr(source, "CACHE_BYTES", 1 << 20)  # the geometry pass spills to a temporary file
+    monkeypatch.setattr(engine, "HOLD_CHUNKS", hold)
     changes = {"static": {}, "first": {"neutral": "first"}, "frame": {"neutral": {"frame": LONG - 100}}}.get(neutral)
     if neutral in ("late-first", "never"):  # the first frame with both bodies: in the second chunk, or none
         _hidden_foot(long_specimen, tmp_path, CHUNK_FRAMES + 300 if neutral == "late-first" else LONG)
@@ -113,7 +115,7 @@ def test_streamed_parquet_equals_the_in_memory_table(long_specimen, tmp_path):
 def test_a_long_streamed_trial_has_the_constructed_angles(long_specimen, tmp_path):
     """Against the construction (scipy rotations): every chunk, and the summary's SDs from running sums."""
     out = tmp_path / "out"
-    pipeline.process_and_write(long_specimen / "session.yaml", out)
+    pipeline.process(long_specimen / "session.yaml", out)
     for stem in ("walk_01", "walk_02"):
         got, truth = pd.read_csv(out / f"{stem}.csv"), pd.read_csv(long_specimen / "truth" / f"{stem}.csv")
         ok = got["status"] == "ok"
@@ -135,7 +137,7 @@ def test_a_malformed_row_deep_in_a_long_trial_writes_nothing(long_specimen, tmp_
     out.mkdir()
     (out / "mine.txt").write_text("kept")
     with pytest.raises(ak.AnkleKinError, match=r"broken.csv: malformed data rows"):
-        pipeline.process_and_write(session, out)
+        pipeline.process(session, out)
     assert sorted(p.name for p in out.iterdir()) == ["mine.txt"]  # no table of the good trial either
 
 
@@ -260,7 +262,7 @@ def test_a_failed_streamed_run_leaves_no_joint_folders(long_specimen, tmp_path):
             out.mkdir()
             (out / "notes.txt").write_text("kept")
         with pytest.raises(ak.AnkleKinError, match="broken.csv: malformed data rows"):
-            pipeline.process_and_write(session, out)
+            pipeline.process(session, out)
         assert (not out.exists()) if out.name == "new" else sorted(p.name for p in out.iterdir()) == ["notes.txt"]
 
 
@@ -273,7 +275,7 @@ def test_a_trial_changed_between_its_two_reads_is_an_error(long_specimen, tmp_pa
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(ChunkCache, "_spill", no_room)
-    monkeypatch.setattr(pipeline, "CACHE_BYTES", 0)
+    monkeypatch.setattr(source, "CACHE_BYTES", 0)
     session = _variant(long_specimen, tmp_path, neutral="first")  # geometry from walk_01, the first trial
     a, b = _both(session, tmp_path)  # the cache failing is not an error: the trial is read again
     _same_files(a, b)
@@ -289,11 +291,11 @@ def test_a_trial_changed_between_its_two_reads_is_an_error(long_specimen, tmp_pa
 
     monkeypatch.setattr(RigidBody, "from_chunks", classmethod(then_changed))
     with pytest.raises(ak.AnkleKinError, match="walk_01.c3d: the file changed between two reads of this run"):
-        pipeline.process_and_write(session, tmp_path / "again")
+        pipeline.process(session, tmp_path / "again")
 
 
 def test_a_streamed_result_cannot_be_written_elsewhere(specimen, tmp_path):
-    result = pipeline.process_and_write(specimen / "session.yaml", tmp_path / "a")
+    result = pipeline.process(specimen / "session.yaml", tmp_path / "a")
     with pytest.raises(ak.AnkleKinError, match="tables were written there as they were computed"):
         result.write(tmp_path / "b")
     assert not (tmp_path / "b").exists() and (tmp_path / "a" / "walk_01.csv").is_file()
@@ -328,9 +330,9 @@ def test_sigterm_while_streaming_leaves_the_earlier_set_and_no_temporaries(long_
     import time
 
     out = tmp_path / "out"
-    pipeline.process_and_write(long_specimen / "session.yaml", out)
+    pipeline.process(long_specimen / "session.yaml", out)
     before = {p.name: p.read_bytes() for p in out.iterdir()}
-    slow = ("import sys, time; import ankle_kin.io.writers as w; real = w.TableWriter._write; "
+    slow = ("import sys, time; import ankle_kin.io.formats as w; real = w.TableWriter._write; "
             "w.TableWriter._write = lambda self, piece: (time.sleep(0.3), real(self, piece))[1]; "
             "from ankle_kin.cli import main; sys.argv = ['ankle-kin', 'process', sys.argv[1], '--out', sys.argv[2]]; main()")
     proc = subprocess.Popen([sys.executable, "-c", slow, str(long_specimen / "session.yaml"), str(out)],
@@ -348,12 +350,12 @@ def test_sigterm_while_streaming_leaves_the_earlier_set_and_no_temporaries(long_
 def test_a_trial_changed_after_its_neutral_was_searched_is_an_error(long_specimen, tmp_path, monkeypatch):
     """A neutral beyond the held chunks: the search stops where it is found, the trial is read again for
     its rows; a file changed in between is an error (the stopped reading is checked too)."""
-    from ankle_kin.model import joint
+    from ankle_kin import engine
 
-    monkeypatch.setattr(joint, "HOLD_CHUNKS", 0)
+    monkeypatch.setattr(engine, "HOLD_CHUNKS", 0)
     session = _variant(long_specimen, tmp_path, neutral={"frame": CHUNK_FRAMES + 10}, trials=["walk_02.csv"],
                        geometry_trial="static.c3d")
-    real, calls = pipeline.TrialSource.chunks, []
+    real, calls = source.TrialSource.chunks, []
 
     def changed_before_the_second(self, path, again=False):
         if path.name == "walk_02.csv":
@@ -364,9 +366,9 @@ def test_a_trial_changed_after_its_neutral_was_searched_is_an_error(long_specime
                 path.write_text(text[:-3] + "9" + text[-2:])  # one digit of the last row
         return real(self, path, again)
 
-    monkeypatch.setattr(pipeline.TrialSource, "chunks", changed_before_the_second)
+    monkeypatch.setattr(source.TrialSource, "chunks", changed_before_the_second)
     with pytest.raises(ak.AnkleKinError, match="walk_02.csv: the file changed between two reads of this run"):
-        pipeline.process_and_write(session, tmp_path / "out")
+        pipeline.process(session, tmp_path / "out")
     assert len(calls) == 2
 
 
@@ -382,7 +384,7 @@ def test_sigterm_raises_once_and_only_in_a_main_process():
     import os
     import signal
 
-    from ankle_kin.io.writers import Terminated, terminate_as_interrupt
+    from ankle_kin.signals import Terminated, terminate_as_interrupt
 
     before = signal.getsignal(signal.SIGTERM)
     with terminate_as_interrupt():
@@ -396,7 +398,7 @@ def test_sigterm_raises_once_and_only_in_a_main_process():
 
 
 def test_what_a_killed_run_had_staged_is_removed_by_the_next(specimen, tmp_path):
-    from ankle_kin.io.writers import JOURNAL_NAME, STAGING_PREFIX
+    from ankle_kin.persistence import JOURNAL_NAME, STAGING_PREFIX
 
     out = tmp_path / "out"
     pid = _dead_pid()
@@ -408,7 +410,7 @@ def test_what_a_killed_run_had_staged_is_removed_by_the_next(specimen, tmp_path)
     (out / f"{JOURNAL_NAME}.tmp-{pid}").write_text("{")
     mine = out / f".notes.txt.tmp-{pid}"  # a user's file that looks like ours, but no list names it
     mine.write_text("mine")
-    pipeline.process_and_write(specimen / "session.yaml", out)
+    pipeline.process(specimen / "session.yaml", out)
     left = sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if p.name.startswith("."))
     assert left == [mine.name] and not (out / "ankle").exists()
 
@@ -418,8 +420,8 @@ def _slow_cli(args, where, seconds=0.3):
     import subprocess
     import sys
 
-    code = ("import sys, time; from ankle_kin.model import joint; real = joint.Joint._piece; "
-            f"joint.Joint._piece = lambda *a: (time.sleep({seconds}), real(*a))[1]; "
+    code = ("import sys, time; from ankle_kin.model import joint; real = joint.Joint.rows; "
+            f"joint.Joint.rows = lambda *a: (time.sleep({seconds}), real(*a))[1]; "
             "from ankle_kin.cli import main; sys.argv = ['ankle-kin'] + sys.argv[1:]; main()")
     return subprocess.Popen([sys.executable, "-c", code, *map(str, args)], cwd=where, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)

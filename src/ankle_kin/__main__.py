@@ -17,7 +17,9 @@ def main() -> None:
 
         run()  # (leaves through sys.exit or os._exit)
     except KeyboardInterrupt as err:  # while importing: nothing started yet, nothing to clean up
-        terminated = type(err).__name__ == "Terminated"
+        from .signals import Terminated  # (imported already, unless the signal cut that import short)
+
+        terminated = isinstance(err, Terminated)
         sys.stderr.write(f"Error: {'terminated' if terminated else 'interrupted'}\n")
         sys.stderr.flush()
         os._exit(143 if terminated else 130)

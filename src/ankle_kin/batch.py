@@ -137,7 +137,7 @@ def run_one(session_path: str, out_dir: str | None, fmt: str = "csv", skip_exist
 
     from .config import load_session
     from .errors import AnkleKinWarning
-    from .pipeline import process_and_write
+    from .pipeline import process
     from .record import is_up_to_date
 
     start = time.perf_counter()
@@ -153,7 +153,7 @@ def run_one(session_path: str, out_dir: str | None, fmt: str = "csv", skip_exist
             if skip_existing and is_up_to_date(s, target, fmt):
                 result["status"] = "skipped"
             else:
-                run = process_and_write(s, target, fmt)
+                run = process(s, target, fmt)
                 result["trials"] = [{"trial": _table_name(t), "frames": t["frames"], "valid_frac": t["valid_frac"]}
                                     for t in run.record["trials"]]
         result["warnings"] = [str(w.message) for w in caught if issubclass(w.category, AnkleKinWarning)]
@@ -318,7 +318,7 @@ def refuse_collisions(sessions: list[Path], folders: dict[str, Path] | None, fmt
     import warnings
 
     from .config import load_session
-    from .pipeline import files_read, landing_on, replaced_input
+    from .persistence import landing_on, protected, replaced_input
 
     loaded: dict[Path, Any] = {}
     for path in every or sessions:
@@ -330,7 +330,7 @@ def refuse_collisions(sessions: list[Path], folders: dict[str, Path] | None, fmt
             continue
     reads: dict[Path, Path] = {Path(os.path.realpath(p)): p for p in every or sessions}  # input -> its session
     for path, s in loaded.items():
-        for real in files_read(s):
+        for real in protected(s):
             reads.setdefault(real, path)
     hit = landing_on([summary], reads)
     if hit is not None:
@@ -537,12 +537,13 @@ def summary_rows(results: list[dict]) -> list[dict]:
 
 
 def write_summary(path: Path, results: list[dict]) -> None:
-    """``batch_summary.csv``, written atomically (through :mod:`ankle_kin.io.writers`)."""
-    from .io.writers import StagedOutputs
+    """``batch_summary.csv``, written atomically (through :mod:`ankle_kin.persistence`)."""
+    from .io.formats import write_table
+    from .persistence import StagedOutputs
     from .table import Table
 
     with StagedOutputs(path.parent, clean_stale=False) as staged:
-        staged.write_table(path.name, Table.from_rows(summary_rows(results), SUMMARY_COLUMNS))
+        write_table(staged.path_for(path.name), Table.from_rows(summary_rows(results), SUMMARY_COLUMNS))
         staged.commit()
 
 
@@ -586,9 +587,9 @@ def _end_with_parent(parent_pid: int) -> None:
 
 def preload() -> None:
     """Import everything a worker needs, so that forked workers start with it loaded."""
-    from . import pipeline, record  # noqa: F401
+    from . import persistence, pipeline, record  # noqa: F401
     from .geometry import _kernels, _qcp  # noqa: F401
-    from .io import arrow, c3d, ndi_text, writers  # noqa: F401
+    from .io import arrow, c3d, formats, ndi_text, source  # noqa: F401
 
     import pyarrow.csv  # noqa: F401
 

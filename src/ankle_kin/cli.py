@@ -12,6 +12,7 @@ from typing import Optional
 import typer
 
 from .batch import WORKER_WAIT_S  # (batch's top imports only the standard library)
+from .signals import Terminated  # (the standard library only)
 
 FLAG = " "  # on/off options show no "<bool>" value placeholder in --help
 
@@ -83,9 +84,9 @@ def _guarded(job):
         except AnkleKinError as err:
             flush(caught)
             _fail(str(err))
-        except KeyboardInterrupt as err:  # Ctrl-C, or SIGTERM (io.writers.Terminated): cleaned up by now
+        except KeyboardInterrupt as err:  # Ctrl-C, or SIGTERM (signals.Terminated): cleaned up by now
             flush(caught)
-            how, code = ("terminated", 143) if type(err).__name__ == "Terminated" else ("interrupted", 130)
+            how, code = ("terminated", 143) if isinstance(err, Terminated) else ("interrupted", 130)
             typer.echo(f"Error: {how}; an output folder holds the earlier set or the new one, never a mix", err=True)
             _LEAVE.append(code)
             raise typer.Exit(code=code) from None
@@ -104,9 +105,11 @@ def _print_run(result, quiet: bool) -> None:
 
 def _process(session: Path, out: Optional[Path], fmt: str = "csv", report: bool = False):
     """Load, compute and write a session (the output folder checked and locked first)."""
-    from .pipeline import process_and_write
+    from .config import load_session
+    from .pipeline import process as run
 
-    return process_and_write(session, out, fmt, report)
+    s = load_session(session)
+    return run(s, out if out is not None else s.output, fmt, report)
 
 
 @app.command()
@@ -153,7 +156,8 @@ def uncertainty(
 
     def job():
         from .config import load_session
-        from .pipeline import process as compute, reserved_output
+        from .persistence import reserved_output
+        from .pipeline import process as compute
         from .uncertainty import monte_carlo
 
         s = load_session(session)
@@ -441,7 +445,7 @@ def main() -> None:
         except SystemExit as err:
             code = err.code
     except KeyboardInterrupt as err:  # while starting up, or in a command without _guarded
-        terminated = type(err).__name__ == "Terminated"
+        terminated = isinstance(err, Terminated)
         typer.echo(f"Error: {'terminated' if terminated else 'interrupted'}", err=True)
         _LEAVE.append(143 if terminated else 130)
     finally:

@@ -14,15 +14,8 @@ import numpy as np
 
 from . import __version__
 from .config import Session, settings
-
-
-def sha256_file(path: Path) -> str:
-    """SHA-256 of a file's bytes, hex."""
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
+from .io.formats import files_written
+from .io.source import files_read, sha256_file
 
 
 def session_sha256(session: Session) -> str:
@@ -85,11 +78,12 @@ def versions() -> dict[str, str]:
 
 
 def run_record(session: Session, specimen, trials: list[dict[str, Any]],
-               hashes: dict[Path, tuple[str, int]] | None = None) -> dict[str, Any]:
-    """The whole ``run.json`` (without its ``warnings`` and ``outputs``), JSON-ready.
+               hashes: dict[Path, tuple[str, int]] | None = None, warnings: list[str] | None = None) -> dict[str, Any]:
+    """The whole ``run.json`` of a run (without its ``outputs``: :func:`with_outputs`), JSON-ready.
 
     ``specimen`` is the :class:`~ankle_kin.model.specimen.Specimen` used; ``trials`` the per-trial entries;
-    ``hashes`` the (SHA-256, bytes) of each input as it was read (files not in it are hashed now).
+    ``hashes`` the (SHA-256, bytes) of each input as it was read (files not in it are hashed now);
+    ``warnings`` the run's warnings (this list, not a copy: a later export's warnings join it).
     """
     hashes = hashes or {}
 
@@ -104,7 +98,7 @@ def run_record(session: Session, specimen, trials: list[dict[str, Any]],
         "session": {"file": session.path, "sha256": session_sha256(session), "specimen": session.specimen},
         "settings": settings(session),
         "inputs": [{"file": relative(p, base), "sha256": sha, "bytes": size}
-                   for p in session.input_files() + sorted(set(session.rig_files().values()))
+                   for p in files_read(session)
                    for sha, size in [digest(p)]],
         "bodies": {b.name: {"markers": b.markers, "geometry_mm": b.geometry_mm,
                             "geometry_trials": [relative(p, base) for p in b.sources]}
@@ -115,7 +109,15 @@ def run_record(session: Session, specimen, trials: list[dict[str, Any]],
         (only,) = joints.values()
         record.update({k: only[k] for k in ("virtual_points_A_mm", "O_A_mm", "R_A_V", "O_fraction_P_to_Q", "neutral")})
     record.update({"joints": joints, "trials": trials})
-    return to_json(record)
+    return {**to_json(record), "warnings": [] if warnings is None else warnings}
+
+
+def with_outputs(record: dict[str, Any], warnings: list[str], outputs: list[str],
+                 groups: dict[str, list[str]]) -> dict[str, Any]:
+    """``record`` as written with an output set: its ``warnings`` (those of the writing too), the ``outputs``
+    (relative to the folder) and their ``output_groups`` (what a later run may replace or remove, by
+    command)."""
+    return {**record, "warnings": warnings, "outputs": outputs, "output_groups": groups}
 
 
 def _joint_record(joint, base: Path) -> dict[str, Any]:
@@ -139,17 +141,14 @@ def is_up_to_date(session: Session, out_dir: Path, fmt: str) -> bool:
     """True if ``out_dir`` holds every table of ``session``, newer than every input, with a run record whose
     session and input hashes and :func:`~ankle_kin.config.settings` match the current ones."""
     record_path = out_dir / "run.json"
-    from .io.writers import summary_name
-
-    names = [t.name for t in session.trials] if fmt == "c3d" else session.table_names()
-    tables = [out_dir / f"{name}.{fmt}" for name in names] + [out_dir / summary_name(fmt)]
+    tables = [out_dir / name for name in files_written(session, fmt) if name != "run.json"]
     if session.path is None or not record_path.is_file() or not all(t.is_file() for t in tables):
         return False
     try:
         record = json.loads(record_path.read_text())
     except (OSError, ValueError):
         return False
-    files = session.input_files() + sorted(set(session.rig_files().values()))
+    files = files_read(session)
     inputs = [session.path] + files
     if not all(p.is_file() for p in inputs):
         return False

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterable, Iterator, Union
+from typing import Any, Union
 
 import numpy as np
 
@@ -18,7 +18,7 @@ from .angles import (CARDAN_COLUMNS, SCREW_COLUMNS, angle_columns, decompose, de
                      named_values, names_problem, net_motion)
 from .body import RigidBody
 from .defaults import DEFAULTS
-from .neutral import Neutral, frame_not_in_trial, neutral_in_chunk, neutral_in_trial
+from .neutral import Neutral, neutral_in_chunk, neutral_in_trial
 from .points import VirtualPoint
 from .pose import Pose, status_text
 from .virtual import origin_fraction, virtual_frame
@@ -68,7 +68,7 @@ class TrialAngles:
     neutral: Neutral | None
     R_net_sum: np.ndarray
     n_valid: int
-    sums: "_Accumulator | None" = None  # what the summary row needs
+    sums: "TrialSums | None" = None  # what the summary row needs
 
 
 @dataclass
@@ -203,26 +203,50 @@ class Joint:
             return self.neutral
         used = neutral_in_trial(trial, self.reference, self.moving, self.neutral, self.fit, self.max_residual_mm,
                                 self.max_jump_deg)
-        if used is not None and self.neutral == "first" and used.index > 0:
-            warnings.warn(AnkleKinWarning(
-                f"{trial.source}: {_joint_words(self.name)}the first frame with both bodies fitted is frame {used.frame} "
-                f"(the trial starts at frame {int(trial.frames[0])}); the trial is zeroed there"), stacklevel=3)
+        self._warn_late_first(trial.source, used, int(trial.frames[0]) if trial.n_frames else None)
         return used
 
-    def angles(self, trial: Trial) -> TrialAngles:
-        """Per-frame angles, helical axis, translation and quality of one trial (:attr:`columns`).
+    def neutral_in(self, chunk: Trial, A: Pose, B: Pose, row0: int, source, first_frame: int | None) -> Neutral | None:
+        """The neutral by this joint's rule among the rows of ``chunk`` (row ``row0`` of its trial, which starts
+        at frame ``first_frame``) with the bodies' poses ``A``, ``B`` there; None when these rows do not hold it.
 
-        Computed in chunks of frames, vectorized within each (a :class:`JointRun`); a frame without both
-        poses (or, with ``net_rotation: paper``, without B's) has empty angles and a status saying why.
+        Raises
+        ------
+        AnkleKinError
+            The neutral's frame number is here, but a body cannot be fitted there.
         """
-        pieces: list[Table] = []
-        res = run_trial({self.name: self}, trial.chunks, lambda _, piece: pieces.append(piece),
-                        trial.source)[self.name]
-        res.table = Table.concat(pieces)
-        return res
+        used = neutral_in_chunk(chunk.frames, A, B, self.neutral, row0, self.max_residual_mm, source,
+                                self.max_jump_deg)
+        self._warn_late_first(source, used, first_frame)
+        return used
 
-    def _piece(self, chunk: Trial, A: Pose, B: Pose, neutral: Neutral | None, acc: "_Accumulator") -> Table:
-        """One chunk's rows of the table, and its share of the trial's sums (``acc``)."""
+    def _warn_late_first(self, source, used: Neutral | None, first_frame: int | None) -> None:
+        if used is not None and used.kind == "first" and used.index > 0:
+            warnings.warn(AnkleKinWarning(
+                f"{source}: {_joint_words(self.name)}the first frame with both bodies fitted is frame {used.frame} "
+                f"(the trial starts at frame {first_frame}); the trial is zeroed there"), stacklevel=4)
+
+    def angles(self, trial: Trial) -> TrialAngles:
+        """Per-frame angles, helical axis, translation and quality of one trial (:attr:`columns`), in one piece
+        (a session's run computes the same rows a chunk at a time, :mod:`ankle_kin.engine`); a frame without
+        both poses (or, with ``net_rotation: paper``, without B's) has empty angles and a status saying why.
+
+        Raises
+        ------
+        AnkleKinError
+            The neutral is a frame number that is not in the trial.
+        """
+        sums = TrialSums(int(trial.frames[0]) if trial.n_frames else None)
+        A, B = self.poses(trial)
+        neutral = self.neutral_for(trial)
+        table = self.rows(trial, A, B, neutral, sums)
+        self.warn_trial(trial.source, sums)
+        return TrialAngles(table, neutral, sums.R_sum, sums.n_rotations, sums)
+
+    def rows(self, chunk: Trial, A: Pose, B: Pose, neutral: Neutral | None, sums: "TrialSums") -> Table:
+        """The table rows of ``chunk`` (a trial, or consecutive frames of one) from the bodies' poses ``A``, ``B``
+        there and the trial's ``neutral`` (None: no frame qualified: the rows say so); adds the rows to the
+        trial's ``sums``."""
         F = chunk.n_frames
         angle_cols = angle_columns(self.decomposition)
         motion_cols = angle_cols + ["theta_deg", "axis_x", "axis_y", "axis_z", *SCREW_COLUMNS]
@@ -245,21 +269,21 @@ class Joint:
                 columns, R_chunk, n = net_motion(A.R, B.R, self.R_A_V, R_V_B0, A.trusted(limit, jump) & B.trusted(limit, jump),
                                                  t_V_B=t_V_B, t_V_B0=t_V_B0, **options)
             out.update(columns)
-            acc.R_sum += R_chunk
-            acc.n_rotations += n
+            sums.R_sum += R_chunk
+            sums.n_rotations += n
         if paper:
             code_A = np.zeros_like(code_A)  # the paper's form does not need the reference body in each frame
         status = self._status(code_A, code_B, len(self.reference.markers), len(self.moving.markers), neutral is not None)
         named = named_values(out, self.named)
         piece = Table({
-            "frame": chunk.frames.astype(np.int64), "time_s": chunk.time_since(acc.first_frame),
+            "frame": chunk.frames.astype(np.int64), "time_s": chunk.time_since(sums.first_frame),
             **{c: out[c] for c in angle_cols}, **named, **{c: out[c] for c in motion_cols[3:]},
             "reference_rms_mm": A.rms_mm, "moving_rms_mm": B.rms_mm,
             "reference_markers": A.n_visible.astype(np.int16), "moving_markers": B.n_visible.astype(np.int16),
             "reference_filled": fill_A.astype(np.int16), "moving_filled": fill_B.astype(np.int16),
             "status": status,
         })
-        acc.add(piece, self)
+        sums.add(piece, self)
         return piece
 
     def _status(self, code_A, code_B, n_A: int, n_B: int, has_neutral: bool) -> Categorical:
@@ -275,7 +299,7 @@ class Joint:
         return Categorical(inverse.reshape(-1).astype(np.int32), texts)
 
     @property
-    def _gimbal(self) -> tuple[str, tuple[float, ...], str]:
+    def gimbal(self) -> tuple[str, tuple[float, ...], str]:
         """The column whose value locks the other two (the sequence's middle angle), the values (deg) where it
         does, and their words."""
         from ..geometry.euler import is_euler
@@ -285,9 +309,12 @@ class Joint:
             return angle_columns(seq)[1], (0.0, 180.0), "0 or 180"
         return CARDAN_COLUMNS[seq[1].lower()], (90.0,), "+-90"
 
-    def _warn(self, source, acc: "_Accumulator") -> None:
+    def warn_trial(self, source, sums: "TrialSums") -> None:
+        """Warn about a trial from its ``sums``: frames near gimbal lock, fit residuals above
+        :attr:`warn_residual_mm`."""
+        acc = sums
         angles = angle_columns(self.decomposition)
-        middle, _, where = self._gimbal
+        middle, _, where = self.gimbal
         joint = _joint_words(self.name)
         if acc.near_lock:
             outer = " and ".join(c[:-4] for c in angles if c != middle)
@@ -330,10 +357,11 @@ class Joint:
         return row
 
 
-class _Accumulator:
-    """A trial's running sums over its chunks: the rotation sum for the mean pose, per-column moments over
-    the valid frames (Chan et al.'s pairwise update: the SD of a long trial without its table), warning
-    counts."""
+class TrialSums:
+    """A trial's sums over its rows, added a piece at a time (:meth:`Joint.rows`): the rotation sum for the mean
+    pose, per-column moments over the valid frames (Chan et al.'s pairwise update: the SD of a long trial
+    without its table), warning counts. What the summary row and the trial's warnings need; a trial added
+    in one piece and one added in chunks sum up alike."""
 
     MOMENT_COLUMNS = ("reference_rms_mm", "moving_rms_mm")
 
@@ -352,7 +380,7 @@ class _Accumulator:
         angles = angle_columns(joint.decomposition) + ["theta_deg"]
         for name in angles + list(self.MOMENT_COLUMNS):
             self._moment(name, piece[name][valid])
-        middle, lock, _ = joint._gimbal
+        middle, lock, _ = joint.gimbal
         with np.errstate(invalid="ignore"):
             near = np.zeros(len(piece), dtype=bool)
             for value in lock:
@@ -382,132 +410,3 @@ class _Accumulator:
     def mean(self, name: str) -> float:
         n, mean, _ = self.moments.get(name, (0, 0.0, 0.0))
         return mean if n else np.nan
-
-
-class JointRun:
-    """One joint over one trial, fed a chunk at a time (by :func:`run_trial`): :meth:`look` for the neutral
-    in each chunk until it is known, then :meth:`piece` gives each chunk's table rows; :meth:`finish` the
-    trial's :class:`TrialAngles` (without its table)."""
-
-    def __init__(self, joint: Joint, source):
-        self.joint, self.source = joint, source
-        self.neutral: Neutral | None = joint.neutral if isinstance(joint.neutral, Neutral) else None
-        self.rows = 0  # rows of the trial looked at so far
-        self.last_frame: int | None = None
-        self.acc = _Accumulator()
-
-    @property
-    def searching(self) -> bool:
-        """The neutral is one frame of this trial that has not been found yet."""
-        return self.neutral is None
-
-    def look(self, chunk: Trial, A: Pose, B: Pose) -> None:
-        """Note the chunk's place in the trial and, while it is unknown, look for the neutral in it."""
-        if self.acc.first_frame is None and chunk.n_frames:
-            self.acc.first_frame = int(chunk.frames[0])
-        if self.neutral is None:
-            joint = self.joint
-            self.neutral = neutral_in_chunk(chunk.frames, A, B, joint.neutral, self.rows, joint.max_residual_mm,
-                                            self.source, joint.max_jump_deg)
-            if self.neutral is not None and self.neutral.kind == "first" and self.neutral.index > 0:
-                warnings.warn(AnkleKinWarning(
-                    f"{self.source}: {_joint_words(joint.name)}the first frame with both bodies fitted is frame "
-                    f"{self.neutral.frame} (the trial starts at frame {self.acc.first_frame}); the trial is zeroed "
-                    "there"), stacklevel=4)
-        self.rows += chunk.n_frames
-        if chunk.n_frames:
-            self.last_frame = int(chunk.frames[-1])
-
-    def piece(self, chunk: Trial, A: Pose, B: Pose) -> Table:
-        """The chunk's table rows (with the neutral found, or none in the whole trial)."""
-        return self.joint._piece(chunk, A, B, self.neutral, self.acc)
-
-    def finish(self) -> TrialAngles:
-        """Raises AnkleKinError for a neutral frame number that is not in the trial."""
-        if self.neutral is None and self.joint.neutral != "first":
-            raise frame_not_in_trial(self.source, self.joint.neutral, self.acc.first_frame if self.rows else None,
-                                     self.last_frame)
-        self.joint._warn(self.source, self.acc)
-        return TrialAngles(None, self.neutral, self.acc.R_sum, self.acc.n_rotations, self.acc)
-
-
-HOLD_CHUNKS = 2  # chunks held while a joint's neutral (a frame of the trial) is not yet found
-
-
-def run_trial(joints: dict[str, Joint], chunks: Callable[[], Iterable[Trial]], emit: Callable[[str, Table], None],
-              source) -> dict[str, TrialAngles]:
-    """Every joint of ``joints`` over one trial, in flat memory: ``chunks()`` gives the trial as consecutive
-    chunks (called a second time only in the case below); each body is fitted once per chunk (joints that share
-    it share its fit); ``emit(joint name, rows)`` receives each joint's table rows, in order.
-
-    A neutral that is a frame of the trial (``first``, a frame number) is looked for in the chunks as they come,
-    which are held meanwhile; if it is not in the first ``HOLD_CHUNKS + 1``, the rest of the trial is only
-    searched (nothing held), and the trial is then read again for its rows. Each chunk is fitted with its
-    neighbouring rows (the previous chunk's last, the next chunk's first: read one chunk ahead), so the jump
-    check judges a chunk's first and last frames as it would in one piece.
-
-    Returns joint name -> :class:`TrialAngles` (without tables).
-    """
-    runs = {name: JointRun(joint, source) for name, joint in joints.items()}
-
-    def poses_of(chunk: Trial, before: Trial | None, after: Trial | None) -> dict[str, tuple[Pose, Pose]]:
-        fitted: dict[tuple[str, str], Pose] = {}
-        out = {}
-        for name, joint in joints.items():
-            for body in (joint.reference, joint.moving):
-                if (body.name, joint.fit) not in fitted:
-                    cols = body.columns(chunk)
-                    edges = [None if c is None else (int(c.frames[i]), c.xyz[i, cols])
-                             for c, i in ((before, -1), (after, 0))]
-                    fitted[body.name, joint.fit] = body.fit(chunk.xyz[:, cols], joint.fit, chunk.frames, *edges)
-            out[name] = (fitted[joint.reference.name, joint.fit], fitted[joint.moving.name, joint.fit])
-        return out
-
-    def rows(chunk: Trial, poses) -> None:
-        for name, run in runs.items():
-            emit(name, run.piece(chunk, *poses[name]))
-
-    held: list[tuple[Trial, dict]] = []
-    again = False
-    reading = _with_neighbours(chunks())
-    for chunk, before, after in reading:
-        poses = poses_of(chunk, before, after)
-        if again:  # only searching: the rows come from the second reading
-            for name, run in runs.items():
-                if run.searching:
-                    run.look(chunk, *poses[name])
-            if not any(run.searching for run in runs.values()):
-                break
-            continue
-        for name, run in runs.items():
-            run.look(chunk, *poses[name])
-        held.append((chunk, poses))
-        if not any(run.searching for run in runs.values()):
-            for c, p in held:
-                rows(c, p)
-            held = []
-        elif len(held) > HOLD_CHUNKS:
-            held, again = [], True
-    if hasattr(reading, "close"):
-        reading.close()  # a reading stopped early is finished now (its checks run, and their errors are raised)
-    if again:
-        for chunk, before, after in _with_neighbours(chunks()):
-            rows(chunk, poses_of(chunk, before, after))
-    for c, p in held:  # a neutral that no frame gives: the rows say so
-        rows(c, p)
-    return {name: run.finish() for name, run in runs.items()}
-
-
-def _with_neighbours(chunks: Iterable[Trial]) -> Iterator[tuple[Trial, Trial | None, Trial | None]]:
-    """(chunk, the chunk before, the chunk after) for each non-empty chunk, reading one chunk ahead; closing
-    this closes the reading."""
-    reading = iter(chunks)
-    try:
-        before, here = None, next((c for c in reading if c.n_frames), None)
-        while here is not None:
-            after = next((c for c in reading if c.n_frames), None)
-            yield here, before, after
-            before, here = here, after
-    finally:
-        if hasattr(reading, "close"):
-            reading.close()

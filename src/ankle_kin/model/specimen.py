@@ -4,12 +4,10 @@ tibia -> talus -> calcaneus -> metatarsals, one joint per pair, each with its ow
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Iterable
-
 from ..table import Table
 from ..trial import Trial
 from .body import RigidBody
-from .joint import Joint, TrialAngles, run_trial
+from .joint import Joint, TrialAngles
 
 
 @dataclass
@@ -41,18 +39,9 @@ class Specimen:
         return out
 
     def angles(self, trial: Trial) -> dict[str, TrialAngles]:
-        """Joint name -> its :class:`~ankle_kin.model.joint.TrialAngles` for ``trial``."""
-        pieces: dict[str, list[Table]] = {name: [] for name in self.joints}
-        results = self.run(trial.chunks, lambda name, piece: pieces[name].append(piece), trial.source)
-        for name, res in results.items():
-            res.table = Table.concat(pieces[name])
-        return results
-
-    def run(self, chunks: Callable[[], Iterable[Trial]], emit: Callable[[str, Table], None], source) -> dict[str, TrialAngles]:
-        """Every joint over one trial given as consecutive chunks, in flat memory (see
-        :func:`~ankle_kin.model.joint.run_trial`); ``emit(joint name, rows)`` receives each joint's table rows
-        in order. Returns joint name -> :class:`TrialAngles` (without tables)."""
-        return run_trial(self.joints, chunks, emit, source)
+        """Joint name -> its :class:`~ankle_kin.model.joint.TrialAngles` for ``trial`` (:meth:`Joint.angles`; a
+        session's run computes the same a chunk at a time, :mod:`ankle_kin.engine`)."""
+        return {name: joint.angles(trial) for name, joint in self.joints.items()}
 
     def summary(self, results: dict[tuple[str, str], TrialAngles], nominal_deg: dict[str, float] | None = None,
                 with_joint: bool = False) -> Table:

@@ -1,4 +1,5 @@
-"""Every file the tool writes goes through here. An output folder holds one run's outputs as a set:
+"""The output transaction: every output set goes through here, whatever its format (:mod:`ankle_kin.io.formats`
+writes the bytes of one file). An output folder holds one run's outputs as a set:
 
 - a lock (an ``flock`` on the folder itself, which the kernel drops when the process dies, so a killed run
   cannot leave it stuck) keeps a second run out of a folder in use;
@@ -11,28 +12,29 @@
   backups: the folder keeps the earlier set, whole;
 - outputs of the earlier run that this run does not produce are removed, but only files that the earlier
   ``run.json`` lists under ``outputs``, never a user's own files, and not those the caller keeps
-  (``StagedOutputs.kept``: another command's outputs, see :func:`ankle_kin.pipeline.output_groups`).
+  (``StagedOutputs.kept``: another command's outputs, see :func:`output_groups`).
 """
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import json
 import os
 import socket
 import time
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from ..signals import Terminated, hold_signals, release_signals, terminate_as_interrupt  # noqa: F401
+from .errors import AnkleKinError, ConfigError
+from .io.formats import files_written
+from .io.source import files_read
+from .signals import hold_signals, release_signals, terminate_as_interrupt
 
-TABLE_FORMATS = ("csv", "parquet", "mot", "sto", "c3d")
-MOTION_FORMATS = ("mot", "sto", "c3d")  # time series of the angles only (C3D: one file per trial, all joints)
+if TYPE_CHECKING:
+    from .config import Session
 
-
-def summary_name(fmt: str) -> str:
-    """The summary table's file name for a table format (OpenSim formats hold time series: the summary is CSV)."""
-    return f"summary.{'csv' if fmt in MOTION_FORMATS else fmt}"
 JOURNAL_NAME = ".ankle-kin-commit.json"
 STAGING_PREFIX = ".ankle-kin-staging-"  # + PID-HOST + .json: the temporaries a run has staged, until it commits
 LOCK_NAME = ".ankle-kin-lock.json"  # where flock fails: who holds the folder (created exclusively)
@@ -84,7 +86,7 @@ def _stale(pid: int, host_tag: str, path: Path) -> bool:
 def _warn(message: str) -> None:
     import warnings
 
-    from ..errors import AnkleKinWarning
+    from .errors import AnkleKinWarning
 
     warnings.warn(message, AnkleKinWarning, stacklevel=3)
 
@@ -239,14 +241,6 @@ class StagedOutputs:
     def names(self) -> list[str]:
         """The staged files, relative to the folder (POSIX form)."""
         return [final.relative_to(self.folder).as_posix() for _, final in self._staged]
-
-    def write_table(self, name: str, table, fmt: str = "csv") -> None:
-        """Write a :class:`~ankle_kin.table.Table` (or a pandas DataFrame) as CSV or Parquet."""
-        write_table(self.path_for(name), table, fmt)
-
-    def open_table(self, name: str, fmt: str = "csv") -> "TableWriter":
-        """A :class:`TableWriter` for ``name``: the table's rows written as they come."""
-        return TableWriter(self.path_for(name), fmt)
 
     def write_json(self, name: str, obj: Any) -> None:
         self.path_for(name).write_text(json.dumps(obj, indent=2) + "\n")
@@ -441,193 +435,6 @@ def _write_atomically(path: Path, text: str) -> None:
     os.replace(tmp, path)
 
 
-def write_motion(path: Path, table, name: str) -> None:
-    """An OpenSim motion file (``.mot``/``.sto``): a header through ``endheader`` (``inDegrees=yes``), then
-    tab-separated columns, ``time`` first. ``table`` holds exactly the columns to write, ``time`` first; missing
-    values are written ``nan``, as OpenSim's own writer prints them (its reader's ``std::stod`` takes any case). ``name`` is the header's first line: line breaks and other control characters
-    in it become spaces (a session refuses them in names; a trial's file name may hold one)."""
-    import re
-
-    import numpy as np
-
-    name = re.sub(r"[\x00-\x1f\x7f]", " ", name)
-    names = table.names
-    data = np.column_stack([np.asarray(table[n], dtype=float) for n in names]) if len(table) else np.zeros((0, len(names)))
-    head = [name, "version=1", f"nRows={len(table)}", f"nColumns={len(names)}", "inDegrees=yes", "endheader",
-            "\t".join(names)]
-    with open(path, "w") as fh:
-        fh.write("\n".join(head) + "\n")
-        np.savetxt(fh, data, fmt="%.10g", delimiter="\t")
-
-
-def write_table(path: Path, table, fmt: str = "csv") -> None:
-    """CSV (header unquoted, empty cell for NaN, shortest round-trip floats) or Parquet, via pyarrow."""
-    import pyarrow as pa
-
-    if isinstance(table, pa.Table):
-        arrow = table
-    elif hasattr(table, "to_arrow"):
-        arrow = table.to_arrow()
-    else:  # a pandas DataFrame
-        arrow = pa.Table.from_pandas(table, preserve_index=False)
-    if fmt == "parquet":
-        import pyarrow.parquet as pq
-
-        pq.write_table(arrow, path)
-        return
-    with pa.OSFile(str(path), "wb") as fh:  # arrow's own file: the writer never calls back into Python
-        _append_csv(fh, table, arrow, header=True)
-
-
-class TableWriter:
-    """A table written a piece at a time, to the same bytes (CSV) or the same table (Parquet, in row groups)
-    as :func:`write_table` of the whole: :meth:`write` each piece (a :class:`~ankle_kin.table.Table`, not
-    changed afterwards), then :meth:`close`.
-
-    From the second piece on, the pieces are converted and written on a second thread (at most ``depth``
-    waiting), so that writing overlaps with computing the next ones; a one-piece table (a short trial) is
-    written in the caller's thread. A failure in the thread is raised by the next :meth:`write` or by
-    :meth:`close`."""
-
-    def __init__(self, path: Path, fmt: str = "csv", depth: int = 2):
-        self.path, self.fmt, self.depth = path, fmt, depth
-        self._fh = None
-        self._parquet = None
-        self._error: BaseException | None = None
-        self._first = None  # the first piece, held until a second one shows the table is long
-        self._queue = None
-        self._thread = None
-        self._aborted = self._closed = False
-
-    def write(self, piece) -> None:
-        if self._error is not None:
-            self._raise()
-        if self._first is None and self._thread is None:
-            self._first = piece
-            return
-        if self._thread is None:
-            import queue
-            import threading
-
-            self._queue = queue.Queue(maxsize=self.depth)
-            self._thread = threading.Thread(target=self._drain, name="ankle-kin-writer", daemon=True)
-            self._thread.start()
-            self._queue.put(self._first)
-            self._first = None
-        self._queue.put(piece)
-
-    def abort(self) -> None:
-        """Stop writing (the run failed): what is waiting is dropped, the thread ends, the file is closed."""
-        from .stream import join_uninterrupted
-
-        if self._closed:
-            return
-        self._closed = self._aborted = True
-        self._first = None
-        if self._thread is not None:
-            join_uninterrupted(self._thread, self._end_mark())
-        else:
-            self._finish()
-
-    def close(self) -> None:
-        """Write what is waiting and close the file (an empty file when no piece came)."""
-        from .stream import join_uninterrupted
-
-        self._closed = True
-        if self._thread is None:
-            if self._first is not None:
-                try:
-                    self._write(self._first)
-                except BaseException as err:  # noqa: BLE001 (raised below, once the file is closed)
-                    self._error = err
-                self._first = None
-            self._finish()
-        else:
-            join_uninterrupted(self._thread, self._end_mark())
-        if self._error is not None:
-            self._raise()
-
-    def _end_mark(self):
-        """A callable that queues the end mark once, when there is room (never blocking: a blocked put that
-        Ctrl-C interrupts would leave the thread waiting for it)."""
-        import queue
-
-        sent = []
-
-        def send() -> None:
-            if not sent:
-                try:
-                    self._queue.put_nowait(None)
-                    sent.append(True)
-                except queue.Full:
-                    pass
-        return send
-
-    def _raise(self) -> None:
-        err, self._error = self._error, None
-        raise err
-
-    def _drain(self) -> None:
-        while True:
-            piece = self._queue.get()
-            if piece is None:
-                break
-            if self._error is None and not self._aborted:
-                try:
-                    self._write(piece)
-                except BaseException as err:  # noqa: BLE001 (raised in the caller's thread)
-                    self._error = err
-        self._finish()
-
-    def _finish(self) -> None:
-        try:
-            if self._parquet is not None:
-                self._parquet.close()
-            if self._fh is not None:
-                self._fh.close()
-            if self._parquet is None and self._fh is None and self._error is None:
-                self.path.touch()
-        except BaseException as err:  # noqa: BLE001
-            self._error = self._error or err
-
-    def _write(self, piece) -> None:
-        import pyarrow as pa
-
-        arrow = piece.to_arrow()
-        if self.fmt == "parquet":
-            import pyarrow.parquet as pq
-
-            if self._parquet is None:
-                self._parquet = pq.ParquetWriter(self.path, arrow.schema)
-            self._parquet.write_table(arrow)
-            return
-        header = self._fh is None
-        if header:
-            self._fh = pa.OSFile(str(self.path), "wb")  # arrow's own file: no calls back into Python
-        _append_csv(self._fh, piece, arrow, header)
-
-
-def _append_csv(fh, table, arrow, header: bool) -> None:
-    """``arrow`` (the arrow form of ``table``) as CSV rows onto ``fh``, after the header line if ``header``."""
-    import pyarrow as pa
-    import pyarrow.csv as pv
-
-    if header:
-        fh.write((",".join(arrow.column_names) + "\n").encode())
-    pv.write_csv(arrow, fh, pv.WriteOptions(include_header=False, quoting_style=_quoting(table, arrow, pa)))
-
-
-def _quoting(table, arrow, pa) -> str:
-    """``needed`` when some string cell holds a comma, quote or newline, else ``none`` (no quotes at all)."""
-    for name, col in zip(arrow.column_names, arrow.columns):
-        if pa.types.is_dictionary(col.type) or pa.types.is_string(col.type):
-            strings = table.columns[name].categories if hasattr(table, "columns") and pa.types.is_dictionary(
-                col.type) else col.to_pylist()
-            if any(("," in str(v) or '"' in str(v) or "\n" in str(v)) for v in strings if v is not None):
-                return "needed"
-    return "none"
-
-
 def remove_killed_staging(folder: Path) -> None:
     """Delete what runs that were killed before committing had staged (their staging lists name the files;
     the PID in each name no longer runs on this host, or the list is another host's and FOREIGN_STALE_S old),
@@ -677,3 +484,191 @@ def remove_stale_temporaries(folder: Path, finals: list[Path]) -> None:
         for pattern in (temp_name(final.name, "tmp", "*"), temp_name(final.name, "bak", "*")):
             for tmp in final.parent.glob(pattern):
                 _remove_if_orphaned(tmp)
+
+
+@contextmanager
+def output_errors(target: Path):
+    """An output folder that is busy or cannot be written, as one line (nothing is left half-written)."""
+    try:
+        yield
+    except FolderInUseError as err:
+        raise AnkleKinError(f"{target}: {err}; wait for it to finish or choose another folder") from err
+    except OSError as err:
+        raise AnkleKinError(f"{target}: cannot write the output ({err.strerror or err}); check the folder") from err
+
+
+REPORT_FILES = ("report.md", "report.html")  # and the figures under report/
+
+
+def output_groups(names: list[str], extra: list[str]) -> dict[str, list[str]]:
+    """The outputs that are not every run's (the tables, the summary, run.json), by the command that writes
+    them: ``report`` (the pages and figures) and each ``extra`` file (``uncertainty.csv``) under its own name.
+    A command replaces only its own groups: ``report`` then ``uncertainty`` into one folder keeps the report."""
+    report = [n for n in names if n in REPORT_FILES or n.startswith("report/")]
+    return ({"report": report} if report else {}) | {n: [n] for n in extra}
+
+
+def earlier_groups(target: Path) -> dict[str, list[str]]:
+    """The earlier run's ``output_groups`` (its run.json), each with the files still there."""
+    import json
+
+    try:
+        groups = json.loads((target / "run.json").read_text()).get("output_groups") or {}
+        groups = {str(g): [str(n) for n in names] for g, names in groups.items()}
+    except (OSError, ValueError, AttributeError, TypeError):
+        return {}
+    root = target.resolve()
+    def present(name: str) -> bool:  # a file inside the folder: a record cannot make us keep anything elsewhere
+        p = target / name
+        return p.is_file() and root in p.resolve().parents
+    return {g: [n for n in names if present(n)] for g, names in groups.items() if any(present(n) for n in names)}
+
+
+def replaced_input(session: Session, target: Path, reads: dict[Path, Any], fmt: str = "csv", report: bool = False,
+                   extra: list[str] | None = None) -> tuple[str, Any] | None:
+    """The first output of ``session`` in ``target`` that would land on one of ``reads`` (real path -> what to
+    name it), as (output name, that entry), or None."""
+    names = files_written(session, fmt, report, extra)
+    hit = landing_on([target / name for name in names], reads)
+    return None if hit is None else (names[hit[0]], hit[1])
+
+
+def protected(session: Session) -> dict[Path, Path]:
+    """The files no output of ``session`` may replace: the session file and every file it reads
+    (:func:`~ankle_kin.io.source.files_read`), real path -> as named."""
+    reads = [p for p in [session.path, *files_read(session)] if p is not None]
+    return {Path(os.path.realpath(p)): p for p in reads}
+
+
+def landing_on(outputs: list[Path], reads: dict[Path, Any]) -> tuple[int, Any] | None:
+    """The first of ``outputs`` that is (through links) one of ``reads`` (real path -> what to name it), as
+    (its index, that entry), or None: the check of every output, a run's or a batch's, against the inputs.
+    Paths are compared ignoring case (as macOS and Windows do: ``Walk.csv`` would replace ``walk.csv`` there)."""
+    folded = {str(p).casefold(): entry for p, entry in reads.items()}
+    for i, out in enumerate(outputs):
+        real = str(Path(os.path.realpath(out))).casefold()
+        if real in folded:
+            return i, folded[real]
+    return None
+
+
+def check_target(session: Session, target: Path, fmt: str = "csv", report: bool = False,
+                 extra: list[str] | None = None) -> None:
+    """Refuse an output folder where an output would replace a file the session reads.
+
+    Raises
+    ------
+    ConfigError
+    """
+    check_folder(target)
+    _check_names(session, target, fmt, report, extra)
+    resolved = protected(session)
+    hit = replaced_input(session, target, resolved, fmt, report, extra)
+    if hit is not None:
+        raise ConfigError(f"{target}: writing {hit[0]} there would replace {hit[1]}, which the session reads; "
+                          "choose another output folder (--out, or the session's `output`)")
+    if report:
+        figures = Path(os.path.realpath(target / "report"))
+        for out, p in resolved.items():
+            if figures in out.parents:
+                raise ConfigError(f"{target}: the report's figures would go beside {p}, which the session reads; "
+                                  "choose another output folder")
+
+
+NAME_MAX = 255  # bytes in one path component (ext4, APFS, NTFS, most network file systems)
+
+
+PATH_MAX = 4096  # bytes in a path (Linux)
+
+
+def _shown(path: Path) -> str:
+    """A path for a message, its middle cut out when it is long."""
+    text = str(path)
+    return text if len(text) <= 80 else f"{text[:40]}...{text[-36:]}"
+
+
+def check_folder(target: Path) -> None:
+    """Refuse an output folder no file system can hold, in one line and before any work: a name in its path
+    longer than NAME_MAX bytes, a path longer than PATH_MAX, a symbolic link loop, a file where a folder goes.
+
+    Raises
+    ------
+    ConfigError
+    """
+    for part in Path(target).parts:
+        size = len(os.fsencode(part))
+        if size > NAME_MAX:
+            raise ConfigError(f"{_shown(target)}: the folder name {part[:24]}...{part[-12:]} is {size} bytes, more than "
+                              f"a file name may have ({NAME_MAX}); choose a shorter output folder")
+    size = len(os.fsencode(os.path.abspath(target)))
+    if size + NAME_MAX + 64 > PATH_MAX:  # room for an output name and its temporary below it
+        raise ConfigError(f"{_shown(target)}: the output folder's path is {size} bytes, too deep for outputs below it "
+                          f"(paths end at {PATH_MAX} bytes); choose a shorter output folder")
+    try:
+        Path(target).resolve()
+        os.stat(target)
+    except FileNotFoundError:
+        pass
+    except RuntimeError as err:  # (Python before 3.13: a loop while resolving)
+        raise ConfigError(f"{_shown(target)}: a symbolic link loop in the path; fix the links or choose another "
+                          "output folder") from err
+    except OSError as err:
+        what = "a symbolic link loop in the path" if err.errno == errno.ELOOP else err.strerror or str(err)
+        raise ConfigError(f"{_shown(target)}: cannot be the output folder ({what}); fix the path or choose another "
+                          "output folder") from err
+
+
+def _check_names(session: Session, target: Path, fmt: str, report: bool, extra: list[str] | None) -> None:
+    """Refuse, before anything is written, an ``extra`` name that is not a plain ``.csv``/``.parquet`` file name
+    inside the folder or that names one of the set's own outputs (compared case-insensitively, as macOS and
+    Windows do), and any output name longer than NAME_MAX bytes.
+
+    Raises
+    ------
+    ConfigError
+    """
+    own = files_written(session, fmt, report)
+    taken = {n.split("/")[0].casefold(): n for n in own + (["report/"] if report else [])}
+    for name in extra or []:
+        if (not isinstance(name, str) or not name or any(ch in name for ch in "/\\\0") or name.startswith(".")
+                or not name.lower().endswith((".csv", ".parquet"))):
+            raise ConfigError(f"{target}: extra output {name!r} is not a plain file name ending in .csv or .parquet "
+                              "(no folders, no leading dot); name a file inside the output folder")
+        if name.casefold() in taken:
+            raise ConfigError(f"{target}: extra output {name!r} would replace the set's own {taken[name.casefold()]}"
+                              " (names compared ignoring case); choose another name")
+        taken[name.casefold()] = name
+    for name in own + list(extra or []):
+        for part in name.split("/"):
+            size = len(part.encode("utf-8", "surrogateescape"))
+            if size > NAME_MAX:
+                raise ConfigError(f"{target}: the output name {part[:24]}...{part[-12:]} is {size} bytes, more than a "
+                                  f"file name may have ({NAME_MAX}); rename the trial file (or choose another --format)")
+
+
+@contextmanager
+def reserved_output(session: Session, target: Path, fmt: str = "csv", report: bool = False,
+                    extra: list[str] | None = None):
+    """Check ``target`` (:func:`check_target`) and hold its lock while the caller computes and writes, so that
+    a bad folder is refused before any work and a second run into it is refused at once.
+
+    Raises
+    ------
+    AnkleKinError
+    """
+    check_target(session, target, fmt, report, extra)
+    new_dirs = [p for p in [target, *target.parents] if not p.exists()]  # made for the lock: gone if the run fails
+    with terminate_as_interrupt():  # SIGTERM, as Ctrl-C: the folders made for the run are removed too
+        with output_errors(target):
+            lock = OutputLock(target).__enter__()
+        try:
+            yield target
+        except BaseException:
+            lock.__exit__()
+            for folder in new_dirs:  # deepest first; only if still empty
+                try:
+                    folder.rmdir()
+                except OSError:
+                    break
+            raise
+        lock.__exit__()

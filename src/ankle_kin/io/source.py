@@ -1,0 +1,212 @@
+"""The inputs of a run: the trial files of a session read (whole, or a chunk at a time), cached for a second
+reading, and hashed as they are read (on a thread for large files); and which files a session reads."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import stat
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, Iterator
+
+from ..errors import AnkleKinError, ConfigError, TrialReadError
+from ..trial import Trial
+from .stream import join_uninterrupted
+
+CACHE_BYTES = 32 << 20  # a trial read twice (its bodies' geometry, then its angles): in memory up to this, then on disk
+
+
+THREAD_BYTES = 4 << 20  # files from this size are parsed and hashed on threads (below, a thread costs more than it saves)
+
+
+
+class TrialSource:
+    """Reads the trial files of a session (a :class:`~ankle_kin.config.Session`) with the session's reader options and marker processing: whole
+    (:meth:`get`, kept until :meth:`release`) or a chunk at a time (:meth:`chunks`). Each file is hashed as it
+    is read (:meth:`hashed`).
+
+    :meth:`release` drops what was read (a later :meth:`get` reads the file again): a :class:`Result` keeps its
+    source, but not the trials' arrays, so that writing does not hold every input in memory."""
+
+    def __init__(self, session):
+        self.session = session
+        self._cache: dict[Path, Trial] = {}
+        self._chunk_cache: dict[Path, Any] = {}  # path -> io.stream.ChunkCache
+        self.hashes: dict[Path, tuple[str, int]] = {}  # path -> (SHA-256, bytes) of what was read
+        self._headers: dict[Path, tuple[float, str]] = {}  # path -> (rate in Hz, units) as read
+        used = {name for j in session.joints.values() for name in (j.reference, j.moving)}  # a body no joint uses
+        used |= {session.probe.body} if session.probe is not None else set()               # is not read
+        self.keep = {m for name, body in session.rigid_bodies.items() if name in used for m in body.markers}
+        self.keep |= {sp.marker for j in session.joints.values() for sp in j.virtual_points.values() if sp.marker}
+
+    def _options(self, path: Path, processed: bool = True) -> dict[str, Any]:
+        s = self.session
+        return dict(units=s.units, rate_hz=s.rate_hz, keep=self.keep if processed else None,
+                    marker_names=s.marker_names_for(path), zeros_are_missing=s.zeros_are_missing,
+                    point_scale=s.point_scale)
+
+    @property
+    def _processing(self) -> bool:
+        proc = self.session.processing
+        return bool(proc.gap_fill_max_frames or proc.lowpass_hz)
+
+    def get(self, path: Path, processed: bool = True) -> Trial:
+        """The trial read from ``path`` (a file the session names); ``processed=False``: as the file holds it,
+        before the session's gap filling and filtering (not kept)."""
+        if path not in self._cache or not processed:
+            from . import read_trial
+
+            s = self.session
+            with self.hashed(path):
+                trial = read_trial(path, **self._options(path, processed))
+            if not processed:
+                return trial
+            if self._processing:
+                from .. import processing
+
+                proc = s.processing
+                try:
+                    trial = processing.apply(trial, proc.gap_fill_max_frames, proc.lowpass_hz)
+                except ValueError as err:
+                    raise ConfigError(f"{s.label}: at key processing: {err}; lower the cutoff") from err
+            self._cache[path] = trial
+            self._headers[path] = (trial.rate_hz, trial.units)
+        return self._cache[path]
+
+    def chunks(self, path: Path, again: bool = False) -> Iterator[Trial]:
+        """The trial of ``path`` as consecutive chunks of ``CHUNK_FRAMES`` frames (processed, as :meth:`get`).
+
+        Only one chunk is held at a time, except: a trial already read whole is sliced; gap filling and
+        filtering need the whole trial (read whole); ``again=True`` (it will be read a second time) keeps the
+        chunks for then (:class:`~ankle_kin.io.stream.ChunkCache`: in memory up to ``CACHE_BYTES``, then in a
+        temporary file)."""
+        from ..trial import CHUNK_FRAMES
+
+        if path in self._chunk_cache:
+            cache = self._chunk_cache[path] if again else self._chunk_cache.pop(path)
+            yield from cache.chunks()
+            if not again:
+                cache.close()
+            return
+        if path in self._cache or self._processing:
+            yield from self.get(path).chunks(CHUNK_FRAMES)
+            return
+        from . import open_trial
+        from .stream import ChunkCache, read_ahead
+
+        cache = ChunkCache(CACHE_BYTES) if again else None
+        with self.hashed(path):
+            stream = open_trial(path, **self._options(path))
+            self._headers[path] = (stream.rate_hz, stream.units)
+            chunks = stream.chunks(CHUNK_FRAMES)
+            for chunk in (read_ahead(chunks) if _size(path) >= THREAD_BYTES else chunks):
+                if cache is not None:
+                    cache.add(chunk)
+                yield chunk
+        if cache is not None and not cache.failed:
+            self._chunk_cache[path] = cache
+
+    def header(self, path: Path) -> tuple[float, str]:
+        """(rate in Hz, units) of the trial read from ``path`` (read by :meth:`get` or :meth:`chunks` first)."""
+        return self._headers[path]
+
+    def release(self) -> None:
+        """Forget the trials read so far (their hashes stay)."""
+        self._cache.clear()
+        for cache in self._chunk_cache.values():
+            cache.close()
+        self._chunk_cache.clear()
+
+    @contextmanager
+    def hashed(self, path: Path):
+        """Hash ``path`` (from ``THREAD_BYTES``: on a second thread, while the caller reads it): the record holds
+        the hash of the bytes that were read, and a file replaced or changed while it was read is an error."""
+        import threading
+
+        try:
+            before = os.stat(path)
+            if not stat.S_ISREG(before.st_mode):
+                raise OSError("not a regular file")
+        except OSError:
+            yield  # the reader gives the one-line error for a missing, unreadable or special file
+            return
+        digest: dict[str, Any] = {}
+
+        def run() -> None:
+            try:
+                digest["sha256"] = sha256_file(path)
+            except OSError as err:
+                digest["error"] = err
+
+        worker = None
+        if before.st_size < THREAD_BYTES:
+            run()
+        else:
+            worker = threading.Thread(target=run, name="ankle-kin-sha256", daemon=True)
+            worker.start()
+        try:
+            yield
+        except GeneratorExit:  # a reader that stopped early (it found what it looked for): its read still counts
+            self._check_hash(path, before, digest, worker)
+            raise
+        except BaseException as err:
+            if worker is not None:
+                join_uninterrupted(worker)
+            if isinstance(err, AnkleKinError) and _changed(path, before):  # (a truncated file's "malformed rows")
+                raise _changed_error(path) from err
+            raise
+        self._check_hash(path, before, digest, worker)
+
+    def _check_hash(self, path: Path, before, digest: dict, worker) -> None:
+        """Record the hash of what was read; a file that changed meanwhile, or since an earlier read, is an error."""
+        if worker is not None:
+            join_uninterrupted(worker)
+        if _changed(path, before):
+            raise _changed_error(path)
+        if "error" in digest:
+            err = digest["error"]
+            raise TrialReadError(f"{path}: cannot be read ({err.strerror or err}); check its permissions")
+        if path in self.hashes and self.hashes[path][0] != digest["sha256"]:  # read twice (a long trial can be)
+            raise TrialReadError(f"{path}: the file changed between two reads of this run; run again once it is "
+                                 "complete")
+        self.hashes[path] = (digest["sha256"], before.st_size)
+
+
+
+def _changed(path: Path, before: os.stat_result) -> bool:
+    """``path`` is gone, or another file, or its size or modification time differ from ``before``."""
+    try:
+        after = os.stat(path)
+    except OSError:
+        return True
+    return (after.st_ino, after.st_size, after.st_mtime_ns) != (before.st_ino, before.st_size, before.st_mtime_ns)
+
+
+
+def _changed_error(path: Path) -> TrialReadError:
+    return TrialReadError(f"{path}: the file changed while it was being read; run again once it is complete")
+
+
+
+def _size(path: Path) -> int:
+    try:
+        return os.stat(path).st_size
+    except OSError:
+        return 0
+
+
+def sha256_file(path: Path) -> str:
+    """SHA-256 of a file's bytes, hex."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def files_read(session) -> list[Path]:
+    """Every file a run of ``session`` (a :class:`~ankle_kin.config.Session`) reads, as the session names them, in
+    a stable order and without repeats: its trial files, then its bodies' ``.rig`` files (sorted). What the run
+    record lists and hashes, and what an output must not replace (with the session file)."""
+    return session.input_files() + sorted(set(session.rig_files().values()))
