@@ -105,11 +105,11 @@ def _print_run(result, quiet: bool) -> None:
 
 def _process(session: Path, out: Optional[Path], fmt: str = "csv", report: bool = False):
     """Load, compute and write a session (the output folder checked and locked first)."""
+    from . import pipeline
     from .config import load_session
-    from .pipeline import process as run
 
     s = load_session(session)
-    return run(s, out if out is not None else s.output, fmt, report)
+    return pipeline.process(s, out if out is not None else s.output, fmt, report)
 
 
 @app.command()

@@ -14,7 +14,6 @@ from .model.joint import Joint, TrialAngles, TrialSums
 from .model.neutral import Neutral, frame_not_in_trial
 from .model.pose import Pose
 from .model.specimen import Specimen
-from .record import relative
 from .table import Table
 from .trial import Trial
 
@@ -143,23 +142,25 @@ def _with_neighbours(chunks: Iterable[Trial]) -> Iterator[tuple[Trial, Trial | N
 
 @dataclass
 class Computed:
-    """What :func:`compute` gives: the tables (when kept), the summary, and each trial's entries of the run
-    record.
+    """What :func:`compute` gives.
 
     Attributes
     ----------
     columns : dict of str to Table
-        Table name -> its table; empty when the rows went to a sink.
+        Table name -> its table; empty when the rows went to writers.
     summary_table : Table
-    trials : list of dict
-        The run record's ``trials`` entries.
+    results : dict of (str, str) to TrialAngles
+        (joint name, trial name) -> its result (without its table), trial by trial.
+    headers : dict of str to (float, str)
+        Trial name -> (rate in Hz, units) as read.
     joint_of : dict of str to str
         Table name -> its joint.
     """
 
     columns: dict[str, Table]
     summary_table: Table
-    trials: list[dict[str, Any]]
+    results: dict[tuple[str, str], TrialAngles]
+    headers: dict[str, tuple[float, str]]
     joint_of: dict[str, str] = field(default_factory=dict)
 
 
@@ -172,10 +173,9 @@ def compute(session, inputs, specimen: Specimen, open_table: Callable[[str], Any
     long trial never has to fit in memory and :attr:`Computed.columns` stays empty. Without it, the tables
     are kept.
     """
-    s = session
-    results, per_trial, columns, joint_of = {}, [], {}, {}
-    for spec in s.trials:
-        names = {joint_name: s.table_name(joint_name, spec) for joint_name in specimen.joints}
+    results, headers, columns, joint_of = {}, {}, {}, {}
+    for spec in session.trials:
+        names = {joint_name: session.table_name(joint_name, spec) for joint_name in specimen.joints}
 
         def chunks(path=spec.path):
             reading = inputs.chunks(path)
@@ -201,17 +201,9 @@ def compute(session, inputs, specimen: Specimen, open_table: Callable[[str], Any
                 for w in writers.values():
                     w.abort()
                 raise
-        rate_hz, units = inputs.header(spec.path)
+        headers[spec.name] = inputs.header(spec.path)
         for joint_name, res in trial_results.items():
             results[joint_name, spec.name] = res
             joint_of[names[joint_name]] = joint_name
-            frames, valid = res.sums.frames, res.sums.valid
-            per_trial.append({
-                **({"joint": joint_name} if s.joints_given else {}),
-                "trial": spec.name, "file": relative(spec.path, s.base_dir), "frames": frames,
-                "valid_frames": valid, "valid_frac": valid / frames if frames else 0.0,
-                "rate_hz": rate_hz, "units": units,
-                "neutral": None if res.neutral is None else res.neutral.as_record(specimen.joints[joint_name].R_A_V),
-            })
-    summary = specimen.summary(results, s.nominal_deg, with_joint=s.joints_given)
-    return Computed(columns, summary, per_trial, joint_of)
+    summary = specimen.summary(results, session.nominal_deg, with_joint=session.joints_given)
+    return Computed(columns, summary, results, headers, joint_of)

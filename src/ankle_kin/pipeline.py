@@ -55,8 +55,8 @@ class Result:
             if self.streamed:
                 import pandas as pd
 
-                read = pd.read_parquet if self.streamed == "parquet" else pd.read_csv
-                self._pandas["tables"] = {name: read(self.out_dir / f"{name}.{self.streamed}") for name in self.joint_of}
+                self._pandas["tables"] = {name: _read_table(pd, self.out_dir / f"{name}.{self.streamed}")
+                                          for name in self.joint_of}
             else:
                 self._pandas["tables"] = {k: t.to_pandas() for k, t in self.columns.items()}
         return self._pandas["tables"]
@@ -120,6 +120,14 @@ class Result:
         self.out_dir = target
 
 
+def _read_table(pd, path: Path):
+    """A table written by a streamed run, as pandas, with the dtypes of a kept one's."""
+    if path.suffix == ".parquet":
+        return pd.read_parquet(path)
+    table = pd.read_csv(path, dtype={"status": "category"})
+    return table.astype({c: "int16" for c in table.columns if c.endswith(("_markers", "_filled"))})
+
+
 def process(session: Session | str | Path, out: str | Path | None = None, format: str = "csv",
             report: bool = False) -> Result:
     """Compute every trial of a session (a :class:`~ankle_kin.config.Session` or the path of its YAML file).
@@ -181,7 +189,7 @@ def _run(session: Session | str | Path, open_table=None) -> Result:
                     warnings.warn(w.message, stacklevel=3)  # the caller of process()
             else:
                 warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
-    record = run_record(session, specimen, computed.trials, inputs.hashes, messages)
+    record = run_record(session, specimen, computed, inputs.hashes, messages)
     return Result(session, specimen, inputs, computed.columns, computed.summary_table, record, computed.joint_of,
                   messages)
 

@@ -77,13 +77,14 @@ def versions() -> dict[str, str]:
     return out
 
 
-def run_record(session: Session, specimen, trials: list[dict[str, Any]],
-               hashes: dict[Path, tuple[str, int]] | None = None, warnings: list[str] | None = None) -> dict[str, Any]:
+def run_record(session: Session, specimen, computed, hashes: dict[Path, tuple[str, int]] | None = None,
+               warnings: list[str] | None = None) -> dict[str, Any]:
     """The whole ``run.json`` of a run (without its ``outputs``: :func:`with_outputs`), JSON-ready.
 
-    ``specimen`` is the :class:`~ankle_kin.model.specimen.Specimen` used; ``trials`` the per-trial entries;
-    ``hashes`` the (SHA-256, bytes) of each input as it was read (files not in it are hashed now);
-    ``warnings`` the run's warnings (this list, not a copy: a later export's warnings join it).
+    ``specimen`` is the :class:`~ankle_kin.model.specimen.Specimen` used; ``computed`` the
+    :class:`~ankle_kin.engine.Computed` trials; ``hashes`` the (SHA-256, bytes) of each input as it was read
+    (files not in it are hashed now); ``warnings`` the run's warnings (this list, not a copy: a later
+    export's warnings join it).
     """
     hashes = hashes or {}
 
@@ -108,7 +109,7 @@ def run_record(session: Session, specimen, trials: list[dict[str, Any]],
     if not session.joints_given:  # the one joint's entries where they have always been
         (only,) = joints.values()
         record.update({k: only[k] for k in ("virtual_points_A_mm", "O_A_mm", "R_A_V", "O_fraction_P_to_Q", "neutral")})
-    record.update({"joints": joints, "trials": trials})
+    record.update({"joints": joints, "trials": _trial_entries(session, specimen, computed)})
     return {**to_json(record), "warnings": [] if warnings is None else warnings}
 
 
@@ -118,6 +119,22 @@ def with_outputs(record: dict[str, Any], warnings: list[str], outputs: list[str]
     (relative to the folder) and their ``output_groups`` (what a later run may replace or remove, by
     command)."""
     return {**record, "warnings": warnings, "outputs": outputs, "output_groups": groups}
+
+
+def _trial_entries(session: Session, specimen, computed) -> list[dict[str, Any]]:
+    """One entry per (joint, trial) computed: frames, valid frames, rate, units, the neutral used."""
+    specs = {t.name: t for t in session.trials}
+    entries = []
+    for (joint_name, trial), res in computed.results.items():
+        frames, valid = res.sums.frames, res.sums.valid
+        rate_hz, units = computed.headers[trial]
+        entries.append({
+            **({"joint": joint_name} if session.joints_given else {}),
+            "trial": trial, "file": relative(specs[trial].path, session.base_dir), "frames": frames,
+            "valid_frames": valid, "valid_frac": valid / frames if frames else 0.0, "rate_hz": rate_hz, "units": units,
+            "neutral": None if res.neutral is None else res.neutral.as_record(specimen.joints[joint_name].R_A_V),
+        })
+    return entries
 
 
 def _joint_record(joint, base: Path) -> dict[str, Any]:

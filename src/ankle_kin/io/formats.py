@@ -5,8 +5,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..table import Table
-
 TABLE_FORMATS = ("csv", "parquet", "mot", "sto", "c3d")
 MOTION_FORMATS = ("mot", "sto", "c3d")  # time series of the angles only (C3D: one file per trial, all joints)
 
@@ -221,7 +219,7 @@ def stage_tables(staged, result, fmt: str) -> None:
     elif fmt in MOTION_FORMATS:
         for name, table in result.columns.items():
             cols = result.specimen.joints[result.joint_of[name]].motion_columns
-            motion = Table({label: table[col] for col, label in cols})
+            motion = type(table)({label: table[col] for col, label in cols})  # (a Table: table.py imports io/)
             write_motion(staged.path_for(f"{name}.{fmt}"), motion, f"{result.session.specimen} {name}")
     else:
         for name, table in result.columns.items():
