@@ -28,7 +28,7 @@ class JointRun:
         self.neutral: Neutral | None = joint.neutral if isinstance(joint.neutral, Neutral) else None
         self.rows = 0  # rows of the trial looked at so far
         self.last_frame: int | None = None
-        self.acc = TrialSums()
+        self.sums = TrialSums()
 
     @property
     def searching(self) -> bool:
@@ -37,25 +37,25 @@ class JointRun:
 
     def look(self, chunk: Trial, A: Pose, B: Pose) -> None:
         """Note the chunk's place in the trial and, while it is unknown, look for the neutral in it."""
-        if self.acc.first_frame is None and chunk.n_frames:
-            self.acc.first_frame = int(chunk.frames[0])
+        if self.sums.first_frame is None and chunk.n_frames:
+            self.sums.first_frame = int(chunk.frames[0])
         if self.neutral is None:
-            self.neutral = self.joint.neutral_in(chunk, A, B, self.rows, self.source, self.acc.first_frame)
+            self.neutral = self.joint.neutral_in(chunk, A, B, self.rows, self.source, self.sums.first_frame)
         self.rows += chunk.n_frames
         if chunk.n_frames:
             self.last_frame = int(chunk.frames[-1])
 
     def piece(self, chunk: Trial, A: Pose, B: Pose) -> Table:
         """The chunk's table rows (with the neutral found, or none in the whole trial)."""
-        return self.joint.rows(chunk, A, B, self.neutral, self.acc)
+        return self.joint.rows(chunk, A, B, self.neutral, self.sums)
 
     def finish(self) -> TrialAngles:
         """Raises AnkleKinError for a neutral frame number that is not in the trial."""
         if self.neutral is None and self.joint.neutral != "first":
-            raise frame_not_in_trial(self.source, self.joint.neutral, self.acc.first_frame if self.rows else None,
+            raise frame_not_in_trial(self.source, self.joint.neutral, self.sums.first_frame if self.rows else None,
                                      self.last_frame)
-        self.joint.warn_trial(self.source, self.acc)
-        return TrialAngles(None, self.neutral, self.acc.R_sum, self.acc.n_rotations, self.acc)
+        self.joint.warn_trial(self.source, self.sums)
+        return TrialAngles(None, self.neutral, self.sums.R_sum, self.sums.n_rotations, self.sums)
 
 
 HOLD_CHUNKS = 2  # chunks held while a joint's neutral (a frame of the trial) is not yet found
