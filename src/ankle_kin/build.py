@@ -24,10 +24,7 @@ def body_from_session(session: Session, inputs: TrialSource, name: str) -> Rigid
     first joint with a static neutral that uses the body), else the first trial)."""
     body = session.rigid_bodies[name]
     if body.rig is not None:
-        from .io.ndi_binary import read_rig
-
-        with inputs.hashed(body.rig):
-            p_rig = read_rig(body.rig)
+        p_rig = inputs.rig(body.rig)
         if len(p_rig) != len(body.markers):
             raise ConfigError(f"{body.rig}: the rigid-body file defines {len(p_rig)} markers but rigid_bodies.{name} "
                               f"lists {len(body.markers)}; list them in the file's order")

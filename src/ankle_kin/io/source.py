@@ -107,6 +107,13 @@ class TrialSource:
         if cache is not None and not cache.failed:
             self._chunk_cache[path] = cache
 
+    def rig(self, path: Path):
+        """The marker coordinates (M, 3), mm, of the NDI rigid-body file ``path`` (``.rig``), hashed as read."""
+        from .ndi_binary import read_rig
+
+        with self.hashed(path):
+            return read_rig(path)
+
     def header(self, path: Path) -> tuple[float, str]:
         """(rate in Hz, units) of the trial read from ``path`` (read by :meth:`get` or :meth:`chunks` first)."""
         return self._headers[path]
