@@ -1,6 +1,8 @@
 """The output transaction: every output set goes through here, whatever its format (:mod:`ankle_kin.io.formats`
 writes the bytes of one file). An output folder holds one run's outputs as a set:
 
+- the folder is checked before any work (:func:`check_target`: names no file system can hold, an output that
+  would replace a file the session reads), and locked from then on (:func:`reserved_output`);
 - a lock (an ``flock`` on the folder itself, which the kernel drops when the process dies, so a killed run
   cannot leave it stuck) keeps a second run out of a folder in use;
 - every file is staged under a temporary name; only when all are written are they renamed into place, with
