@@ -209,7 +209,7 @@ def test_a_frame_number_that_cannot_be_kept_exactly_is_refused(tmp_path, cli, fr
 def test_a_name_with_a_line_break_cannot_split_a_mot_header(specimen, cli, tmp_path):
     """A specimen (or joint) name with a control character is refused; a .mot header's name line is one line
     whatever the caller passes."""
-    from ankle_kin.io.writers import write_motion
+    from ankle_kin.io.formats import write_motion
     from ankle_kin.table import Table
 
     rc, _, err = cli("process", edit_session(specimen, specimen="S01\nversion=2"), "--format", "mot")

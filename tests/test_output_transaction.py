@@ -1,4 +1,4 @@
-"""The output transaction (io/writers.py, pipeline's checks): a run's files land as one set or not at all
+"""The output transaction (persistence.py): a run's files land as one set or not at all
 (staging, journal, rollback, recovery of a killed commit), never over an input, with extra outputs, long
 names, several hosts on shared storage, no flock, names that differ only in case, and one-line errors.
 Each test failed on the code before the fix it guards."""
@@ -20,7 +20,7 @@ import yaml
 import ankle_kin as ak
 from ankle_kin import pipeline
 from ankle_kin.errors import AnkleKinError
-from ankle_kin.io import writers
+from ankle_kin import persistence
 from ankle_kin.simulate import write_ankle_specimen
 
 from conftest import dead_pid, edit_session, one_error, snapshot
@@ -116,7 +116,7 @@ def test_a_250_character_stem_in_every_format(long_stem, tmp_path, cli, fmt):
 def test_a_failed_run_leaves_no_staging_list(short, tmp_path, monkeypatch):
     """A temporary that cannot even be created (so that removing it fails too) used to stop the cleanup
     before the staging list was removed."""
-    monkeypatch.setattr(writers, "temp_name", lambda name, kind="tmp", owner=None: "x" * 300)
+    monkeypatch.setattr(persistence, "temp_name", lambda name, kind="tmp", owner=None: "x" * 300)
     out = tmp_path / "o"
     with pytest.raises(AnkleKinError, match="File name too long"):
         ak.process(short / "session.yaml").write(out)
@@ -132,7 +132,7 @@ def test_another_hosts_recent_staging_is_left_and_an_old_one_removed(short, tmp_
     owner = f"{pid}-{tag(OTHER_HOST)}"
     temp = out / f".walk_01.csv.tmp-{owner}"
     temp.write_text("theirs")
-    listing = out / f"{writers.STAGING_PREFIX}{owner}.json"
+    listing = out / f"{persistence.STAGING_PREFIX}{owner}.json"
     listing.write_text(json.dumps({"host": OTHER_HOST, "pid": pid, "files": [temp.name]}))
     with pytest.warns(ak.AnkleKinWarning, match=f"a run on another host \\(pid {pid}\\) has files staged"):
         ak.process(short / "session.yaml").write(out)
@@ -149,7 +149,7 @@ def test_another_hosts_journal_is_not_replayed_until_it_is_old(short, tmp_path, 
     owner = f"{dead_pid()}-{tag(OTHER_HOST)}"
     staged = out / f".walk_01.csv.tmp-{owner}"
     staged.write_text("theirs")
-    journal = out / writers.JOURNAL_NAME
+    journal = out / persistence.JOURNAL_NAME
     journal.write_text(json.dumps({"pid": int(owner.split("-")[0]), "host": OTHER_HOST,
                                    "renames": [[staged.name, "walk_01.csv"]], "remove": []}))
     before = snapshot(out)
@@ -157,7 +157,7 @@ def test_another_hosts_journal_is_not_replayed_until_it_is_old(short, tmp_path, 
     assert rc == 1
     assert one_error(err) == (f"Error: {out}: a commit by pid {owner.split('-')[0]} on host {OTHER_HOST} is under way "
                               f"or was cut off; run ankle-kin into this folder on {OTHER_HOST} to finish it (or here, "
-                              f"once its journal {writers.JOURNAL_NAME} is 24 h old); wait for it to finish or choose "
+                              f"once its journal {persistence.JOURNAL_NAME} is 24 h old); wait for it to finish or choose "
                               "another folder")
     assert snapshot(out) == before
     age(journal, 25)
@@ -168,15 +168,15 @@ def test_another_hosts_journal_is_not_replayed_until_it_is_old(short, tmp_path, 
 
 def test_journals_staging_lists_and_temporaries_name_their_host(short, tmp_path, monkeypatch):
     seen = {}
-    real = writers._write_atomically
+    real = persistence._write_atomically
 
     def spy(path, text):
         seen["journal"] = json.loads(text)
-        seen["listing"] = json.loads(next(path.parent.glob(f"{writers.STAGING_PREFIX}*.json")).read_text())
+        seen["listing"] = json.loads(next(path.parent.glob(f"{persistence.STAGING_PREFIX}*.json")).read_text())
         seen["temps"] = sorted(p.name for p in path.parent.glob(".*.tmp-*"))
         return real(path, text)
 
-    monkeypatch.setattr(writers, "_write_atomically", spy)
+    monkeypatch.setattr(persistence, "_write_atomically", spy)
     ak.process(short / "session.yaml").write(tmp_path / "o")
     me = f"{os.getpid()}-{tag(HOST)}"
     assert seen["journal"]["host"] == HOST and seen["journal"]["pid"] == os.getpid()
@@ -197,13 +197,13 @@ def test_without_flock_a_lock_file_keeps_a_second_run_out(short, tmp_path, monke
     no_flock(monkeypatch)
     out = tmp_path / "o"
     held = {}
-    real = writers.StagedOutputs.commit
+    real = persistence.StagedOutputs.commit
 
     def commit(self):
         held["lock"] = json.loads((self.folder / LOCK).read_text())
         return real(self)
 
-    monkeypatch.setattr(writers.StagedOutputs, "commit", commit)
+    monkeypatch.setattr(persistence.StagedOutputs, "commit", commit)
     ak.process(short / "session.yaml").write(out)
     assert held["lock"]["host"] == HOST and held["lock"]["pid"] == os.getpid()
     assert not (out / LOCK).exists()  # released
@@ -244,7 +244,7 @@ def test_output_folder_that_holds_the_inputs_is_refused_before_computing(specime
     path = edit_session(specimen, output=".")
     before = snapshot(specimen)
     computed = []
-    monkeypatch.setattr("ankle_kin.pipeline._compute", lambda s: computed.append(s))
+    monkeypatch.setattr("ankle_kin.pipeline.compute", lambda *a: computed.append(a))
     rc, _, err = cli("process", path)
     assert rc == 1 and "would replace" in one_error(err) and not computed  # refused before any work
     assert snapshot(specimen) == before
@@ -258,7 +258,7 @@ def test_batch_into_the_specimens_own_folders_is_refused(specimen, tmp_path, cli
 
 
 def test_a_failed_rename_puts_the_earlier_set_back(specimen, tmp_path, monkeypatch):
-    from ankle_kin.io import writers
+    from ankle_kin import persistence as writers
 
     out = tmp_path / "out"
     ak.process(specimen / "session.yaml").write(out)
@@ -306,7 +306,7 @@ def test_a_second_run_into_a_folder_in_use_is_refused(specimen, tmp_path, cli):
 def test_ctrl_c_during_commit_finishes_the_set_first(specimen, tmp_path, monkeypatch):
     import signal
 
-    from ankle_kin.io import writers
+    from ankle_kin import persistence as writers
 
     out = tmp_path / "out"
     ak.process(specimen / "session.yaml").write(out)
@@ -364,7 +364,7 @@ def test_a_commit_killed_half_way_is_finished_by_the_next_run(specimen, tmp_path
 
 
 def writers_journal():
-    from ankle_kin.io.writers import JOURNAL_NAME
+    from ankle_kin.persistence import JOURNAL_NAME
 
     return JOURNAL_NAME
 
@@ -407,7 +407,7 @@ def test_a_half_done_commit_recovers_after_the_folder_was_moved(specimen, tmp_pa
 
 
 def test_a_file_system_without_hard_links_still_commits_and_rolls_back(specimen, tmp_path, monkeypatch):
-    from ankle_kin.io import writers
+    from ankle_kin import persistence as writers
 
     out = tmp_path / "out"
     ak.process(specimen / "session.yaml").write(out)
@@ -435,7 +435,7 @@ def test_a_file_system_without_hard_links_still_commits_and_rolls_back(specimen,
 
 
 def test_what_a_killed_run_had_staged_is_removed_by_the_next(specimen, tmp_path):
-    from ankle_kin.io.writers import JOURNAL_NAME, STAGING_PREFIX
+    from ankle_kin.persistence import JOURNAL_NAME, STAGING_PREFIX
 
     out = tmp_path / "out"
     pid = dead_pid()
@@ -447,7 +447,7 @@ def test_what_a_killed_run_had_staged_is_removed_by_the_next(specimen, tmp_path)
     (out / f"{JOURNAL_NAME}.tmp-{pid}").write_text("{")
     mine = out / f".notes.txt.tmp-{pid}"  # a user's file that looks like ours, but no list names it
     mine.write_text("mine")
-    pipeline.process_and_write(specimen / "session.yaml", out)
+    pipeline.process(specimen / "session.yaml", out)
     left = sorted(p.relative_to(out).as_posix() for p in out.rglob("*") if p.name.startswith("."))
     assert left == [mine.name] and not (out / "ankle").exists()
 
@@ -482,26 +482,27 @@ def test_failed_run_leaves_earlier_output_intact(specimen, tmp_path, cli):
 
 
 def test_failure_while_writing_leaves_nothing_partial(specimen, tmp_path, monkeypatch):
-    from ankle_kin.io import writers
+    from ankle_kin.io import formats
     from ankle_kin.pipeline import process
 
     out = tmp_path / "out"
     process(specimen / "session.yaml").write(out)
     before = {p.name: p.read_bytes() for p in out.iterdir()}
     calls = {"n": 0}
-    real = writers.StagedOutputs.write_table
+    real = formats.write_table
 
-    def flaky(self, name, df, fmt="csv"):
+    def flaky(path, df, fmt="csv"):
         calls["n"] += 1
         if calls["n"] == 2:
             raise OSError(28, "No space left on device")
-        return real(self, name, df, fmt)
+        return real(path, df, fmt)
 
-    monkeypatch.setattr(writers.StagedOutputs, "write_table", flaky)
+    monkeypatch.setattr(formats, "write_table", flaky)
     from ankle_kin.errors import AnkleKinError
 
     with pytest.raises(AnkleKinError, match="cannot write the output"):
         process(specimen / "session.yaml").write(out)
+    assert calls["n"] >= 2  # the failure did happen
     assert {p.name: p.read_bytes() for p in out.iterdir()} == before  # no temp files, nothing replaced
 
 
@@ -589,7 +590,7 @@ def test_a_session_file_name_over_255_bytes_is_one_line(tmp_path, cli):
 def test_a_journal_with_a_pid_that_is_not_one_leaves_the_folder_usable(short, tmp_path, cli, pid):
     out = tmp_path / "o"
     ak.process(short / "session.yaml").write(out)
-    journal = out / writers.JOURNAL_NAME
+    journal = out / persistence.JOURNAL_NAME
     journal.write_text(json.dumps({"pid": pid, "renames": [], "remove": []}))
     for _ in range(2):
         rc, _, err = cli("process", short / "session.yaml", "--out", out)
@@ -605,7 +606,7 @@ def test_a_journal_or_lock_file_whose_host_is_not_a_name_leaves_the_folder_usabl
     host "None" or "['x']", and the folder refused for 24 h)."""
     out = tmp_path / "o"
     ak.process(short / "session.yaml").write(out)
-    name = writers.JOURNAL_NAME if kind == "journal" else LOCK
+    name = persistence.JOURNAL_NAME if kind == "journal" else LOCK
     (out / name).write_text(json.dumps({"pid": 4242, "host": host, "renames": [], "remove": [], "started": 0}))
     rc, _, err = cli("process", short / "session.yaml", "--out", out)
     assert rc == 0 and "Traceback" not in err, err
@@ -616,10 +617,10 @@ def test_a_journal_or_lock_file_whose_host_is_not_a_name_leaves_the_folder_usabl
 def test_a_journal_with_a_pid_that_is_not_one_is_named_in_a_warning(short, tmp_path, cli):
     out = tmp_path / "o"
     out.mkdir()
-    (out / writers.JOURNAL_NAME).write_text(json.dumps({"pid": "abc", "renames": [], "remove": []}))
+    (out / persistence.JOURNAL_NAME).write_text(json.dumps({"pid": "abc", "renames": [], "remove": []}))
     rc, _, err = cli("process", short / "session.yaml", "--out", out)
     assert rc == 0
-    assert (f"Warning: {out / writers.JOURNAL_NAME}: not a commit journal this tool wrote (ValueError: abc); removed "
+    assert (f"Warning: {out / persistence.JOURNAL_NAME}: not a commit journal this tool wrote (ValueError: abc); removed "
             "it, so the folder's files are as they were") in err.splitlines()
 
 

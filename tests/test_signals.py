@@ -108,7 +108,7 @@ def test_ctrl_c_during_process_says_so(specimen, cli, monkeypatch):
     def interrupted(*args, **kw):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr("ankle_kin.pipeline._compute", interrupted)
+    monkeypatch.setattr("ankle_kin.pipeline.compute", interrupted)
     rc, _, err = cli("process", specimen / "session.yaml")
     assert rc == 130 and one_error(err).startswith("Error: interrupted")
 
@@ -117,7 +117,7 @@ def test_sigterm_raises_once_and_only_in_a_main_process():
     import os
     import signal
 
-    from ankle_kin.io.writers import Terminated, terminate_as_interrupt
+    from ankle_kin.signals import Terminated, terminate_as_interrupt
 
     before = signal.getsignal(signal.SIGTERM)
     with terminate_as_interrupt():
@@ -135,7 +135,7 @@ def test_sigterm_while_streaming_leaves_the_earlier_set_and_no_temporaries(long_
     import time
 
     out = tmp_path / "out"
-    pipeline.process_and_write(long_specimen / "session.yaml", out)
+    pipeline.process(long_specimen / "session.yaml", out)
     before = {p.name: p.read_bytes() for p in out.iterdir()}
     proc = _slow_cli(["process", long_specimen / "session.yaml", "--out", out], tmp_path, slow_below=out)
     deadline = time.monotonic() + 60

@@ -310,6 +310,15 @@ class Session:
         files += self.trial_paths
         return list(dict.fromkeys(files))
 
+    def markers_read(self) -> set[str]:
+        """The markers a run reads: those of the bodies a joint or the probe uses (a body no joint uses is not
+        read), and the markers that are virtual points."""
+        used = {name for j in self.joints.values() for name in (j.reference, j.moving)}
+        used |= {self.probe.body} if self.probe is not None else set()
+        keep = {m for name, body in self.rigid_bodies.items() if name in used for m in body.markers}
+        return keep | {sp.marker for j in self.joints.values() for sp in j.virtual_points.values()
+                       if isinstance(sp, MarkerPoint)}
+
     def files_read(self) -> list[Path]:
         """Every file a run of the session reads, besides the session file: :meth:`input_files`, then the
         ``.rig`` files (sorted)."""

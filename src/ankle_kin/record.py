@@ -15,16 +15,9 @@ import numpy as np
 
 from . import __version__
 from .config import Session, settings
+from .io.formats import files_written
+from .io.source import sha256_file
 from .model.neutral import Neutral
-
-
-def sha256_file(path: Path) -> str:
-    """SHA-256 of a file's bytes, hex."""
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for chunk in iter(lambda: fh.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 def session_sha256(session: Session) -> str:
@@ -84,12 +77,14 @@ def versions() -> dict[str, str]:
     return out
 
 
-def run_record(session: Session, specimen, trials: list[dict[str, Any]],
-               hashes: dict[Path, tuple[str, int]] | None = None) -> dict[str, Any]:
-    """The whole ``run.json`` (without its ``warnings`` and ``outputs``), JSON-ready.
+def run_record(session: Session, specimen, computed, hashes: dict[Path, tuple[str, int]] | None = None,
+               warnings: list[str] | None = None) -> dict[str, Any]:
+    """The whole ``run.json`` of a run (without its ``outputs``: :func:`with_outputs`), JSON-ready.
 
-    ``specimen`` is the :class:`~ankle_kin.model.specimen.Specimen` used; ``trials`` the per-trial entries;
-    ``hashes`` the (SHA-256, bytes) of each input as it was read (files not in it are hashed now).
+    ``specimen`` is the :class:`~ankle_kin.model.specimen.Specimen` used; ``computed`` the
+    :class:`~ankle_kin.engine.Computed` trials; ``hashes`` the (SHA-256, bytes) of each input as it was read
+    (files not in it are hashed now); ``warnings`` the run's warnings (this list, not a copy: a later
+    export's warnings join it).
     """
     hashes = hashes or {}
 
@@ -114,8 +109,32 @@ def run_record(session: Session, specimen, trials: list[dict[str, Any]],
     if not session.joints_given:  # the one joint's entries where they have always been
         (only,) = joints.values()
         record.update({k: only[k] for k in ("virtual_points_A_mm", "O_A_mm", "R_A_V", "O_fraction_P_to_Q", "neutral")})
-    record.update({"joints": joints, "trials": trials})
-    return to_json(record)
+    record.update({"joints": joints, "trials": _trial_entries(session, specimen, computed)})
+    return {**to_json(record), "warnings": [] if warnings is None else warnings}
+
+
+def with_outputs(record: dict[str, Any], warnings: list[str], outputs: list[str],
+                 groups: dict[str, list[str]]) -> dict[str, Any]:
+    """``record`` as written with an output set: its ``warnings`` (those of the writing too), the ``outputs``
+    (relative to the folder) and their ``output_groups`` (what a later run may replace or remove, by
+    command)."""
+    return {**record, "warnings": warnings, "outputs": outputs, "output_groups": groups}
+
+
+def _trial_entries(session: Session, specimen, computed) -> list[dict[str, Any]]:
+    """One entry per (joint, trial) computed: frames, valid frames, rate, units, the neutral used."""
+    specs = {t.name: t for t in session.trials}
+    entries = []
+    for (joint_name, trial), res in computed.results.items():
+        frames, valid = res.sums.frames, res.sums.valid
+        rate_hz, units = computed.headers[trial]
+        entries.append({
+            **({"joint": joint_name} if session.joints_given else {}),
+            "trial": trial, "file": relative(specs[trial].path, session.base_dir), "frames": frames,
+            "valid_frames": valid, "valid_frac": valid / frames if frames else 0.0, "rate_hz": rate_hz, "units": units,
+            "neutral": None if res.neutral is None else res.neutral.as_record(specimen.joints[joint_name].R_A_V),
+        })
+    return entries
 
 
 def _joint_record(joint, base: Path) -> dict[str, Any]:
@@ -137,10 +156,7 @@ def is_up_to_date(session: Session, out_dir: Path, fmt: str) -> bool:
     """True if ``out_dir`` holds every table of ``session``, newer than every input, with a run record whose
     session and input hashes and :func:`~ankle_kin.config.settings` match the current ones."""
     record_path = out_dir / "run.json"
-    from .io.writers import summary_name
-
-    names = session.table_names(fmt)
-    tables = [out_dir / f"{name}.{fmt}" for name in names] + [out_dir / summary_name(fmt)]
+    tables = [out_dir / name for name in files_written(session, fmt) if name != "run.json"]
     if session.path is None or not record_path.is_file() or not all(t.is_file() for t in tables):
         return False
     try:

@@ -1,6 +1,6 @@
 """Files in -> :class:`~ankle_kin.trial.Trial`: the format told from the file, a trial read whole
 (:func:`read_trial`) or opened as a :class:`~ankle_kin.io.stream.TrialStream` (:func:`open_trial`). Reading only;
-the outputs are written by :mod:`ankle_kin.io.writers`."""
+the outputs are written by :mod:`ankle_kin.io.formats` (table formats) through :mod:`ankle_kin.persistence` (the output transaction)."""
 
 from __future__ import annotations
 

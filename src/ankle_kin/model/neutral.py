@@ -15,7 +15,7 @@ from .defaults import DEFAULTS
 from .pose import Pose
 
 
-def late_first_warning(source: str, joint_words: str, frame: int, first_frame: int) -> AnkleKinWarning:
+def late_first_warning(source, joint_words: str, frame: int, first_frame: int | None) -> AnkleKinWarning:
     """The warning that ``neutral: first`` zeroes a trial at frame ``frame``, later than its first frame
     ``first_frame`` (``joint_words``: how the message names the joint, e.g. ``"joint ankle: "`` or ``""``)."""
     return AnkleKinWarning(f"{source}: {joint_words}the first frame with both bodies fitted is frame {frame} "
@@ -134,9 +134,10 @@ def neutral_in_trial(trial: Trial, reference: RigidBody, moving: RigidBody, rule
 
     def fit_rows(sl: slice):
         start, stop, _ = sl.indices(trial.n_frames)
-        edges = [(int(trial.frames[i]), trial.xyz[i]) if 0 <= i < trial.n_frames else None for i in (start - 1, stop)]
+        edges = [slice(max(start - 2, 0), start), slice(stop, min(stop + 2, trial.n_frames))]  # the jump check's
+        edges = [None if e.start == e.stop else e for e in edges]                           # neighbouring rows
         return tuple(body.fit(trial.xyz[sl][:, cols], fit, trial.frames[sl],
-                              *[None if e is None else (e[0], e[1][cols]) for e in edges])
+                              *[None if e is None else (trial.frames[e], trial.xyz[e][:, cols]) for e in edges])
                      for body, cols in ((reference, cols_A), (moving, cols_B)))
 
     if rule == "first":  # windows of growing length: usually the first few frames settle it
