@@ -67,11 +67,18 @@ def session(trial: str) -> dict:
     }
 
 
-def main(force: bool = False) -> Path:
+def main(force: bool = False, only: str | None = None) -> Path:
+    """Write the missing inputs (all of them with ``force``); ``only="c3d"``: the 60,000-frame C3D alone."""
     from ankle_kin.io.c3d import write_c3d
     from ankle_kin.simulate import write_ankle_specimen
 
     OUT.mkdir(parents=True, exist_ok=True)
+    c3d = OUT / "long_60k.c3d"
+    if force or not c3d.is_file():
+        write_c3d(c3d, LABELS, markers(60_000, seed=1), 300.0)
+        (OUT / "long_60k.yaml").write_text(yaml.safe_dump(session(c3d.name), sort_keys=False))
+    if only == "c3d":
+        return OUT
     big = OUT / "long_500k.csv"
     if force or not big.is_file():
         write_fp_csv(big, markers(500_000), 300.0)
@@ -80,10 +87,6 @@ def main(force: bool = False) -> Path:
     if force or not huge.is_file():
         write_fp_csv(huge, markers(2_000_000, seed=2), 300.0)
         (OUT / "long_2m.yaml").write_text(yaml.safe_dump(session(huge.name), sort_keys=False))
-    c3d = OUT / "long_60k.c3d"
-    if force or not c3d.is_file():
-        write_c3d(c3d, LABELS, markers(60_000, seed=1), 300.0)
-        (OUT / "long_60k.yaml").write_text(yaml.safe_dump(session(c3d.name), sort_keys=False))
     many = OUT / "batch"
     if force or not (many / "S199" / "session.yaml").is_file():
         for i in range(200):
@@ -92,4 +95,4 @@ def main(force: bool = False) -> Path:
 
 
 if __name__ == "__main__":
-    print(main(force="--force" in sys.argv))
+    print(main(force="--force" in sys.argv, only="c3d" if "--only-c3d" in sys.argv else None))

@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from ankle_kin.geometry.rotations import (
-    axangle2mat, is_rotation, mat2axangle, mat2rpy, mean_rotation, rot_x, rot_y, rot_z, rpy2mat,
+    axangle2mat, is_rotation, mat2axangle, mat2quat, mat2rpy, mean_rotation, rot_x, rot_y, rot_z, rpy2mat,
 )
 
 angle = st.floats(-np.pi, np.pi, allow_nan=False)
@@ -156,3 +156,48 @@ def test_mean_rotation_is_a_proper_mean():
     assert is_rotation(mean_rotation(R))
     R_nan = np.concatenate([R, np.full((1, 3, 3), np.nan)])
     np.testing.assert_allclose(mean_rotation(R_nan), base.as_matrix(), atol=1e-12)
+
+
+def shepperd_written_out(R):
+    """Shepperd's method frame by frame: pivot on the first largest of (trace, r00, r11, r22), w >= 0."""
+    out = []
+    for r in R.reshape(-1, 3, 3):
+        tr = r[0, 0] + r[1, 1] + r[2, 2]
+        pivot = int(np.argmax([tr, r[0, 0], r[1, 1], r[2, 2]]))
+        v = [tr, r[0, 0] - r[1, 1] - r[2, 2], r[1, 1] - r[0, 0] - r[2, 2], r[2, 2] - r[0, 0] - r[1, 1]][pivot]
+        k = np.sqrt(max(1.0 + v, 0.0)) * 0.5
+        d21, d02, d10 = r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]
+        s01, s02, s12 = r[0, 1] + r[1, 0], r[0, 2] + r[2, 0], r[1, 2] + r[2, 1]
+        q = [[k, d21 / (4 * k), d02 / (4 * k), d10 / (4 * k)], [d21 / (4 * k), k, s01 / (4 * k), s02 / (4 * k)],
+             [d02 / (4 * k), s01 / (4 * k), k, s12 / (4 * k)], [d10 / (4 * k), s02 / (4 * k), s12 / (4 * k), k]][pivot]
+        q = np.array(q) / np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+        out.append(-q if q[0] < 0 else q)
+    return np.array(out).reshape(*R.shape[:-2], 4)
+
+
+@settings(max_examples=60)
+@given(st.lists(st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1),
+                          st.sampled_from([0.0, 1e-12, 0.5, 2.0, np.pi - 1e-9, np.pi])), min_size=1, max_size=12))
+def test_quaternion_is_shepperd_written_out_and_scipys(rows):
+    """Every pivot (turns near 0, 90 and 180 degrees about any axis), the exact arithmetic of the written-out
+    method, any leading shape and a frames-first view of a frames-last array alike; scipy's up to sign."""
+    v = np.array([r[:3] for r in rows])
+    v = np.where(np.linalg.norm(v, axis=1)[:, None] > 1e-6, v, [1.0, 0.0, 0.0])
+    v = v / np.linalg.norm(v, axis=1)[:, None] * np.array([r[3] for r in rows])[:, None]
+    R = Rotation.from_rotvec(v).as_matrix()
+    R = np.concatenate([R, [np.eye(3), np.diag([1.0, -1, -1]), np.diag([-1.0, 1, -1]), np.diag([-1.0, -1, 1])]])
+    q = mat2quat(R)
+    np.testing.assert_array_equal(q, shepperd_written_out(R))
+    np.testing.assert_array_equal(mat2quat(np.ascontiguousarray(R.transpose(1, 2, 0)).transpose(2, 0, 1)), q)
+    np.testing.assert_array_equal(mat2quat(R[0]), q[0])
+    np.testing.assert_array_equal(mat2quat(np.stack([R, R])), np.stack([q, q]))
+    sp = Rotation.from_matrix(R).as_quat(scalar_first=True)
+    np.testing.assert_allclose(np.abs((sp * q).sum(axis=1)), 1.0, atol=1e-12)
+
+
+def test_quaternion_of_a_frame_with_a_nan_is_nan():
+    R = np.stack([np.eye(3)] * 3)
+    R[1, 0, 1] = np.nan
+    R[2] = np.nan
+    q = mat2quat(R)
+    assert np.isnan(q[1:]).all() and (q[0] == [1, 0, 0, 0]).all()

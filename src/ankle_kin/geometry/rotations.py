@@ -92,22 +92,41 @@ def mat2quat(R: np.ndarray) -> np.ndarray:
     number, near 0 or 180 degrees alike.
     """
     R = np.asarray(R, dtype=float)
-    r00, r11, r22 = R[..., 0, 0], R[..., 1, 1], R[..., 2, 2]
+    lead = R.shape[:-2]
+    q = _quat_T(np.moveaxis(R.reshape(-1, 3, 3), 0, -1))
+    return np.stack(q, axis=-1).reshape(*lead, 4)
+
+
+def _quat_T(R_T: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`mat2quat` on frames-last rotations ``R_T`` (3, 3, n): the components (w, x, y, z), each (n,).
+
+    Only the pivot's square root and quotients are taken per frame, each component chosen by pivot; the
+    arithmetic of every value is the same as when all four candidates are formed and one is picked.
+    """
+    r = [[R_T[i, j] for j in range(3)] for i in range(3)]
+    r00, r11, r22 = r[0][0], r[1][1], r[2][2]
     tr = r00 + r11 + r22
-    d21, d02, d10 = R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]
-    s01, s02, s12 = R[..., 0, 1] + R[..., 1, 0], R[..., 0, 2] + R[..., 2, 0], R[..., 1, 2] + R[..., 2, 1]
-    pivot = np.argmax(np.stack([tr, r00, r11, r22]), axis=0)
+    d21, d02, d10 = r[2][1] - r[1][2], r[0][2] - r[2][0], r[1][0] - r[0][1]
+    s01, s02, s12 = r[0][1] + r[1][0], r[0][2] + r[2][0], r[1][2] + r[2][1]
+    # the first largest of (tr, r00, r11, r22), as argmax picks it (a frame with a NaN is NaN throughout)
+    p1 = r00 > tr
+    top = np.where(p1, r00, tr)
+    p2 = r11 > top
+    p3 = r22 > np.where(p2, r11, top)
+    v = np.where(p3, r22 - r00 - r11, np.where(p2, r11 - r00 - r22, np.where(p1, r00 - r11 - r22, tr)))
     with np.errstate(invalid="ignore", divide="ignore"):
-        k = [np.sqrt(np.maximum(1.0 + v, 0.0)) * 0.5 for v in (tr, r00 - r11 - r22, r11 - r00 - r22, r22 - r00 - r11)]
-        cand = [
-            (k[0], d21 / (4 * k[0]), d02 / (4 * k[0]), d10 / (4 * k[0])),
-            (d21 / (4 * k[1]), k[1], s01 / (4 * k[1]), s02 / (4 * k[1])),
-            (d02 / (4 * k[2]), s01 / (4 * k[2]), k[2], s12 / (4 * k[2])),
-            (d10 / (4 * k[3]), s02 / (4 * k[3]), s12 / (4 * k[3]), k[3]),
-        ]
-    q = np.stack([np.choose(pivot, [c[i] for c in cand]) for i in range(4)], axis=-1)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    return np.where(q[..., :1] < 0, -q, q)
+        k = np.sqrt(np.maximum(1.0 + v, 0.0)) * 0.5
+        den = 4 * k
+        d21, d02, d10, s01, s02, s12 = (c / den for c in (d21, d02, d10, s01, s02, s12))
+
+    def part(on_p0, on_p1, on_p2, on_p3):  # the component from the pivot's candidate
+        return np.where(p3, on_p3, np.where(p2, on_p2, np.where(p1, on_p1, on_p0)))
+
+    q = (part(k, d21, d02, d10), part(d21, k, s01, s02), part(d02, s01, k, s12), part(d10, s02, s12, k))
+    norm = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    q = [c / norm for c in q]
+    flip = q[0] < 0
+    return tuple(np.where(flip, -c, c) for c in q)
 
 
 def mat2axangle(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -227,17 +246,23 @@ def rotation_jump(R: np.ndarray, frames: np.ndarray | None = None) -> np.ndarray
     out = np.full(len(R), np.nan)
     if len(R) < 3:
         return out
-    q = mat2quat(R)
-    before, here, after = q[:-2], q[1:-1], q[2:]
+    q = _quat_T(np.ascontiguousarray(R.transpose(1, 2, 0)))  # frames last: every step on contiguous rows
+    before, here, after = [c[:-2] for c in q], [c[1:-1] for c in q], [c[2:] for c in q]
 
-    def angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:  # 4 atan2(|a - b|, |a + b|): exact near 0 too
-        b = np.where((a * b).sum(axis=-1, keepdims=True) < 0, -b, b)
-        return 4.0 * np.arctan2(np.linalg.norm(a - b, axis=-1), np.linalg.norm(a + b, axis=-1))
+    def dot(a, b):
+        return a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
 
-    sign = np.where((before * after).sum(axis=-1) < 0, -1.0, 1.0)  # q and -q are one rotation
-    mid = before + sign[:, None] * after
+    def angle(a, b):  # 4 atan2(|a - b|, |a + b|), b or -b whichever is nearer a: exact near 0 too
+        sign = np.where(dot(a, b) < 0, -1.0, 1.0)
+        sb = [sign * c for c in b]
+        d, s = [u - v for u, v in zip(a, sb)], [u + v for u, v in zip(a, sb)]
+        return 4.0 * np.arctan2(np.sqrt(dot(d, d)), np.sqrt(dot(s, s)))
+
+    sign = np.where(dot(before, after) < 0, -1.0, 1.0)  # q and -q are one rotation
+    mid = [u + sign * v for u, v in zip(before, after)]
     with np.errstate(invalid="ignore", divide="ignore"):
-        mid = mid / np.linalg.norm(mid, axis=-1, keepdims=True)
+        n = np.sqrt(dot(mid, mid))
+        mid = [c / n for c in mid]
     jump = np.minimum(np.minimum(angle(before, here), angle(here, after)), angle(mid, here))
     if frames is not None:
         step = np.diff(np.asarray(frames, dtype=np.int64))

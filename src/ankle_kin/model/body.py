@@ -130,10 +130,12 @@ class RigidBody:
         (F,); NaN where fewer than two markers are visible."""
         g = self.geometry_mm
         err = np.full(len(xyz_G), np.nan)
+        X = np.ascontiguousarray(np.asarray(xyz_G, dtype=float).transpose(1, 2, 0))  # (M, 3, F): contiguous rows
         for i in range(len(g)):  # a loop over marker pairs, not frames
             for j in range(i + 1, len(g)):
-                d = xyz_G[:, i] - xyz_G[:, j]
-                err = np.fmax(err, np.abs(np.sqrt((d * d).sum(axis=1)) - float(np.linalg.norm(g[i] - g[j]))))
+                d = [X[i, k] - X[j, k] for k in range(3)]
+                err = np.fmax(err, np.abs(np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+                                          - float(np.linalg.norm(g[i] - g[j]))))
         return err
 
     def pose(self, trial: Trial, method: str = DEFAULTS.fit) -> Pose:

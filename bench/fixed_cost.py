@@ -1,0 +1,109 @@
+"""The fixed cost per trial: `ankle-kin process` on the 60,000-frame C3D against its floor (bench/floor.py),
+in interleaved repetitions (this machine's speed drifts by tens of percent within a minute, so the command and
+its floor are timed turn about, and the ratio is given as a range).
+
+Usage: python bench/fixed_cost.py [--reps N] [--against REV ...]
+
+  --reps N        repetitions (default 7); each times the command once per version and the floor once
+                  (the floor's parts are each the best of 3, as in `make bench`)
+  --against REV   also time the tree of git revision REV (its src/, exported with `git archive` into
+                  build/bench/rev-REV; same interpreter and packages), side by side in the same repetitions
+
+Prints, per version: the command's best and median wall time, best / best floor (the ratio `make bench` gives)
+and the range of the per-repetition ratios (each command run over the floor measured next to it). The floor
+is the current tree's bench/floor.py for every version, so the columns compare like with like.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tarfile
+import time
+from io import BytesIO
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+BENCH = ROOT / "build" / "bench"
+PY = sys.executable
+ENV = {k: v for k, v in os.environ.items() if k not in ("PYTHONDONTWRITEBYTECODE", "PYTHONPATH")}
+ENV.update(OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
+# the console script's own lines (ankle_kin/__main__.py behind `ankle-kin`), so a tree chosen by PYTHONPATH runs
+SCRIPT = "import sys; from ankle_kin.__main__ import main; sys.argv[0] = 'ankle-kin'; sys.exit(main())"
+
+
+def tree(rev: str) -> Path:
+    """src/ of git revision ``rev``, exported once into build/bench/rev-<commit>/src."""
+    commit = subprocess.run(["git", "rev-parse", "--short=12", rev], cwd=ROOT, check=True, capture_output=True,
+                            text=True).stdout.strip()
+    dest = BENCH / f"rev-{commit}"
+    if not (dest / "src" / "ankle_kin" / "__main__.py").is_file():
+        shutil.rmtree(dest, ignore_errors=True)
+        blob = subprocess.run(["git", "archive", commit, "src"], cwd=ROOT, check=True, capture_output=True).stdout
+        with tarfile.open(fileobj=BytesIO(blob)) as tar:
+            tar.extractall(dest, filter="data")
+    return dest / "src"
+
+
+def command(src: Path, out: str) -> float:
+    """Wall seconds of one `ankle-kin process long_60k.yaml` run from the tree ``src``."""
+    env = dict(ENV, PYTHONPATH=str(src))
+    start = time.perf_counter()
+    proc = subprocess.run([PY, "-c", SCRIPT, "process", "long_60k.yaml", "--out", out, "-q"], cwd=BENCH, env=env,
+                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    wall = time.perf_counter() - start
+    if proc.returncode != 0:
+        raise SystemExit(f"failed ({src}): {proc.stderr.decode()[-400:]}")
+    return wall
+
+
+def floor(table: Path) -> dict[str, float]:
+    out = subprocess.run([PY, str(ROOT / "bench" / "floor.py"), "long_60k.c3d", str(table)], cwd=BENCH,
+                         env=dict(ENV, PYTHONPATH=str(ROOT / "src")), check=True, capture_output=True, text=True)
+    return json.loads(out.stdout)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--reps", type=int, default=7)
+    ap.add_argument("--against", action="append", default=[])
+    args = ap.parse_args()
+    if not (BENCH / "long_60k.yaml").is_file():
+        subprocess.run([PY, str(ROOT / "bench" / "make_data.py"), "--only-c3d"], check=True, env=ENV,
+                       stdout=subprocess.DEVNULL)
+    versions = {"this tree": ROOT / "src"} | {rev: tree(rev) for rev in args.against}
+    outs = {name: f"fixed_cost_out{i}" for i, name in enumerate(versions)}
+    for name, src in versions.items():  # warm the bytecode and page caches
+        command(src, outs[name])
+    table = BENCH / outs["this tree"] / "long_60k.csv"
+    walls: dict[str, list[float]] = {name: [] for name in versions}
+    floors: list[dict[str, float]] = []
+    for rep in range(args.reps):
+        names = list(versions)
+        names = names[rep % len(names):] + names[: rep % len(names)]  # each version first in turn
+        for name in names[: len(names) // 2 + 1]:
+            walls[name].append(command(versions[name], outs[name]))
+        floors.append(floor(table))
+        for name in names[len(names) // 2 + 1:]:
+            walls[name].append(command(versions[name], outs[name]))
+    sums = [sum(f.values()) for f in floors]
+    best_floor = {k: min(f[k] for f in floors) for k in floors[0]}
+    fb = sum(best_floor.values())
+    print(f"60,000-frame C3D, {args.reps} interleaved repetitions ({os.cpu_count()} cores, load "
+          f"{os.getloadavg()[0]:.1f})")
+    print(f"  floor: best {fb:.3f} s ({', '.join(f'{k} {v:.3f}' for k, v in best_floor.items())}); "
+          f"per repetition {min(sums):.3f}-{max(sums):.3f} s")
+    for name, w in walls.items():
+        ratios = sorted(x / s for x, s in zip(w, sums))
+        s = sorted(w)
+        print(f"  {name:>14}: best {s[0]:.3f} s, median {s[len(s) // 2]:.3f} s; best/best floor "
+              f"{s[0] / fb:.2f}x; per repetition {ratios[0]:.2f}-{ratios[-1]:.2f}x (median "
+              f"{ratios[len(ratios) // 2]:.2f}x)")
+
+
+if __name__ == "__main__":
+    main()
