@@ -49,6 +49,26 @@ def test_fast_fit_three_markers_mirrored_and_large_noise():
     assert_same_fit(fit_rigid(body, xyz), fit_rigid_svd(body, xyz))
 
 
+def test_three_marker_fit_with_gaps_is_frame_by_frame():
+    """A three-marker body with missing markers (NaN, inf): the frames that show all three get exactly the fit
+    they get alone, the others NaN (none degenerate); and the SVD's values."""
+    body = BODY4[:3]
+    xyz = noisy_trial(body, 3000, 7)
+    rng = np.random.default_rng(7)
+    xyz[rng.integers(0, 3000, 200), rng.integers(0, 3, 200)] = np.nan
+    xyz[11, 2] = np.inf
+    full = np.isfinite(xyz).all(axis=(1, 2))
+    fit = fit_rigid(body, xyz)
+    alone = fit_rigid(body, xyz[full])
+    for k in range(3):
+        np.testing.assert_array_equal(fit[k][full], alone[k])
+        assert np.isnan(fit[k][~full]).all()
+    assert not fit[4].any()
+    assert_same_fit(fit, fit_rigid_svd(body, xyz))
+    collinear = np.array([[0.0, 0, 0], [1, 0, 0], [2, 0, 0]])
+    np.testing.assert_array_equal(fit_rigid(collinear, xyz)[4], full)  # only frames showing the pattern
+
+
 def test_qcp_near_180_degrees_and_planar_four_markers():
     flat = np.array([[0.0, 0, 0], [60, 0, 0], [0, 40, 0], [50, 45, 0]])
     for body in (BODY4, flat):

@@ -198,6 +198,11 @@ def fit_rigid(p_body: np.ndarray, xyz_G: np.ndarray, min_markers: int = 3):
         if not sv[1] > COLLINEAR_RTOL * sv[0]:
             degenerate[slice(None) if rows is None else rows] = True
             continue
+        others = None
+        if rows is not None and len(cols) == M == 3:
+            # a three-marker body's only pattern: every frame by slices, no gathering and scattering; the frames
+            # missing a marker are fitted to the geometry itself (no NaN arithmetic) and cleared after
+            others, rows = code != pattern, None
         planar = PlanarBody(sub) if len(cols) == 3 else None
         n_rows = F if rows is None else len(rows)
         for start in range(0, n_rows, CHUNK):
@@ -208,6 +213,8 @@ def fit_rigid(p_body: np.ndarray, xyz_G: np.ndarray, min_markers: int = 3):
                 r = rows[start : start + CHUNK]
                 X = xyz_G[np.ix_(r, cols)]
             G = np.ascontiguousarray(X.transpose(1, 2, 0))  # (k, 3, n)
+            if others is not None and others[r].any():
+                G[:, :, others[r]] = sub[:, :, None]
             if planar is not None:
                 Rn, c_G, e = planar.fit(G)
                 c_B = sub.mean(axis=0)
@@ -227,6 +234,8 @@ def fit_rigid(p_body: np.ndarray, xyz_G: np.ndarray, min_markers: int = 3):
             R[r] = Rr
             t[r] = c_G - Rr @ sub.mean(axis=0)
             rms[r] = e
+        if others is not None:
+            R_T[:, :, others], t[others], rms[others] = np.nan, np.nan, np.nan
     bad = ~(np.isfinite(rms) & np.isfinite(R_T.sum(axis=(0, 1))))  # a NaN or inf anywhere in R shows in the sum
     if bad.any():
         R[bad], t[bad], rms[bad] = np.nan, np.nan, np.nan
