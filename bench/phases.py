@@ -1,6 +1,7 @@
 """Where one `ankle-kin process` run spends its wall time: the command run in this interpreter with timers
 around its phases (imports, session loading, bodies' geometry, the trial's pass, the table writer's wait, the
-commit), printed as JSON. The phases nest (the trial's pass includes the writer's work done meanwhile).
+commit), printed as JSON {phase: [wall s, main thread's CPU s]}. The phases nest (the trial's pass includes
+the writer's work done meanwhile); on a loaded machine the CPU seconds are the steadier measure.
 
 Usage (from the session's folder): python bench/phases.py process SESSION.yaml --out OUT -q
 """
@@ -11,30 +12,35 @@ import json
 import sys
 import time
 
-T0 = time.perf_counter()
-spent: dict[str, float] = {}
+T0, C0 = time.perf_counter(), time.thread_time()
+spent: dict[str, list[float]] = {}  # label -> [wall, this thread's CPU]
+
+
+def add(label: str, wall: float, cpu: float) -> None:
+    w, c = spent.get(label, [0.0, 0.0])
+    spent[label] = [w + wall, c + cpu]
 
 
 def timed(owner, name: str, label: str) -> None:
     fn = getattr(owner, name)
 
     def wrapper(*a, **k):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.thread_time()
         try:
             return fn(*a, **k)
         finally:
-            spent[label] = spent.get(label, 0.0) + time.perf_counter() - t
+            add(label, time.perf_counter() - t, time.thread_time() - c)
     setattr(owner, name, wrapper)
 
 
 def main() -> None:
     import ankle_kin.cli as cli
 
-    spent["import cli"] = time.perf_counter() - T0
-    t = time.perf_counter()
+    add("import cli", time.perf_counter() - T0, time.thread_time() - C0)
+    t, c = time.perf_counter(), time.thread_time()
     import ankle_kin.pipeline as pipeline
 
-    spent["import pipeline"] = time.perf_counter() - t
+    add("import pipeline", time.perf_counter() - t, time.thread_time() - c)
     from ankle_kin import config, record
     from ankle_kin.io import writers
     from ankle_kin.model import body, specimen
@@ -46,16 +52,18 @@ def main() -> None:
     timed(writers.TableWriter, "close", "table writer's wait (close)")
     timed(pipeline.Result, "_commit", "commit (run.json, summary, renames)")
     timed(record, "run_record", "run record")
+    timed(writers.TableWriter, "_write", "table writer's work (_write, either thread)")
     sys.argv = ["ankle-kin", *sys.argv[1:]]
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.thread_time()
     try:
         cli.main()
     except SystemExit:
         pass
     finally:
-        spent["command (after imports)"] = time.perf_counter() - t
-        spent["total"] = time.perf_counter() - T0
-        sys.stderr.write(json.dumps({k: round(v, 4) for k, v in spent.items()}) + "\n")
+        add("command (after imports)", time.perf_counter() - t, time.thread_time() - c)
+        add("total (main thread)", time.perf_counter() - T0, time.thread_time() - C0)
+        add("total (process CPU)", 0.0, time.process_time())
+        sys.stderr.write(json.dumps({k: [round(x, 4) for x in v] for k, v in spent.items()}) + "\n")
 
 
 if __name__ == "__main__":

@@ -201,3 +201,13 @@ def test_quaternion_of_a_frame_with_a_nan_is_nan():
     R[2] = np.nan
     q = mat2quat(R)
     assert np.isnan(q[1:]).all() and (q[0] == [1, 0, 0, 0]).all()
+
+
+@pytest.mark.parametrize("rotvec", [[0.0, 0.0, 0.1], [3.0, 0.0, 0.0], [0.0, 3.0, 0.0], [0.0, 0.0, 3.0]])
+def test_quaternion_when_every_frame_has_the_same_pivot(rotvec):
+    """Frames near one rotation share Shepperd's pivot (trace, r00, r11 or r22): the same values as the
+    written-out method, a NaN frame among them included."""
+    turns = Rotation.from_rotvec(np.random.default_rng(1).normal(0, 0.01, (50, 3)))
+    R = (Rotation.from_rotvec(rotvec) * turns).as_matrix()
+    R[7] = np.nan
+    np.testing.assert_array_equal(mat2quat(R), shepperd_written_out(R))

@@ -38,17 +38,19 @@ class PlanarBody:
         p = np.asarray(p_body, dtype=float)
         self.c_B = p.mean(axis=0)
         d = p - self.c_B
-        n = np.cross(d[1] - d[0], d[2] - d[0])
+        # (np.cross's and np.allclose's arithmetic, written out: they cost 0.2 ms a body, as much as its fit)
+        n = np.array(_cross(d[1] - d[0], d[2] - d[0]))
         e1 = (d[1] - d[0]) / np.linalg.norm(d[1] - d[0])
         nB = n / np.linalg.norm(n)
-        e2 = np.cross(nB, e1)
+        e2 = np.array(_cross(nB, e1))
         self.E = np.stack([e1, e2, nB], axis=-1)  # columns: the body's in-plane basis and normal
         self.u = d @ self.E[:, :2]  # (3, 2): in-plane coordinates of the centred markers
         self.sum_u2 = float((self.u**2).sum())
         # when E is a signed permutation (the first three markers of a geometry in its eq. 1 frame), column j of
         # R_G_B is +-column k of [r1 r2 nG]: (k, sign) per j, no arithmetic
         self.perm = None
-        if np.allclose(np.abs(self.E), np.round(np.abs(self.E)), atol=1e-12):
+        absE = np.abs(self.E)
+        if (np.abs(absE - np.round(absE)) <= 1e-12 + 1e-5 * np.abs(np.round(absE))).all():
             self.perm = [(int(np.argmax(np.abs(self.E[j]))), float(np.sign(self.E[j, np.argmax(np.abs(self.E[j]))])))
                          for j in range(3)]
 

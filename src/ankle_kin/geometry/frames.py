@@ -73,10 +73,10 @@ class EvenSample:
 
     def add(self, mask: np.ndarray, rows: np.ndarray) -> None:
         """``mask`` (n,) bool, ``rows`` (n, ...): the next chunk."""
-        picked = rows[mask]
+        picked = np.flatnonzero(mask)  # (only the kept rows are copied)
         index = self.seen + np.arange(len(picked))
         self.seen += len(picked)
-        part = picked[index % self.stride == 0]
+        part = rows[picked[index % self.stride == 0]]
         self._kept.append(part)
         self._count += len(part)
         new = thinning_stride(self.seen, self.at_most)
@@ -176,7 +176,13 @@ def fit_rigid(p_body: np.ndarray, xyz_G: np.ndarray, min_markers: int = 3):
     xyz_G = np.asarray(xyz_G, dtype=float)
     F, M = xyz_G.shape[:2]
     seen = np.isfinite(xyz_G[..., 0]) & np.isfinite(xyz_G[..., 1]) & np.isfinite(xyz_G[..., 2])
-    n_visible = seen.sum(axis=1)
+    # the visible count and the pattern code marker by marker: a reduction over the short marker axis is
+    # several times slower than M additions of whole columns (the same integers)
+    n_visible = np.zeros(F, dtype=np.int_)
+    code = np.zeros(F, dtype=np.int64)
+    for m, weight in enumerate(1 << np.arange(M, dtype=np.int64)):
+        n_visible += seen[:, m]
+        code += weight * seen[:, m]
     # R is a frames-first view of a frames-last array: the kernels (and the net rotation after) work on the
     # frames-last form without transposing it back and forth
     R_T = np.full((3, 3, F), np.nan)
@@ -184,7 +190,6 @@ def fit_rigid(p_body: np.ndarray, xyz_G: np.ndarray, min_markers: int = 3):
     t = np.full((F, 3), np.nan)
     rms = np.full(F, np.nan)
     degenerate = np.zeros(F, dtype=bool)
-    code = (seen * (1 << np.arange(M, dtype=np.int64))).sum(axis=1) if M else np.zeros(F, np.int64)
     counts = np.bincount(code, minlength=1 << M) if M <= 16 else None
     patterns = np.flatnonzero(counts) if counts is not None else np.unique(code)
     for pattern in patterns:

@@ -113,14 +113,22 @@ def _quat_T(R_T: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nda
     top = np.where(p1, r00, tr)
     p2 = r11 > top
     p3 = r22 > np.where(p2, r11, top)
-    v = np.where(p3, r22 - r00 - r11, np.where(p2, r11 - r00 - r22, np.where(p1, r00 - r11 - r22, tr)))
+    # one pivot for every frame (the usual case: a body turns little within a chunk): no choosing
+    uniform = (0 if not (p1.any() or p2.any() or p3.any()) else 3 if p3.all() else
+               2 if p2.all() and not p3.any() else 1 if p1.all() and not (p2.any() or p3.any()) else None)
+    if uniform is None:
+        v = np.where(p3, r22 - r00 - r11, np.where(p2, r11 - r00 - r22, np.where(p1, r00 - r11 - r22, tr)))
+    else:
+        v = (tr, r00 - r11 - r22, r11 - r00 - r22, r22 - r00 - r11)[uniform]
     with np.errstate(invalid="ignore", divide="ignore"):
         k = np.sqrt(np.maximum(1.0 + v, 0.0)) * 0.5
         den = 4 * k
         d21, d02, d10, s01, s02, s12 = (c / den for c in (d21, d02, d10, s01, s02, s12))
 
-    def part(on_p0, on_p1, on_p2, on_p3):  # the component from the pivot's candidate
-        return np.where(p3, on_p3, np.where(p2, on_p2, np.where(p1, on_p1, on_p0)))
+    def part(*on_pivot):  # the component from the pivot's candidate
+        if uniform is not None:
+            return on_pivot[uniform]
+        return np.where(p3, on_pivot[3], np.where(p2, on_pivot[2], np.where(p1, on_pivot[1], on_pivot[0])))
 
     q = (part(k, d21, d02, d10), part(d21, k, s01, s02), part(d02, s01, k, s12), part(d10, s02, s12, k))
     norm = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
