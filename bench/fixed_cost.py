@@ -9,9 +9,11 @@ Usage: python bench/fixed_cost.py [--reps N] [--against REV ...]
   --against REV   also time the tree of git revision REV (its src/, exported with `git archive` into
                   build/bench/rev-REV; same interpreter and packages), side by side in the same repetitions
 
-Prints, per version: the command's best and median wall time, best / best floor (the ratio `make bench` gives)
-and the range of the per-repetition ratios (each command run over the floor measured next to it). The floor
-is the current tree's bench/floor.py for every version, so the columns compare like with like.
+Prints, per version, in wall seconds and in CPU seconds (user + system, all threads; steadier than wall time
+when other work shares the machine, but blind to the table writer's thread overlapping the computing): the
+command's best and median, best / best floor (the ratio `make bench` gives) and the range of the per-repetition
+ratios (each command run over the floor measured next to it). The floor is the current tree's bench/floor.py
+for every version, so the columns compare like with like.
 """
 
 from __future__ import annotations
@@ -49,22 +51,34 @@ def tree(rev: str) -> Path:
     return dest / "src"
 
 
-def command(src: Path, out: str) -> float:
-    """Wall seconds of one `ankle-kin process long_60k.yaml` run from the tree ``src``."""
+def command(src: Path, out: str) -> tuple[float, float]:
+    """Wall seconds and CPU seconds (user + system, all threads) of one `ankle-kin process long_60k.yaml` run
+    from the tree ``src``."""
     env = dict(ENV, PYTHONPATH=str(src))
     start = time.perf_counter()
-    proc = subprocess.run([PY, "-c", SCRIPT, "process", "long_60k.yaml", "--out", out, "-q"], cwd=BENCH, env=env,
-                          stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    proc = subprocess.Popen([PY, "-c", SCRIPT, "process", "long_60k.yaml", "--out", out, "-q"], cwd=BENCH, env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - start
-    if proc.returncode != 0:
-        raise SystemExit(f"failed ({src}): {proc.stderr.decode()[-400:]}")
-    return wall
+    if os.waitstatus_to_exitcode(status) != 0:
+        raise SystemExit(f"failed ({src}): {proc.stderr.read().decode()[-400:]}")
+    proc.stderr.close()
+    return wall, usage.ru_utime + usage.ru_stime
 
 
-def floor(table: Path) -> dict[str, float]:
-    out = subprocess.run([PY, str(ROOT / "bench" / "floor.py"), "long_60k.c3d", str(table)], cwd=BENCH,
+def floor(table: Path) -> dict[str, dict[str, float]]:
+    """bench/floor.py's parts: {"wall": {part: s}, "cpu": {part: s}}."""
+    out = subprocess.run([PY, str(ROOT / "bench" / "floor.py"), "long_60k.c3d", str(table), "--cpu"], cwd=BENCH,
                          env=dict(ENV, PYTHONPATH=str(ROOT / "src")), check=True, capture_output=True, text=True)
     return json.loads(out.stdout)
+
+
+def summary(name: str, runs: list[float], floors: list[float]) -> str:
+    """Best and median of ``runs``, best over the best floor, and the per-repetition ratios' range."""
+    ratios = sorted(x / f for x, f in zip(runs, floors))
+    s = sorted(runs)
+    return (f"{name:>14}: best {s[0]:.3f} s, median {s[len(s) // 2]:.3f} s; best/best floor {s[0] / min(floors):.2f}x; "
+            f"per repetition {ratios[0]:.2f}-{ratios[-1]:.2f}x (median {ratios[len(ratios) // 2]:.2f}x)")
 
 
 def main() -> None:
@@ -80,29 +94,25 @@ def main() -> None:
     for name, src in versions.items():  # warm the bytecode and page caches
         command(src, outs[name])
     table = BENCH / outs["this tree"] / "long_60k.csv"
-    walls: dict[str, list[float]] = {name: [] for name in versions}
-    floors: list[dict[str, float]] = []
+    runs: dict[str, list[tuple[float, float]]] = {name: [] for name in versions}
+    floors: list[dict[str, dict[str, float]]] = []
     for rep in range(args.reps):
         names = list(versions)
         names = names[rep % len(names):] + names[: rep % len(names)]  # each version first in turn
         for name in names[: len(names) // 2 + 1]:
-            walls[name].append(command(versions[name], outs[name]))
+            runs[name].append(command(versions[name], outs[name]))
         floors.append(floor(table))
         for name in names[len(names) // 2 + 1:]:
-            walls[name].append(command(versions[name], outs[name]))
-    sums = [sum(f.values()) for f in floors]
-    best_floor = {k: min(f[k] for f in floors) for k in floors[0]}
-    fb = sum(best_floor.values())
+            runs[name].append(command(versions[name], outs[name]))
     print(f"60,000-frame C3D, {args.reps} interleaved repetitions ({os.cpu_count()} cores, load "
-          f"{os.getloadavg()[0]:.1f})")
-    print(f"  floor: best {fb:.3f} s ({', '.join(f'{k} {v:.3f}' for k, v in best_floor.items())}); "
-          f"per repetition {min(sums):.3f}-{max(sums):.3f} s")
-    for name, w in walls.items():
-        ratios = sorted(x / s for x, s in zip(w, sums))
-        s = sorted(w)
-        print(f"  {name:>14}: best {s[0]:.3f} s, median {s[len(s) // 2]:.3f} s; best/best floor "
-              f"{s[0] / fb:.2f}x; per repetition {ratios[0]:.2f}-{ratios[-1]:.2f}x (median "
-              f"{ratios[len(ratios) // 2]:.2f}x)")
+          f"{os.getloadavg()[0]:.1f} at the end)")
+    for i, clock in enumerate(("wall", "cpu")):
+        sums = [sum(f[clock].values()) for f in floors]
+        parts = {k: min(f[clock][k] for f in floors) for k in floors[0][clock]}
+        print(f"{clock} seconds{' (user + system, all threads)' if clock == 'cpu' else ''}: floor best {min(sums):.3f} s "
+              f"({', '.join(f'{k} {v:.3f}' for k, v in parts.items())}); per repetition {min(sums):.3f}-{max(sums):.3f} s")
+        for name, r in runs.items():
+            print("  " + summary(name, [x[i] for x in r], sums))
 
 
 if __name__ == "__main__":

@@ -1,7 +1,8 @@
 """The floor for `ankle-kin process` on one trial: the unavoidable parts of the same work, each timed alone on
 this machine in the run that times the command (`make bench` runs this as a subprocess).
 
-Usage: python bench/floor.py TRIAL OUTPUT_TABLE.csv  ->  prints JSON {part: seconds}
+Usage: python bench/floor.py TRIAL OUTPUT_TABLE.csv [--cpu]  ->  prints JSON {part: seconds}
+(--cpu: {"wall": {part: seconds}, "cpu": {part: CPU seconds, user + system, with the children's}})
 
 Parts: Python with the tool's imports (a fresh interpreter), reading the trial's markers (pyarrow's CSV parser on
 the marker columns, as the tool reads NDI text; for a C3D the tool's own reader), the core math (fit two bodies,
@@ -21,12 +22,25 @@ from pathlib import Path
 import numpy as np
 
 
-def best(fn, n: int = 3) -> float:
-    times = []
+CPU: dict[str, float] = {}  # part -> best CPU seconds (this process's and its children's, user + system)
+
+
+def cpu_clock() -> float:
+    import resource
+
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + children.ru_utime + children.ru_stime
+
+
+def best(fn, n: int = 3, part: str = "") -> float:
+    """The best wall seconds of ``n`` calls (and the best CPU seconds, into ``CPU[part]``)."""
+    times, cpus = [], []
     for _ in range(n):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), cpu_clock()
         fn()
         times.append(time.perf_counter() - t)
+        cpus.append(cpu_clock() - c)
+    CPU[part] = min(cpus)
     return min(times)
 
 
@@ -40,7 +54,8 @@ def main(trial: Path, table: Path) -> dict[str, float]:
 
     parts = {}
     parts["python + imports"] = best(lambda: subprocess.run(
-        [sys.executable, "-c", "import ankle_kin.cli, ankle_kin.pipeline, pyarrow.csv, yaml"], check=True))
+        [sys.executable, "-c", "import ankle_kin.cli, ankle_kin.pipeline, pyarrow.csv, yaml"], check=True),
+        part="python + imports")
     if trial.suffix.lower() == ".csv":
         from ankle_kin.io.ndi_text import _read_header
 
@@ -54,9 +69,9 @@ def main(trial: Path, table: Path) -> dict[str, float]:
                 pv.read_csv(fh, read_options=pv.ReadOptions(column_names=names, use_threads=False),
                             convert_options=pv.ConvertOptions(column_types={c: pa.float64() for c in wanted},
                                                               include_columns=wanted))
-        parts["read markers"] = best(parse)
+        parts["read markers"] = best(parse, part="read markers")
     else:
-        parts["read markers"] = best(lambda: read_trial(trial))
+        parts["read markers"] = best(lambda: read_trial(trial), part="read markers")
     xyz = read_trial(trial).xyz
     A, B = xyz[:, 0:3], xyz[:, 3:6]
     full = np.isfinite(A).all(axis=(1, 2)) & np.isfinite(B).all(axis=(1, 2))
@@ -70,18 +85,20 @@ def main(trial: Path, table: Path) -> dict[str, float]:
             RA, _, _ = fa.fit(GA[:, :, s : s + CHUNK])
             RB, _, _ = fb.fit(GB[:, :, s : s + CHUNK])
             angles_T(net_rotation_T(RA, RB, R_A_V, R_V_B0))
-    parts["core math"] = best(math)
+    parts["core math"] = best(math, part="core math")
     out = pv.read_csv(table)
-    parts["write table"] = best(lambda: pv.write_csv(out, "/dev/null" if Path("/dev/null").exists() else table.with_suffix(".tmp")))
+    parts["write table"] = best(lambda: pv.write_csv(out, "/dev/null" if Path("/dev/null").exists() else table.with_suffix(".tmp")),
+                               part="write table")
 
     def sha():
         h = hashlib.sha256()
         with open(trial, "rb") as fh:
             for block in iter(lambda: fh.read(1 << 20), b""):
                 h.update(block)
-    parts["sha256"] = best(sha)
+    parts["sha256"] = best(sha, part="sha256")
     return parts
 
 
 if __name__ == "__main__":
-    print(json.dumps(main(Path(sys.argv[1]), Path(sys.argv[2]))))
+    wall = main(Path(sys.argv[1]), Path(sys.argv[2]))
+    print(json.dumps({"wall": wall, "cpu": CPU} if "--cpu" in sys.argv[3:] else wall))
