@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from ankle_kin.errors import DegenerateGeometryError
-from ankle_kin.geometry.frames import fit_eq1, fit_rigid, frame_from_three_points, reference_geometry
+from ankle_kin.geometry.frames import finite_rows, fit_eq1, fit_rigid, frame_from_three_points, reference_geometry
 from ankle_kin.geometry.rotations import is_rotation
 
 CLUSTER = np.array([[0.0, 0.0, 0.0], [80.0, 0.0, 0.0], [20.0, 0.0, -50.0], [45.0, 15.0, -20.0]])
@@ -109,3 +109,14 @@ def test_marker_order_changes_the_frame_only_by_a_constant(seed, order):
     C = np.swapaxes(R1, 1, 2) @ R2  # constant if only the body frame's definition differs
     np.testing.assert_allclose(C, np.broadcast_to(C[0], C.shape), atol=1e-10)
     assert is_rotation(C).all()
+
+
+@settings(max_examples=60)
+@given(st.integers(0, 40), st.integers(0, 14), st.sampled_from([np.nan, np.inf, -np.inf]), st.integers(0, 2**32 - 1))
+def test_finite_rows_is_isfinite_all_over_the_trailing_axes(frames, markers, bad, seed):
+    rng = np.random.default_rng(seed)
+    x = rng.normal(size=(frames, markers, 3))
+    x[rng.random(x.shape) < 0.05] = bad
+    np.testing.assert_array_equal(finite_rows(x), np.isfinite(x).all(axis=(1, 2)))
+    np.testing.assert_array_equal(finite_rows(x[:, :, 0]), np.isfinite(x[:, :, 0]).all(axis=1))
+    assert finite_rows(x).shape == (frames,)

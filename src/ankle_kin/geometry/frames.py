@@ -15,6 +15,21 @@ from ..errors import DegenerateGeometryError
 COLLINEAR_RTOL = 1e-6
 
 
+def finite_rows(x: np.ndarray) -> np.ndarray:
+    """``np.isfinite(x).all()`` over all but the first axis: True for each row (frame) of ``x`` (F, ...) whose
+    values are all finite, shape (F,). Column by column for a few columns (a reduction over short trailing
+    axes is ten times slower than that)."""
+    x = np.asarray(x)
+    width = int(np.prod(x.shape[1:]))
+    if width > 32:
+        return np.isfinite(x).all(axis=tuple(range(1, x.ndim)))
+    flat = x.reshape(len(x), width)
+    ok = np.ones(len(x), dtype=bool)
+    for j in range(width):
+        ok &= np.isfinite(flat[:, j])
+    return ok
+
+
 def frame_from_three_points(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Eq. 1: origin at p, i along pq, j normal to the plane pqr, k = i x j.
 
@@ -206,20 +221,22 @@ def fit_rigid(p_body: np.ndarray, xyz_G: np.ndarray, min_markers: int = 3):
         others = None
         if rows is not None and len(cols) == M == 3:
             # a three-marker body's only pattern: every frame by slices, no gathering and scattering; the frames
-            # missing a marker are fitted to the geometry itself (no NaN arithmetic) and cleared after
+            # missing a marker are fitted to a stand-in triangle (no NaN arithmetic) and cleared after
             others, rows = code != pattern, None
         planar = PlanarBody(sub) if len(cols) == 3 else None
         n_rows = F if rows is None else len(rows)
-        for start in range(0, n_rows, CHUNK):
+        # the planar fit is frame by frame: chunks of equal size (16386 frames: two of 8193, not 8192, 8192, 2)
+        step = -(-n_rows // -(-n_rows // CHUNK)) if planar is not None and n_rows else CHUNK
+        for start in range(0, n_rows, step):
             if rows is None:  # every frame shows this pattern: slices, no gathering
-                r = slice(start, min(start + CHUNK, F))
+                r = slice(start, min(start + step, F))
                 X = xyz_G[r] if len(cols) == M else xyz_G[r][:, cols]
             else:
-                r = rows[start : start + CHUNK]
+                r = rows[start : start + step]
                 X = xyz_G[np.ix_(r, cols)]
             G = np.ascontiguousarray(X.transpose(1, 2, 0))  # (k, 3, n)
-            if others is not None and others[r].any():
-                G[:, :, others[r]] = sub[:, :, None]
+            if others is not None and others[r].any():  # twice the geometry: a fit, not exact (no recomputing)
+                G[:, :, others[r]] = 2.0 * sub[:, :, None]
             if planar is not None:
                 Rn, c_G, e = planar.fit(G)
                 c_B = sub.mean(axis=0)
@@ -296,7 +313,7 @@ def reference_geometry(xyz_G: np.ndarray, name: str, source: str, iterations: in
         raise DegenerateGeometryError(
             f"rigid body {name!r} has {M} markers; a body needs 3 or more; list at least 3 labels for it"
         )
-    full = np.isfinite(xyz_G).all(axis=(1, 2))
+    full = finite_rows(xyz_G)
     if not full.any():
         raise DegenerateGeometryError(
             f"{source}: rigid body {name!r} has no frame with all {M} markers visible, so its reference "
@@ -304,7 +321,7 @@ def reference_geometry(xyz_G: np.ndarray, name: str, source: str, iterations: in
         )
     X = xyz_G[evenly_spaced(full, max_frames)]  # a long trial: an even sample is as good, and much cheaper
     R, t = frame_from_three_points(X[:, 0], X[:, 1], X[:, 2])
-    ok = np.isfinite(R).all(axis=(1, 2))
+    ok = finite_rows(R)
     if not ok.any():
         raise DegenerateGeometryError(
             f"{source}: the first three markers of rigid body {name!r} are collinear or coincident "

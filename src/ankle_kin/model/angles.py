@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..geometry.frames import finite_rows
 from ..geometry.rotations import mat2axangle, mat2rpy
 from .defaults import DEFAULTS
 
@@ -214,7 +215,7 @@ def angles_from_poses(R_G_A: np.ndarray, R_G_B: np.ndarray, R_A_V: np.ndarray, R
         raise ValueError(f"`names`{'' if problem[0] is None else f'[{problem[0]!r}]'}: {problem[1]}")
     R_G_A, R_G_B = np.asarray(R_G_A, dtype=float), np.asarray(R_G_B, dtype=float)
     R_A_V = np.asarray(R_A_V, dtype=float)
-    valid = np.isfinite(R_G_A).all(axis=(1, 2)) & np.isfinite(R_G_B).all(axis=(1, 2))
+    valid = finite_rows(R_G_A) & finite_rows(R_G_B)
     columns, _, _ = net_motion(R_G_A, R_G_B, R_A_V, R_A_V.T @ np.asarray(R_A_B0, dtype=float), valid,
                                 seq=seq, mirror=side == "left", axis_min_deg=axis_min_deg)
     angles = angle_columns(seq)

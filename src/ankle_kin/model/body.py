@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..geometry.frames import GEOMETRY_MAX_FRAMES, EvenSample, fit_eq1, fit_rigid, reference_geometry
+from ..geometry.frames import GEOMETRY_MAX_FRAMES, EvenSample, finite_rows, fit_eq1, fit_rigid, reference_geometry
 from ..errors import DegenerateGeometryError
 from ..geometry.rotations import rotation_jump
 from ..trial import Trial
@@ -54,7 +54,7 @@ class RigidBody:
             sample = EvenSample(GEOMETRY_MAX_FRAMES)
             for chunk in chunks:
                 x = chunk.xyz[:, [chunk.marker_index(m) for m in markers]]
-                sample.add(np.isfinite(x).all(axis=(1, 2)), x)
+                sample.add(finite_rows(x), x)
             if sample.seen:
                 parts.append(sample.rows)
         xyz = np.concatenate(parts, axis=0) if parts else np.zeros((0, len(markers), 3))
