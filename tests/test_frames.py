@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from ankle_kin.errors import DegenerateGeometryError
-from ankle_kin.geometry.frames import finite_rows, fit_eq1, fit_rigid, frame_from_three_points, reference_geometry
+from ankle_kin.geometry.frames import EvenSample, finite_rows, fit_eq1, fit_rigid, frame_from_three_points, reference_geometry
 from ankle_kin.geometry.rotations import is_rotation
 
 CLUSTER = np.array([[0.0, 0.0, 0.0], [80.0, 0.0, 0.0], [20.0, 0.0, -50.0], [45.0, 15.0, -20.0]])
@@ -119,4 +119,15 @@ def test_finite_rows_is_isfinite_all_over_the_trailing_axes(frames, markers, bad
     x[rng.random(x.shape) < 0.05] = bad
     np.testing.assert_array_equal(finite_rows(x), np.isfinite(x).all(axis=(1, 2)))
     np.testing.assert_array_equal(finite_rows(x[:, :, 0]), np.isfinite(x[:, :, 0]).all(axis=1))
+    if markers:
+        np.testing.assert_array_equal(finite_rows(x[:, 0, 0]), np.isfinite(x[:, 0, 0]))
     assert finite_rows(x).shape == (frames,)
+    columns = list(rng.permutation(markers)[: rng.integers(0, markers + 1)])
+    np.testing.assert_array_equal(finite_rows(x, columns), np.isfinite(x[:, columns]).all(axis=(1, 2)))
+    gathered, by_columns = EvenSample(7), EvenSample(7)
+    for start in range(0, frames, 9):  # chunks
+        part = x[start : start + 9]
+        gathered.add(np.isfinite(part[:, columns]).all(axis=(1, 2)), part[:, columns])
+        by_columns.add(finite_rows(part, columns), part, columns)
+    if gathered.seen:
+        np.testing.assert_array_equal(by_columns.rows, gathered.rows)

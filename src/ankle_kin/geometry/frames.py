@@ -15,18 +15,23 @@ from ..errors import DegenerateGeometryError
 COLLINEAR_RTOL = 1e-6
 
 
-def finite_rows(x: np.ndarray) -> np.ndarray:
+def finite_rows(x: np.ndarray, columns: list[int] | None = None) -> np.ndarray:
     """``np.isfinite(x).all()`` over all but the first axis: True for each row (frame) of ``x`` (F, ...) whose
-    values are all finite, shape (F,). Column by column for a few columns (a reduction over short trailing
-    axes is ten times slower than that)."""
+    values are all finite, shape (F,); ``columns``: only these indices of axis 1 (``x[:, columns]``, not
+    gathered). Value by value for a few values a row (a reduction over short trailing axes is ten times
+    slower than that)."""
     x = np.asarray(x)
-    width = int(np.prod(x.shape[1:]))
-    if width > 32:
-        return np.isfinite(x).all(axis=tuple(range(1, x.ndim)))
-    flat = x.reshape(len(x), width)
+    if columns is not None:
+        x_cols = [x[:, c] for c in columns]
+    else:
+        x_cols = [x[:, c] for c in range(x.shape[1])] if x.ndim > 1 else [x]
+    per_column = int(np.prod(x.shape[2:]))
+    if len(x_cols) * per_column > 32:
+        return np.isfinite(x if columns is None else x[:, columns]).all(axis=tuple(range(1, x.ndim)))
     ok = np.ones(len(x), dtype=bool)
-    for j in range(width):
-        ok &= np.isfinite(flat[:, j])
+    for col in x_cols:
+        for index in np.ndindex(col.shape[1:]):
+            ok &= np.isfinite(col[(slice(None), *index)])
     return ok
 
 
@@ -86,12 +91,14 @@ class EvenSample:
         self._kept: list[np.ndarray] = []  # rows whose index among the True rows is a multiple of stride
         self._count = 0
 
-    def add(self, mask: np.ndarray, rows: np.ndarray) -> None:
-        """``mask`` (n,) bool, ``rows`` (n, ...): the next chunk."""
-        picked = np.flatnonzero(mask)  # (only the kept rows are copied)
+    def add(self, mask: np.ndarray, rows: np.ndarray, columns: list[int] | None = None) -> None:
+        """``mask`` (n,) bool, ``rows`` (n, ...): the next chunk; ``columns``: keep ``rows[:, columns]`` (only
+        the kept rows are copied)."""
+        picked = np.flatnonzero(mask)
         index = self.seen + np.arange(len(picked))
         self.seen += len(picked)
-        part = rows[picked[index % self.stride == 0]]
+        kept = picked[index % self.stride == 0]
+        part = rows[kept] if columns is None else rows[np.ix_(kept, columns)]
         self._kept.append(part)
         self._count += len(part)
         new = thinning_stride(self.seen, self.at_most)

@@ -53,8 +53,8 @@ class RigidBody:
         for chunks in trials:
             sample = EvenSample(GEOMETRY_MAX_FRAMES)
             for chunk in chunks:
-                x = chunk.xyz[:, [chunk.marker_index(m) for m in markers]]
-                sample.add(finite_rows(x), x)
+                columns = [chunk.marker_index(m) for m in markers]
+                sample.add(finite_rows(chunk.xyz, columns), chunk.xyz, columns)
             if sample.seen:
                 parts.append(sample.rows)
         xyz = np.concatenate(parts, axis=0) if parts else np.zeros((0, len(markers), 3))
