@@ -81,22 +81,20 @@ def summary(name: str, runs: list[float], floors: list[float]) -> str:
             f"per repetition {ratios[0]:.2f}-{ratios[-1]:.2f}x (median {ratios[len(ratios) // 2]:.2f}x)")
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--reps", type=int, default=7)
-    ap.add_argument("--against", action="append", default=[])
-    args = ap.parse_args()
+def measure(reps: int = 7, against: list[str] | tuple[str, ...] = ()) -> list[str]:
+    """The report's lines: the command of this tree (and of each revision in ``against``) and the floor,
+    ``reps`` interleaved repetitions."""
     if not (BENCH / "long_60k.yaml").is_file():
         subprocess.run([PY, str(ROOT / "bench" / "make_data.py"), "--only-c3d"], check=True, env=ENV,
                        stdout=subprocess.DEVNULL)
-    versions = {"this tree": ROOT / "src"} | {rev: tree(rev) for rev in args.against}
+    versions = {"this tree": ROOT / "src"} | {rev: tree(rev) for rev in against}
     outs = {name: f"fixed_cost_out{i}" for i, name in enumerate(versions)}
     for name, src in versions.items():  # warm the bytecode and page caches
         command(src, outs[name])
     table = BENCH / outs["this tree"] / "long_60k.csv"
     runs: dict[str, list[tuple[float, float]]] = {name: [] for name in versions}
     floors: list[dict[str, dict[str, float]]] = []
-    for rep in range(args.reps):
+    for rep in range(reps):
         names = list(versions)
         names = names[rep % len(names):] + names[: rep % len(names)]  # each version first in turn
         for name in names[: len(names) // 2 + 1]:
@@ -104,15 +102,24 @@ def main() -> None:
         floors.append(floor(table))
         for name in names[len(names) // 2 + 1:]:
             runs[name].append(command(versions[name], outs[name]))
-    print(f"60,000-frame C3D, {args.reps} interleaved repetitions ({os.cpu_count()} cores, load "
-          f"{os.getloadavg()[0]:.1f} at the end)")
+    lines = [f"60,000-frame C3D against its floor, {reps} interleaved repetitions ({os.cpu_count()} cores, load "
+             f"{os.getloadavg()[0]:.1f} at the end)"]
     for i, clock in enumerate(("wall", "cpu")):
         sums = [sum(f[clock].values()) for f in floors]
         parts = {k: min(f[clock][k] for f in floors) for k in floors[0][clock]}
-        print(f"{clock} seconds{' (user + system, all threads)' if clock == 'cpu' else ''}: floor best {min(sums):.3f} s "
-              f"({', '.join(f'{k} {v:.3f}' for k, v in parts.items())}); per repetition {min(sums):.3f}-{max(sums):.3f} s")
-        for name, r in runs.items():
-            print("  " + summary(name, [x[i] for x in r], sums))
+        lines.append(f"{clock} seconds{' (user + system, all threads)' if clock == 'cpu' else ''}: floor best "
+                     f"{min(sums):.3f} s ({', '.join(f'{k} {v:.3f}' for k, v in parts.items())}); per repetition "
+                     f"{min(sums):.3f}-{max(sums):.3f} s")
+        lines += ["  " + summary(name, [x[i] for x in r], sums) for name, r in runs.items()]
+    return lines
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--reps", type=int, default=7)
+    ap.add_argument("--against", action="append", default=[])
+    args = ap.parse_args()
+    print("\n".join(measure(args.reps, args.against)))
 
 
 if __name__ == "__main__":

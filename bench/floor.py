@@ -87,8 +87,8 @@ def main(trial: Path, table: Path) -> dict[str, float]:
             angles_T(net_rotation_T(RA, RB, R_A_V, R_V_B0))
     parts["core math"] = best(math, part="core math")
     out = pv.read_csv(table)
-    parts["write table"] = best(lambda: pv.write_csv(out, "/dev/null" if Path("/dev/null").exists() else table.with_suffix(".tmp")),
-                               part="write table")
+    sink = "/dev/null" if Path("/dev/null").exists() else table.with_suffix(".tmp")
+    parts["write table"] = best(lambda: pv.write_csv(out, sink), part="write table")
 
     def sha():
         h = hashlib.sha256()

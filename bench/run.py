@@ -11,7 +11,9 @@ child's peak RSS starts from its parent's):
   3. the core math (fit two bodies, V transform, net rotation, angles) in frames per second on one core,
      beside np.linalg.svd fits;
   4. `ankle-kin --help`;
-  5. `ankle-kin batch` over 200 small specimens with 1 and 2 workers, and a shell loop of `ankle-kin process`.
+  5. `ankle-kin batch` over 200 small specimens with 1 and 2 workers, and a shell loop of `ankle-kin process`;
+  6. the fixed cost per trial: the 60k C3D and its floor in interleaved repetitions, wall and CPU seconds
+     (bench/fixed_cost.py; ``AGAINST=rev[,rev...] make bench`` times those revisions' trees beside this one).
 Inputs are generated once into build/bench/ (bench/make_data.py).
 """
 
@@ -135,6 +137,10 @@ def main() -> None:
         floors["60k"].append(floor("long_60k.c3d", BENCH / "out60k" / "long_60k.csv"))
     f500 = {k: min(f[k] for f in floors["500k"]) for k in floors["500k"][0]}
     f60 = {k: min(f[k] for f in floors["60k"]) for k in floors["60k"][0]}
+    sys.path.insert(0, str(ROOT / "bench"))
+    import fixed_cost  # the 60k C3D and its floor turn about (and AGAINST=rev1,rev2: those trees beside this one)
+
+    fixed = fixed_cost.measure(7, [r for r in os.environ.get("AGAINST", "").split(",") if r])
     t_2m, _, mem_2m = best([ak, "process", "long_2m.yaml", "--out", "out2m", "-q"], 1)
     th, medh, _ = best([ak, "--help"], 7)
 
@@ -178,6 +184,8 @@ def main() -> None:
     width = [max(len(str(r[i])) for r in rows + [("measure", "ankle-kin", "baseline", "verdict")]) for i in range(4)]
     for r in [("measure", "ankle-kin", "baseline", "verdict")] + rows:
         print(" | ".join(str(c).ljust(w) for c, w in zip(r, width)))
+    print("\nfixed cost per trial (bench/fixed_cost.py; goal: within 1.35x the floor):")
+    print("\n".join(fixed))
 
 
 if __name__ == "__main__":

@@ -131,3 +131,16 @@ def test_finite_rows_is_isfinite_all_over_the_trailing_axes(frames, markers, bad
         by_columns.add(finite_rows(part, columns), part, columns)
     if gathered.seen:
         np.testing.assert_array_equal(by_columns.rows, gathered.rows)
+
+
+@settings(max_examples=30)
+@given(st.integers(0, 300), st.integers(1, 6), st.integers(0, 2**32 - 1))
+def test_points_into_the_body_frame_are_einsums_sums(frames, markers, seed):
+    """reference_geometry's R^T (x - t), written out: numpy's einsum to the last bit (NaN rows too)."""
+    from ankle_kin.geometry.frames import _into_body
+
+    rng = np.random.default_rng(seed)
+    R = Rotation.random(frames, random_state=seed).as_matrix() if frames else np.zeros((0, 3, 3))
+    d = rng.normal(0, 100, (frames, markers, 3))
+    d[rng.random(d.shape) < 0.02] = np.nan
+    np.testing.assert_array_equal(_into_body(R, d), np.einsum("fji,fmj->fmi", R, d))

@@ -288,6 +288,16 @@ def fit_eq1(p_body: np.ndarray, xyz_G: np.ndarray):
 GEOMETRY_MAX_FRAMES = 4000  # at most this many, and at least half of it when the trial has them (every 2^k-th)
 
 
+def _into_body(R: np.ndarray, d_G: np.ndarray) -> np.ndarray:
+    """``R^T d`` for each frame's points: R (F, 3, 3), d_G (F, M, 3) -> (F, M, 3). ``np.einsum("fji,fmj->fmi")``
+    written out: the same sums in the same order, three times faster."""
+    out = np.empty(d_G.shape)
+    for i in range(3):
+        out[:, :, i] = (R[:, 0, i, None] * d_G[:, :, 0] + R[:, 1, i, None] * d_G[:, :, 1]
+                        + R[:, 2, i, None] * d_G[:, :, 2])
+    return out
+
+
 def reference_geometry(xyz_G: np.ndarray, name: str, source: str, iterations: int = 3,
                        max_frames: int = GEOMETRY_MAX_FRAMES) -> np.ndarray:
     """A body's marker coordinates in its own eq. 1 frame, averaged over the frames of a trial.
@@ -335,11 +345,11 @@ def reference_geometry(xyz_G: np.ndarray, name: str, source: str, iterations: in
             "(degenerate frame); list three markers that span a triangle first"
         )
     X, R, t = X[ok], R[ok], t[ok]
-    local = np.einsum("fji,fmj->fmi", R, X - t[:, None, :])  # R^T (x - t)
+    local = _into_body(R, X - t[:, None, :])  # R^T (x - t)
     p_body = local.mean(axis=0)
     for _ in range(iterations):
         R, t, _, _, _ = fit_rigid(p_body, X)
-        local = np.einsum("fji,fmj->fmi", R, X - t[:, None, :])
+        local = _into_body(R, X - t[:, None, :])
         p_body = local.mean(axis=0)
     R0, t0 = frame_from_three_points(p_body[0], p_body[1], p_body[2])
     if not np.isfinite(R0).all():
