@@ -271,8 +271,8 @@ def rotation_jump(R: np.ndarray, frames: np.ndarray | None = None) -> np.ndarray
     with np.errstate(invalid="ignore", divide="ignore"):
         n = np.sqrt(dot(mid, mid))
         mid = [c / n for c in mid]
-    step = angle([c[:-1] for c in q], [c[1:] for c in q])  # frame to frame: before-here and here-after alike
-    jump = np.minimum(np.minimum(step[:-1], step[1:]), angle(mid, here))
+    turn = angle([c[:-1] for c in q], [c[1:] for c in q])  # frame to frame: before-here and here-after alike
+    jump = np.minimum(np.minimum(turn[:-1], turn[1:]), angle(mid, here))
     if frames is not None:
         step = np.diff(np.asarray(frames, dtype=np.int64))
         jump = np.where(step[:-1] == step[1:], jump, np.nan)
