@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from ankle_kin.errors import DegenerateGeometryError
-from ankle_kin.geometry.frames import fit_eq1, fit_rigid, frame_from_three_points, reference_geometry
+from ankle_kin.geometry.frames import EvenSample, finite_rows, fit_eq1, fit_rigid, frame_from_three_points, reference_geometry
 from ankle_kin.geometry.rotations import is_rotation
 
 CLUSTER = np.array([[0.0, 0.0, 0.0], [80.0, 0.0, 0.0], [20.0, 0.0, -50.0], [45.0, 15.0, -20.0]])
@@ -109,3 +109,38 @@ def test_marker_order_changes_the_frame_only_by_a_constant(seed, order):
     C = np.swapaxes(R1, 1, 2) @ R2  # constant if only the body frame's definition differs
     np.testing.assert_allclose(C, np.broadcast_to(C[0], C.shape), atol=1e-10)
     assert is_rotation(C).all()
+
+
+@settings(max_examples=60)
+@given(st.integers(0, 40), st.integers(0, 14), st.sampled_from([np.nan, np.inf, -np.inf]), st.integers(0, 2**32 - 1))
+def test_finite_rows_is_isfinite_all_over_the_trailing_axes(frames, markers, bad, seed):
+    rng = np.random.default_rng(seed)
+    x = rng.normal(size=(frames, markers, 3))
+    x[rng.random(x.shape) < 0.05] = bad
+    np.testing.assert_array_equal(finite_rows(x), np.isfinite(x).all(axis=(1, 2)))
+    np.testing.assert_array_equal(finite_rows(x[:, :, 0]), np.isfinite(x[:, :, 0]).all(axis=1))
+    if markers:
+        np.testing.assert_array_equal(finite_rows(x[:, 0, 0]), np.isfinite(x[:, 0, 0]))
+    assert finite_rows(x).shape == (frames,)
+    columns = list(rng.permutation(markers)[: rng.integers(0, markers + 1)])
+    np.testing.assert_array_equal(finite_rows(x, columns), np.isfinite(x[:, columns]).all(axis=(1, 2)))
+    gathered, by_columns = EvenSample(7), EvenSample(7)
+    for start in range(0, frames, 9):  # chunks
+        part = x[start : start + 9]
+        gathered.add(np.isfinite(part[:, columns]).all(axis=(1, 2)), part[:, columns])
+        by_columns.add(finite_rows(part, columns), part, columns)
+    if gathered.seen:
+        np.testing.assert_array_equal(by_columns.rows, gathered.rows)
+
+
+@settings(max_examples=30)
+@given(st.integers(0, 300), st.integers(1, 6), st.integers(0, 2**32 - 1))
+def test_points_into_the_body_frame_are_einsums_sums(frames, markers, seed):
+    """reference_geometry's R^T (x - t), written out: numpy's einsum to the last bit (NaN rows too)."""
+    from ankle_kin.geometry.frames import _into_body
+
+    rng = np.random.default_rng(seed)
+    R = Rotation.random(frames, random_state=seed).as_matrix() if frames else np.zeros((0, 3, 3))
+    d = rng.normal(0, 100, (frames, markers, 3))
+    d[rng.random(d.shape) < 0.02] = np.nan
+    np.testing.assert_array_equal(_into_body(R, d), np.einsum("fji,fmj->fmi", R, d))

@@ -17,6 +17,26 @@ from ._qcp import rotation_from_correlation
 COLLINEAR_RTOL = 1e-6
 
 
+def finite_rows(x: np.ndarray, columns: list[int] | None = None) -> np.ndarray:
+    """``np.isfinite(x).all()`` over all but the first axis: True for each row (frame) of ``x`` (F, ...) whose
+    values are all finite, shape (F,); ``columns``: only these indices of axis 1 (``x[:, columns]``, not
+    gathered). Value by value for a few values a row (a reduction over short trailing axes is ten times
+    slower than that)."""
+    x = np.asarray(x)
+    if columns is not None:
+        x_cols = [x[:, c] for c in columns]
+    else:
+        x_cols = [x[:, c] for c in range(x.shape[1])] if x.ndim > 1 else [x]
+    per_column = int(np.prod(x.shape[2:]))
+    if len(x_cols) * per_column > 32:
+        return np.isfinite(x if columns is None else x[:, columns]).all(axis=tuple(range(1, x.ndim)))
+    ok = np.ones(len(x), dtype=bool)
+    for col in x_cols:
+        for index in np.ndindex(col.shape[1:]):
+            ok &= np.isfinite(col[(slice(None), *index)])
+    return ok
+
+
 def frame_from_three_points(p: np.ndarray, q: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Eq. 1: origin at p, i along pq, j normal to the plane pqr, k = i x j.
 
@@ -73,12 +93,14 @@ class EvenSample:
         self._kept: list[np.ndarray] = []  # rows whose index among the True rows is a multiple of stride
         self._count = 0
 
-    def add(self, mask: np.ndarray, rows: np.ndarray) -> None:
-        """``mask`` (n,) bool, ``rows`` (n, ...): the next chunk."""
-        picked = rows[mask]
+    def add(self, mask: np.ndarray, rows: np.ndarray, columns: list[int] | None = None) -> None:
+        """``mask`` (n,) bool, ``rows`` (n, ...): the next chunk; ``columns``: keep ``rows[:, columns]`` (only
+        the kept rows are copied)."""
+        picked = np.flatnonzero(mask)
         index = self.seen + np.arange(len(picked))
         self.seen += len(picked)
-        part = picked[index % self.stride == 0]
+        kept = picked[index % self.stride == 0]
+        part = rows[kept] if columns is None else rows[np.ix_(kept, columns)]
         self._kept.append(part)
         self._count += len(part)
         new = thinning_stride(self.seen, self.at_most)
@@ -175,7 +197,13 @@ def fit_rigid(p_body: np.ndarray, xyz_G: np.ndarray, min_markers: int = 3):
     xyz_G = np.asarray(xyz_G, dtype=float)
     F, M = xyz_G.shape[:2]
     seen = np.isfinite(xyz_G[..., 0]) & np.isfinite(xyz_G[..., 1]) & np.isfinite(xyz_G[..., 2])
-    n_visible = seen.sum(axis=1)
+    # the visible count and the pattern code marker by marker: a reduction over the short marker axis is
+    # several times slower than M additions of whole columns (the same integers)
+    n_visible = np.zeros(F, dtype=np.int_)
+    code = np.zeros(F, dtype=np.int64)
+    for m, weight in enumerate(1 << np.arange(M, dtype=np.int64)):
+        n_visible += seen[:, m]
+        code += weight * seen[:, m]
     # R is a frames-first view of a frames-last array: the kernels (and the net rotation after) work on the
     # frames-last form without transposing it back and forth
     R_T = np.full((3, 3, F), np.nan)
@@ -183,7 +211,6 @@ def fit_rigid(p_body: np.ndarray, xyz_G: np.ndarray, min_markers: int = 3):
     t = np.full((F, 3), np.nan)
     rms = np.full(F, np.nan)
     degenerate = np.zeros(F, dtype=bool)
-    code = (seen * (1 << np.arange(M, dtype=np.int64))).sum(axis=1) if M else np.zeros(F, np.int64)
     counts = np.bincount(code, minlength=1 << M) if M <= 16 else None
     patterns = np.flatnonzero(counts) if counts is not None else np.unique(code)
     for pattern in patterns:
@@ -197,17 +224,26 @@ def fit_rigid(p_body: np.ndarray, xyz_G: np.ndarray, min_markers: int = 3):
         if not sv[1] > COLLINEAR_RTOL * sv[0]:
             degenerate[slice(None) if rows is None else rows] = True
             continue
+        others = None
+        if rows is not None and len(cols) == M == 3:
+            # a three-marker body's only pattern: every frame by slices, no gathering and scattering; the frames
+            # missing a marker are fitted to a stand-in triangle (no NaN arithmetic) and cleared after
+            others, rows = code != pattern, None
         planar = PlanarBody(sub) if len(cols) == 3 else None
         n_rows = F if rows is None else len(rows)
-        for start in range(0, n_rows, CHUNK):
+        # the planar fit is frame by frame: chunks of equal size (16386 frames: two of 8193, not 8192, 8192, 2)
+        step = -(-n_rows // -(-n_rows // CHUNK)) if planar is not None and n_rows else CHUNK
+        for start in range(0, n_rows, step):
             r: slice | np.ndarray
             if rows is None:  # every frame shows this pattern: slices, no gathering
-                r = slice(start, min(start + CHUNK, F))
+                r = slice(start, min(start + step, F))
                 X = xyz_G[r] if len(cols) == M else xyz_G[r][:, cols]
             else:
-                r = rows[start : start + CHUNK]
+                r = rows[start : start + step]
                 X = xyz_G[np.ix_(r, np.asarray(cols))]
             G = np.ascontiguousarray(X.transpose(1, 2, 0))  # (k, 3, n)
+            if others is not None and others[r].any():  # twice the geometry: a fit, not exact (no recomputing)
+                G[:, :, others[r]] = 2.0 * sub[:, :, None]
             if planar is not None:
                 Rn, c_G, e = planar.fit(G)
                 c_B = sub.mean(axis=0)
@@ -227,6 +263,8 @@ def fit_rigid(p_body: np.ndarray, xyz_G: np.ndarray, min_markers: int = 3):
             R[r] = Rr
             t[r] = c_G - Rr @ sub.mean(axis=0)
             rms[r] = e
+        if others is not None:
+            R_T[:, :, others], t[others], rms[others] = np.nan, np.nan, np.nan
     bad = ~(np.isfinite(rms) & np.isfinite(R_T.sum(axis=(0, 1))))  # a NaN or inf anywhere in R shows in the sum
     if bad.any():
         R[bad], t[bad], rms[bad] = np.nan, np.nan, np.nan
@@ -248,6 +286,16 @@ def fit_eq1(p_body: np.ndarray, xyz_G: np.ndarray):
 
 
 GEOMETRY_MAX_FRAMES = 4000  # at most this many, and at least half of it when the trial has them (every 2^k-th)
+
+
+def _into_body(R: np.ndarray, d_G: np.ndarray) -> np.ndarray:
+    """``R^T d`` for each frame's points: R (F, 3, 3), d_G (F, M, 3) -> (F, M, 3). ``np.einsum("fji,fmj->fmi")``
+    written out: the same sums in the same order, three times faster."""
+    out = np.empty(d_G.shape)
+    for i in range(3):
+        out[:, :, i] = (R[:, 0, i, None] * d_G[:, :, 0] + R[:, 1, i, None] * d_G[:, :, 1]
+                        + R[:, 2, i, None] * d_G[:, :, 2])
+    return out
 
 
 def reference_geometry(xyz_G: np.ndarray, name: str, source: str, iterations: int = 3,
@@ -282,7 +330,7 @@ def reference_geometry(xyz_G: np.ndarray, name: str, source: str, iterations: in
         raise DegenerateGeometryError(
             f"rigid body {name!r} has {M} markers; a body needs 3 or more; list at least 3 labels for it"
         )
-    full = np.isfinite(xyz_G).all(axis=(1, 2))
+    full = finite_rows(xyz_G)
     if not full.any():
         raise DegenerateGeometryError(
             f"{source}: rigid body {name!r} has no frame with all {M} markers visible, so its reference "
@@ -290,18 +338,18 @@ def reference_geometry(xyz_G: np.ndarray, name: str, source: str, iterations: in
         )
     X = xyz_G[evenly_spaced(full, max_frames)]  # a long trial: an even sample is as good, and much cheaper
     R, t = frame_from_three_points(X[:, 0], X[:, 1], X[:, 2])
-    ok = np.isfinite(R).all(axis=(1, 2))
+    ok = finite_rows(R)
     if not ok.any():
         raise DegenerateGeometryError(
             f"{source}: the first three markers of rigid body {name!r} are collinear or coincident "
             "(degenerate frame); list three markers that span a triangle first"
         )
     X, R, t = X[ok], R[ok], t[ok]
-    local = np.einsum("fji,fmj->fmi", R, X - t[:, None, :])  # R^T (x - t)
+    local = _into_body(R, X - t[:, None, :])  # R^T (x - t)
     p_body = local.mean(axis=0)
     for _ in range(iterations):
         R, t, _, _, _ = fit_rigid(p_body, X)
-        local = np.einsum("fji,fmj->fmi", R, X - t[:, None, :])
+        local = _into_body(R, X - t[:, None, :])
         p_body = local.mean(axis=0)
     R0, t0 = frame_from_three_points(p_body[0], p_body[1], p_body[2])
     if not np.isfinite(R0).all():

@@ -6,8 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..geometry.frames import GEOMETRY_MAX_FRAMES, EvenSample, finite_rows, fit_eq1, fit_rigid, reference_geometry
 from ..errors import DegenerateGeometryError
-from ..geometry.frames import GEOMETRY_MAX_FRAMES, EvenSample, fit_eq1, fit_rigid, reference_geometry
 from ..geometry.rotations import rotation_jump
 from ..trial import Trial
 from .defaults import DEFAULTS
@@ -60,8 +60,8 @@ class RigidBody:
         for chunks in trials:
             sample = EvenSample(GEOMETRY_MAX_FRAMES)
             for chunk in chunks:
-                x = chunk.xyz[:, [chunk.marker_index(m) for m in markers]]
-                sample.add(np.isfinite(x).all(axis=(1, 2)), x)
+                columns = [chunk.marker_index(m) for m in markers]
+                sample.add(finite_rows(chunk.xyz, columns), chunk.xyz, columns)
             if sample.seen:
                 parts.append(sample.rows)
         xyz = np.concatenate(parts, axis=0) if parts else np.zeros((0, len(markers), 3))
@@ -138,10 +138,12 @@ class RigidBody:
         (F,); NaN where fewer than two markers are visible."""
         g = self.geometry_mm
         err = np.full(len(xyz_G), np.nan)
+        X = np.ascontiguousarray(np.asarray(xyz_G, dtype=float).transpose(1, 2, 0))  # (M, 3, F): contiguous rows
         for i in range(len(g)):  # a loop over marker pairs, not frames
             for j in range(i + 1, len(g)):
-                d = xyz_G[:, i] - xyz_G[:, j]
-                err = np.fmax(err, np.abs(np.sqrt((d * d).sum(axis=1)) - float(np.linalg.norm(g[i] - g[j]))))
+                d = [X[i, k] - X[j, k] for k in range(3)]
+                err = np.fmax(err, np.abs(np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
+                                          - float(np.linalg.norm(g[i] - g[j]))))
         return err
 
     def pose(self, trial: Trial, method: str = DEFAULTS.fit) -> Pose:
