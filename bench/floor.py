@@ -21,7 +21,6 @@ from pathlib import Path
 
 import numpy as np
 
-
 CPU: dict[str, float] = {}  # part -> best CPU seconds (this process's and its children's, user + system)
 
 

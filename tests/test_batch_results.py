@@ -9,10 +9,19 @@ import csv
 import pickle
 from pathlib import Path
 
-from hypothesis import given, strategies as st
+from hypothesis import given
+from hypothesis import strategies as st
 
-from ankle_kin.batch import (SUMMARY_COLUMNS, DaskCluster, Executor, LocalPool, SpecimenResult, TrialOutcome, run_batch,
-                             run_one)
+from ankle_kin.batch import (
+    SUMMARY_COLUMNS,
+    DaskCluster,
+    Executor,
+    LocalPool,
+    SpecimenResult,
+    TrialOutcome,
+    run_batch,
+    run_one,
+)
 from ankle_kin.config import load_session, table_name
 from ankle_kin.simulate import write_ankle_specimen
 

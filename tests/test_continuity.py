@@ -13,11 +13,11 @@ from scipy.spatial.transform import Rotation, Slerp
 
 import ankle_kin as ak
 from ankle_kin.config import KEYS
+from ankle_kin.engine import run_trial
 from ankle_kin.geometry.rotations import rotation_jump
 from ankle_kin.io import read_trial
 from ankle_kin.io.c3d import write_c3d
 from ankle_kin.model.body import RigidBody
-from ankle_kin.engine import run_trial
 from ankle_kin.model.defaults import DEFAULTS
 from ankle_kin.table import Table
 

@@ -15,10 +15,10 @@ from hypothesis import strategies as st
 
 import ankle_kin as ak
 from ankle_kin import pipeline
-from ankle_kin.io import source
 from ankle_kin.geometry.frames import EvenSample, evenly_spaced
-from ankle_kin.io.stream import ChunkCache, TrialStream, read_ahead
+from ankle_kin.io import source
 from ankle_kin.io.formats import TableWriter, write_table
+from ankle_kin.io.stream import ChunkCache, TrialStream, read_ahead
 from ankle_kin.table import Categorical, Table
 from ankle_kin.trial import CHUNK_FRAMES, Trial
 

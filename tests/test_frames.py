@@ -7,7 +7,14 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from ankle_kin.errors import DegenerateGeometryError
-from ankle_kin.geometry.frames import EvenSample, finite_rows, fit_eq1, fit_rigid, frame_from_three_points, reference_geometry
+from ankle_kin.geometry.frames import (
+    EvenSample,
+    finite_rows,
+    fit_eq1,
+    fit_rigid,
+    frame_from_three_points,
+    reference_geometry,
+)
 from ankle_kin.geometry.rotations import is_rotation
 
 CLUSTER = np.array([[0.0, 0.0, 0.0], [80.0, 0.0, 0.0], [20.0, 0.0, -50.0], [45.0, 15.0, -20.0]])

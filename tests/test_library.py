@@ -46,7 +46,7 @@ def test_the_public_face_is_narrow_and_the_building_blocks_live_in_model():
         assert value.__module__.startswith(("ankle_kin.model.", "ankle_kin.geometry.")), name
     assert ak.model.angles_from_poses is ak.angles_from_poses
     with pytest.raises(AttributeError, match="ankle_kin.model' has no attribute 'nope'"):
-        ak.model.nope
+        _ = ak.model.nope
 
 
 def test_process_computes_without_writing_and_equals_the_cli(specimen, tmp_path, cli):

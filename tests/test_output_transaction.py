@@ -18,9 +18,8 @@ import pytest
 import yaml
 
 import ankle_kin as ak
-from ankle_kin import pipeline
+from ankle_kin import persistence, pipeline
 from ankle_kin.errors import AnkleKinError
-from ankle_kin import persistence
 from ankle_kin.simulate import write_ankle_specimen
 
 from conftest import dead_pid, edit_session, one_error, snapshot

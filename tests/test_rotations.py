@@ -7,7 +7,16 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from ankle_kin.geometry.rotations import (
-    axangle2mat, is_rotation, mat2axangle, mat2quat, mat2rpy, mean_rotation, rot_x, rot_y, rot_z, rpy2mat,
+    axangle2mat,
+    is_rotation,
+    mat2axangle,
+    mat2quat,
+    mat2rpy,
+    mean_rotation,
+    rot_x,
+    rot_y,
+    rot_z,
+    rpy2mat,
 )
 
 angle = st.floats(-np.pi, np.pi, allow_nan=False)

@@ -12,10 +12,20 @@ import sys
 from pathlib import Path
 
 import pytest
-from hypothesis import given, strategies as st
+from hypothesis import given
+from hypothesis import strategies as st
 
-from ankle_kin.config import (DigitizedPoint, FirstFrameNeutral, FixedPoint, FrameNeutral, MarkerPoint, Session,
-                              StaticNeutral, neutral_rule, settings)
+from ankle_kin.config import (
+    DigitizedPoint,
+    FirstFrameNeutral,
+    FixedPoint,
+    FrameNeutral,
+    MarkerPoint,
+    Session,
+    StaticNeutral,
+    neutral_rule,
+    settings,
+)
 from ankle_kin.model.defaults import DEFAULTS, Defaults
 from ankle_kin.model.joint import Joint
 

@@ -702,11 +702,11 @@ def _end_with_parent(parent_pid: int) -> None:
 
 def preload() -> None:
     """Import everything a worker needs, so that forked workers start with it loaded."""
+    import pyarrow.csv  # noqa: F401
+
     from . import persistence, pipeline, record  # noqa: F401
     from .geometry import _kernels, _qcp  # noqa: F401
     from .io import arrow, c3d, formats, ndi_text, source  # noqa: F401
-
-    import pyarrow.csv  # noqa: F401
 
 
 def _fork_context():

@@ -58,7 +58,8 @@ def _version(value: bool) -> None:
 
 @app.callback()
 def _root(
-    version: bool = typer.Option(False, "--version", metavar=FLAG, callback=_version, is_eager=True, help="Print the version and exit."),
+    version: bool = typer.Option(False, "--version", metavar=FLAG, callback=_version, is_eager=True,
+                                 help="Print the version and exit."),
 ) -> None:
     """Alignment-free joint angles about anatomical axes from optical motion capture."""
 
@@ -118,8 +119,11 @@ def _process(session: Path, out: Optional[Path], fmt: str = "csv", report: bool 
 def process(
     session: Path = SESSION_ARG,
     out: Optional[Path] = OUT_OPT,
-    fmt: TableFormat = typer.Option(TableFormat.csv, "--format", "-f", help="Table format: csv, parquet, OpenSim mot/sto, or c3d (markers and angles, as Vicon model outputs; the summary stays CSV)."),
-    report: bool = typer.Option(False, "--report", metavar=FLAG, help="Also write figures and report.md (as `ankle-kin report`)."),
+    fmt: TableFormat = typer.Option(TableFormat.csv, "--format", "-f", help="Table format: csv, parquet, OpenSim "
+                                    "mot/sto, or c3d (markers and angles, as Vicon model outputs; the summary stays "
+                                    "CSV)."),
+    report: bool = typer.Option(False, "--report", metavar=FLAG,
+                                help="Also write figures and report.md (as `ankle-kin report`)."),
     quiet: bool = QUIET_OPT,
 ) -> None:
     """Compute per-frame net joint angles in the virtual frame V for every trial of a session.
@@ -214,7 +218,8 @@ def simulate(
         None, "--misalign-deg", help="Angle between line PQ and the true joint axis (default: goniometer 0, ankle 4)."),
     fmt: Optional[SimFormat] = typer.Option(
         None, "--format", help="Trial format (default: goniometer c3d; ankle mixed: C3D, and walk_02 as NDI CSV)."),
-    frames: Optional[int] = typer.Option(None, "--frames", min=2, help="Frames per trial (default: goniometer 200, ankle 400)."),
+    frames: Optional[int] = typer.Option(None, "--frames", min=2,
+                                         help="Frames per trial (default: goniometer 200, ankle 400)."),
 ) -> None:
     """Write a synthetic specimen with known ground truth: session.yaml, trials and truth/<trial>.csv."""
     from .simulate import write_ankle_specimen, write_goniometer
@@ -272,7 +277,8 @@ def compare(
 
 @app.command()
 def pivot(
-    trial: Path = typer.Argument(..., help="Pivot trial: the probe's tip rests in a divot while the probe sweeps a cone."),
+    trial: Path = typer.Argument(..., help="Pivot trial: the probe's tip rests in a divot while the probe sweeps "
+                                 "a cone."),
     markers: str = typer.Option(..., "--markers", "-m", help="The probe's markers, comma-separated (e.g. PR1,PR2,PR3); "
                                 "the first three define the eq. 1 frame the tip is given in."),
     as_json: bool = typer.Option(False, "--json", metavar=FLAG, help="Print the result as JSON."),
@@ -332,7 +338,8 @@ def inspect(
     if as_json:
         typer.echo(json.dumps(info))
         return
-    claimed = f" (the file claims {info['frames_claimed']})" if info["frames_claimed"] not in (None, info["frames"]) else ""
+    claimed = (f" (the file claims {info['frames_claimed']})" if info["frames_claimed"] not in (None, info["frames"])
+               else "")
     typer.echo(f"{info['file']}: {info['format']}, {info['frames']} frames{claimed} at {info['rate_hz']:g} Hz, "
                f"units {info['units']}, first frame {'-' if info['first_frame'] is None else info['first_frame']}, "
                f"{len(info['labels'])} markers")
@@ -349,14 +356,18 @@ def inspect(
 @app.command()
 def batch(
     paths: list[Path] = typer.Argument(..., help="Session files, or folders to search for them."),
-    jobs: Optional[int] = typer.Option(None, "--jobs", "-j", min=1, help="Worker processes (default: one per core, at most one per specimen)."),
+    jobs: Optional[int] = typer.Option(None, "--jobs", "-j", min=1, help="Worker processes (default: one per core, "
+                                       "at most one per specimen)."),
     out_root: Optional[Path] = typer.Option(
         None, "--out-root", help="Write each specimen under DIR (by its session's folder) and DIR/batch_summary.csv; "
         "default: each session's `output`, and ./batch_summary.csv."),
-    skip_existing: bool = typer.Option(False, "--skip-existing", metavar=FLAG, help="Skip specimens whose outputs are newer than "
-                                       "every input and whose run record matches the inputs' hashes and settings."),
+    skip_existing: bool = typer.Option(False, "--skip-existing", metavar=FLAG, help="Skip specimens whose outputs "
+                                       "are newer than every input and whose run record matches the inputs' hashes "
+                                       "and settings."),
     fail_fast: bool = typer.Option(False, "--fail-fast", metavar=FLAG, help="Stop at the first failed specimen."),
-    fmt: TableFormat = typer.Option(TableFormat.csv, "--format", "-f", help="Table format: csv, parquet, OpenSim mot/sto, or c3d (markers and angles, as Vicon model outputs; the summary stays CSV)."),
+    fmt: TableFormat = typer.Option(TableFormat.csv, "--format", "-f", help="Table format: csv, parquet, OpenSim "
+                                    "mot/sto, or c3d (markers and angles, as Vicon model outputs; the summary stays "
+                                    "CSV)."),
     shard_spec: Optional[str] = typer.Option(None, "--shard", help="K/N: run every N-th specimen from the K-th "
                                              "(for array jobs; output folders as without it)."),
     scheduler: Optional[str] = typer.Option(None, "--scheduler", help="tcp://HOST:PORT: run each specimen as a task "
@@ -375,13 +386,7 @@ def batch(
     """
     _default_signals()
     from rich.console import Console
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeRemainingColumn,
-    )
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
     from .batch import output_folders, run_batch, sessions_to_run, shard, summary_name
 

@@ -387,7 +387,8 @@ class _Checker:
         name = self.string(value, key)
         if name not in bodies:
             hint = close_matches(name, bodies)
-            tail = f"; {hint}" if hint else (f"; define it under rigid_bodies ({', '.join(bodies)})" if hint_bodies else "")
+            tail = (f"; {hint}" if hint else
+                    (f"; define it under rigid_bodies ({', '.join(bodies)})" if hint_bodies else ""))
             raise self.fail(key, f"no rigid body named {name!r}" + tail)
         return name
 
@@ -804,16 +805,18 @@ SCHEMA: tuple[Key, ...] = (
         "(Euler sequences: `{1: ..., 2: ..., 3: ...}`): adds `<name>_deg` columns; a leading `-` reverses the "
         "sign (`inversion_deg = -gamma_deg`); a joint may give its own",
         default_doc="none"),
-    Key("joint_name", lambda c, v, k: _plain_name(c, c.string(str(v), k), k), "name of the top-level form's one joint (exports, the "
-        "library face)", default=DEFAULTS.joint_name),
+    Key("joint_name", lambda c, v, k: _plain_name(c, c.string(str(v), k), k), "name of the top-level form's one "
+        "joint (exports, the library face)", default=DEFAULTS.joint_name),
     Key("joints", _joints, "`{NAME: {reference, moving, virtual_points, decomposition, side, names, neutral}}`: "
         "several joints of one specimen; tables go to `OUT/<joint>/<trial>.csv`", default_doc="one joint from "
         "the top-level keys", setting="joints",
-        record=lambda j: None if j is None else {n: [x.reference, x.moving, x.decomposition, x.side] for n, x in j.items()}),
+        record=lambda j: (None if j is None else
+                          {n: [x.reference, x.moving, x.decomposition, x.side] for n, x in j.items()})),
     Key("trials", _trials, "list of trial files (`.c3d`, `.csv`, `.tsv`, `.txt`, `.n3d`, `.trc`); an entry may be "
         "`{file: F, nominal_deg: N}` (a static position of a series: report, summary) or "
         "`{file: x.n3d, marker_names: [...]}`", default=REQUIRED),
-    Key("specimen", lambda c, v, k: _plain_name(c, c.string(str(v), k), k), "name, for the record and the default output",
+    Key("specimen", lambda c, v, k: _plain_name(c, c.string(str(v), k), k),
+        "name, for the record and the default output",
         default=lambda c: c.stem, default_doc="the file stem"),
     Key("units", _units, "unit of NDI text exports without a `Units:` line (`mm`, `cm`, `m`); C3D files state "
         "their own", setting="units"),

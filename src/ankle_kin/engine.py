@@ -164,6 +164,15 @@ class Computed:
     joint_of: dict[str, str] = field(default_factory=dict)
 
 
+def _per_joint(sinks: dict[str, Callable[[Table], Any]]) -> Callable[[str, Table], None]:
+    """The ``emit`` of :func:`run_trial`: each joint's rows to that joint's own sink (``sinks[joint name]``)."""
+
+    def emit(joint_name: str, rows: Table) -> None:
+        sinks[joint_name](rows)
+
+    return emit
+
+
 def compute(session, inputs, specimen: Specimen, open_table: Callable[[str], Any] | None = None) -> Computed:
     """Every trial of ``session`` (a :class:`~ankle_kin.config.Session`) for every joint of ``specimen``, read
     a chunk at a time from ``inputs`` (a :class:`~ankle_kin.io.source.TrialSource`).
@@ -185,8 +194,8 @@ def compute(session, inputs, specimen: Specimen, open_table: Callable[[str], Any
                 reading.close()
 
         if open_table is None:
-            pieces: dict[str, list] = {name: [] for name in names}
-            trial_results = run_trial(specimen.joints, chunks, lambda joint_name, piece: pieces[joint_name].append(piece),
+            pieces: dict[str, list[Table]] = {name: [] for name in names}
+            trial_results = run_trial(specimen.joints, chunks, _per_joint({j: p.append for j, p in pieces.items()}),
                                       spec.path)
             for joint_name, res in trial_results.items():
                 columns[names[joint_name]] = res.table = Table.concat(pieces[joint_name])
@@ -194,7 +203,7 @@ def compute(session, inputs, specimen: Specimen, open_table: Callable[[str], Any
             writers = {joint_name: open_table(name) for joint_name, name in names.items()}
             try:
                 trial_results = run_trial(specimen.joints, chunks,
-                                          lambda joint_name, piece: writers[joint_name].write(piece), spec.path)
+                                          _per_joint({j: w.write for j, w in writers.items()}), spec.path)
                 for w in writers.values():
                     w.close()
             except BaseException:  # (also during a close: the others are stopped too)

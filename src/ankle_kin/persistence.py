@@ -6,8 +6,8 @@ writes the bytes of one file). An output folder holds one run's outputs as a set
 - a lock (an ``flock`` on the folder itself, which the kernel drops when the process dies, so a killed run
   cannot leave it stuck) keeps a second run out of a folder in use;
 - every file is staged under a temporary name; only when all are written are they renamed into place, with
-  SIGINT/SIGTERM held back meanwhile (:mod:`ankle_kin.signals`), the earlier run's ``run.json`` moved aside first and the new one
-  renamed last (a folder with ``run.json`` and no commit journal is complete);
+  SIGINT/SIGTERM held back meanwhile (:mod:`ankle_kin.signals`), the earlier run's ``run.json`` moved aside
+  first and the new one renamed last (a folder with ``run.json`` and no commit journal is complete);
 - a journal (``.ankle-kin-commit.json``) lists the renames; if the process is killed mid-commit, the next run
   into the folder finishes them (every staged file was complete before the journal was written);
 - if a rename fails (e.g. an immutable file), the files already replaced are restored from hard-linked
@@ -187,7 +187,8 @@ class StagedOutputs:
     def __init__(self, folder: str | Path, clean_stale: bool = True):
         self.folder = Path(folder)
         self._staged: list[tuple[Path, Path]] = []
-        self._made: list[Path] = []  # folders path_for created (removed again if the set is discarded and they are empty)
+        # folders path_for created (removed again if the set is discarded and they are empty)
+        self._made: list[Path] = []
         self.kept: list[Path] = []  # files of the earlier run this set leaves in place (another command's outputs)
         self._sigterm = None
         self.managed = clean_stale
@@ -267,7 +268,8 @@ class StagedOutputs:
         try:
             rel = lambda p: p.relative_to(self.folder).as_posix()  # noqa: E731 (a moved folder still recovers)
             _write_atomically(journal, json.dumps({
-                "pid": os.getpid(), "host": HOST, "renames": [[rel(t), rel(f)] for t, f in staged], "remove": [rel(f) for f in stale],
+                "pid": os.getpid(), "host": HOST, "renames": [[rel(t), rel(f)] for t, f in staged],
+                "remove": [rel(f) for f in stale],
             }))
             backups: list[tuple[Path, Path]] = []  # (final, its backup) for the finals replaced so far
             created: list[Path] = []  # finals that did not exist before
@@ -603,8 +605,8 @@ def check_folder(target: Path) -> None:
     for part in Path(target).parts:
         size = len(os.fsencode(part))
         if size > NAME_MAX:
-            raise ConfigError(f"{_shown(target)}: the folder name {part[:24]}...{part[-12:]} is {size} bytes, more than "
-                              f"a file name may have ({NAME_MAX}); choose a shorter output folder")
+            raise ConfigError(f"{_shown(target)}: the folder name {part[:24]}...{part[-12:]} is {size} bytes, "
+                              f"more than a file name may have ({NAME_MAX}); choose a shorter output folder")
     size = len(os.fsencode(os.path.abspath(target)))
     if size + NAME_MAX + 64 > PATH_MAX:  # room for an output name and its temporary below it
         raise ConfigError(f"{_shown(target)}: the output folder's path is {size} bytes, too deep for outputs below it "
@@ -655,8 +657,9 @@ def _check_names(session: Session, target: Path, fmt: str, report: bool, extra: 
         for part in name.split("/"):
             size = len(part.encode("utf-8", "surrogateescape"))
             if size > NAME_MAX:
-                raise ConfigError(f"{target}: the output name {part[:24]}...{part[-12:]} is {size} bytes, more than a "
-                                  f"file name may have ({NAME_MAX}); rename the trial file (or choose another --format)")
+                raise ConfigError(f"{target}: the output name {part[:24]}...{part[-12:]} is {size} bytes, more than "
+                                  f"a file name may have ({NAME_MAX}); rename the trial file (or choose another "
+                                  "--format)")
 
 
 @contextmanager

@@ -1,6 +1,7 @@
 """Files in -> :class:`~ankle_kin.trial.Trial`: the format told from the file, a trial read whole
 (:func:`read_trial`) or opened as a :class:`~ankle_kin.io.stream.TrialStream` (:func:`open_trial`). Reading only;
-the outputs are written by :mod:`ankle_kin.io.formats` (table formats) through :mod:`ankle_kin.persistence` (the output transaction)."""
+the outputs are written by :mod:`ankle_kin.io.formats` (table formats) through :mod:`ankle_kin.persistence` (the
+output transaction)."""
 
 from __future__ import annotations
 
@@ -9,12 +10,7 @@ from pathlib import Path
 from ..errors import TrialReadError
 from ..trial import Trial
 from .c3d import open_c3d
-from .ndi_binary import (
-    is_old_ndi_ascii,
-    looks_like_ndi_binary,
-    read_ndi_binary,
-    read_old_ndi_ascii,
-)
+from .ndi_binary import is_old_ndi_ascii, looks_like_ndi_binary, read_ndi_binary, read_old_ndi_ascii
 from .ndi_text import open_ndi_text
 from .nexus import is_nexus_csv, read_nexus_csv
 from .stream import CONTENT_ERRORS, TrialStream, content_error
@@ -42,7 +38,8 @@ def read_trial(path: str | Path, **options) -> Trial:
     zeros_are_missing : bool
         C3D: treat exact (0, 0, 0) samples as missing.
     point_scale : {'header', 'parameter'}
-        C3D integer data whose header scale and POINT:SCALE disagree: which one to use (docs/formats.md, "Point scale policy").
+        C3D integer data whose header scale and POINT:SCALE disagree: which one to use (docs/formats.md, "Point
+        scale policy").
     show_unstated : bool
         Describe what a file leaves unstated instead of refusing it (``inspect``): no units (and no ``units``)
         -> the stored numbers, units ``'unknown'``; NDI binary items without ``marker_names`` -> ``item_1``,

@@ -25,15 +25,17 @@ def files_written(session, fmt: str = "csv", report: bool = False, extra: list[s
 def write_motion(path: Path, table, name: str) -> None:
     """An OpenSim motion file (``.mot``/``.sto``): a header through ``endheader`` (``inDegrees=yes``), then
     tab-separated columns, ``time`` first. ``table`` holds exactly the columns to write, ``time`` first; missing
-    values are written ``nan``, as OpenSim's own writer prints them (its reader's ``std::stod`` takes any case). ``name`` is the header's first line: line breaks and other control characters
-    in it become spaces (a session refuses them in names; a trial's file name may hold one)."""
+    values are written ``nan``, as OpenSim's own writer prints them (its reader's ``std::stod`` takes any case).
+    ``name`` is the header's first line: line breaks and other control characters in it become spaces (a session
+    refuses them in names; a trial's file name may hold one)."""
     import re
 
     import numpy as np
 
     name = re.sub(r"[\x00-\x1f\x7f]", " ", name)
     names = table.names
-    data = np.column_stack([np.asarray(table[n], dtype=float) for n in names]) if len(table) else np.zeros((0, len(names)))
+    data = (np.column_stack([np.asarray(table[n], dtype=float) for n in names]) if len(table)
+            else np.zeros((0, len(names))))
     head = [name, "version=1", f"nRows={len(table)}", f"nColumns={len(names)}", "inDegrees=yes", "endheader",
             "\t".join(names)]
     with open(path, "w") as fh:

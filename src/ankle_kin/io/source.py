@@ -17,14 +17,15 @@ from .stream import join_uninterrupted
 CACHE_BYTES = 32 << 20  # a trial read twice (its bodies' geometry, then its angles): in memory up to this, then on disk
 
 
-THREAD_BYTES = 4 << 20  # files from this size are parsed and hashed on threads (below, a thread costs more than it saves)
+# files from this size are parsed and hashed on threads (below, a thread costs more than it saves)
+THREAD_BYTES = 4 << 20
 
 
 
 class TrialSource:
-    """Reads the trial files of a session (a :class:`~ankle_kin.config.Session`) with the session's reader options and marker processing: whole
-    (:meth:`get`, kept until :meth:`release`) or a chunk at a time (:meth:`chunks`). Each file is hashed as it
-    is read (:meth:`hashed`).
+    """Reads the trial files of a session (a :class:`~ankle_kin.config.Session`) with the session's reader
+    options and marker processing: whole (:meth:`get`, kept until :meth:`release`) or a chunk at a time
+    (:meth:`chunks`). Each file is hashed as it is read (:meth:`hashed`).
 
     :meth:`release` drops what was read (a later :meth:`get` reads the file again): a :class:`Result` keeps its
     source, but not the trials' arrays, so that writing does not hold every input in memory."""

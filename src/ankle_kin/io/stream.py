@@ -71,8 +71,8 @@ class TrialStream:
         """The blocks, with frame numbers checked to increase across the whole trial and content failures
         turned into one-line errors naming the file."""
         if not (math.isfinite(self.rate_hz) and self.rate_hz > 0):
-            raise TrialReadError(f"{self.source}: the file's rate is {self.rate_hz!r} Hz, not a positive finite number; "
-                                 "fix the export or give the session's rate_hz")
+            raise TrialReadError(f"{self.source}: the file's rate is {self.rate_hz!r} Hz, not a positive finite "
+                                 "number; fix the export or give the session's rate_hz")
         previous, row = None, 0
         try:
             for frames, xyz in self.blocks():

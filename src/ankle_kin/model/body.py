@@ -6,8 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..geometry.frames import GEOMETRY_MAX_FRAMES, EvenSample, finite_rows, fit_eq1, fit_rigid, reference_geometry
 from ..errors import DegenerateGeometryError
+from ..geometry.frames import GEOMETRY_MAX_FRAMES, EvenSample, finite_rows, fit_eq1, fit_rigid, reference_geometry
 from ..geometry.rotations import rotation_jump
 from ..trial import Trial
 from .defaults import DEFAULTS
@@ -33,7 +33,8 @@ class RigidBody:
     >>> probe = ak.model.RigidBody.from_points("probe", ["PR1", "PR2", "PR3"], [[0, 0, 0], [60, 0, 0], [20, 0, -40]])
     >>> probe.geometry_mm.round(9).tolist()               # its eq. 1 frame: p at 0, q on x, y normal to pqr
     [[0.0, 0.0, 0.0], [60.0, 0.0, 0.0], [20.0, 0.0, -40.0]]
-    >>> shank = ak.model.RigidBody.from_trials("shank", ["SH1", "SH2", "SH3", "SH4"], [ak.read_trial("sample_data/static.c3d")])
+    >>> static = ak.read_trial("sample_data/static.c3d")
+    >>> shank = ak.model.RigidBody.from_trials("shank", ["SH1", "SH2", "SH3", "SH4"], [static])
     """
 
     name: str

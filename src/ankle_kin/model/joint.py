@@ -14,8 +14,17 @@ from ..errors import AnkleKinError, AnkleKinWarning, DegenerateGeometryError
 from ..geometry.rotations import polar_rotation
 from ..table import Categorical, Table
 from ..trial import Trial
-from .angles import (CARDAN_COLUMNS, SCREW_COLUMNS, angle_columns, decompose, decompose_sequence, named_columns,
-                     named_values, names_problem, net_motion)
+from .angles import (
+    CARDAN_COLUMNS,
+    SCREW_COLUMNS,
+    angle_columns,
+    decompose,
+    decompose_sequence,
+    named_columns,
+    named_values,
+    names_problem,
+    net_motion,
+)
 from .body import RigidBody
 from .defaults import DEFAULTS
 from .neutral import Neutral, late_first_warning, neutral_in_chunk, neutral_in_trial
@@ -191,8 +200,8 @@ class Joint:
         frac = origin_fraction(P, Q, O_A)
         if warn_origin_outside and not 0.0 <= frac <= 1.0:
             warnings.warn(AnkleKinWarning(
-                f"{label}: {_joint_words(name)}the origin O of V lies outside segment PQ (at {frac:.2f} of the way from P "
-                "to Q), as the foot of the perpendicular from R; check the digitization of P, Q and R, or set "
+                f"{label}: {_joint_words(name)}the origin O of V lies outside segment PQ (at {frac:.2f} of the way "
+                "from P to Q), as the foot of the perpendicular from R; check the digitization of P, Q and R, or set "
                 "warn_origin_outside: false if that is where they are"), stacklevel=2)
         return cls(reference, moving, points, O_A, R_A_V, neutral, fit=fit, net_rotation=net_rotation,
                    warn_residual_mm=warn_residual_mm, probe=probe, name=name, decomposition=decomposition, side=side,
@@ -290,18 +299,21 @@ class Joint:
             options = {"seq": self.decomposition, "mirror": self.side == "left", "axis_min_deg": self.axis_min_deg}
             R_V_B0 = self.R_A_V.T @ neutral.R_A_B
             if paper:  # R_V_B0 (R_G_B0^T R_G_B) R_V_B0^T: the paper's global form, rotation only
-                columns, R_chunk, n = net_motion(neutral.R_G_B, B.R, R_V_B0.T, R_V_B0, B.trusted(limit, jump), **options)
+                columns, R_chunk, n = net_motion(neutral.R_G_B, B.R, R_V_B0.T, R_V_B0, B.trusted(limit, jump),
+                                                 **options)
             else:  # R_A_V^T (R_G_A^T R_G_B) R_V_B0^T, and B's origin in V: R_A_V^T (R_G_A^T (t_G_B - t_G_A) - O_A)
                 t_V_B0 = None if neutral.t_A_B is None else (neutral.t_A_B - self.O_A) @ self.R_A_V
                 t_V_B = (np.einsum("fji,fj->fi", A.R, B.t - A.t) - self.O_A) @ self.R_A_V
-                columns, R_chunk, n = net_motion(A.R, B.R, self.R_A_V, R_V_B0, A.trusted(limit, jump) & B.trusted(limit, jump),
+                columns, R_chunk, n = net_motion(A.R, B.R, self.R_A_V, R_V_B0,
+                                                 A.trusted(limit, jump) & B.trusted(limit, jump),
                                                  t_V_B=t_V_B, t_V_B0=t_V_B0, **options)
             out.update(columns)
             sums.R_sum += R_chunk
             sums.n_rotations += n
         if paper:
             code_A = np.zeros_like(code_A)  # the paper's form does not need the reference body in each frame
-        status = self._status(code_A, code_B, len(self.reference.markers), len(self.moving.markers), neutral is not None)
+        status = self._status(code_A, code_B, len(self.reference.markers), len(self.moving.markers),
+                              neutral is not None)
         named = named_values(out, self.named)
         piece = Table({
             "frame": chunk.frames.astype(np.int64), "time_s": chunk.time_since(sums.first_frame),

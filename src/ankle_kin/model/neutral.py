@@ -69,7 +69,8 @@ class Neutral:
 
 
 def static_neutral(trial: Trial, reference: RigidBody, moving: RigidBody, fit: str = DEFAULTS.fit,
-                   max_residual_mm: float = DEFAULTS.max_residual_mm, max_jump_deg: float = DEFAULTS.max_jump_deg) -> Neutral:
+                   max_residual_mm: float = DEFAULTS.max_residual_mm,
+                   max_jump_deg: float = DEFAULTS.max_jump_deg) -> Neutral:
     """The chordal mean of ``R_A_B`` over the frames of a static trial where both bodies are fitted (with a
     residual of at most ``max_residual_mm``, not jumping away from their neighbours by more than
     ``max_jump_deg``).
@@ -120,8 +121,8 @@ FIRST_WINDOWS = (0, 64, 4096)  # `first`: frames searched in windows of growing 
 
 
 def neutral_in_trial(trial: Trial, reference: RigidBody, moving: RigidBody, rule: str | int = DEFAULTS.neutral,
-                     fit: str = DEFAULTS.fit, max_residual_mm: float = DEFAULTS.max_residual_mm, max_jump_deg: float = DEFAULTS.max_jump_deg,
-                     joint: str = "") -> Neutral | None:
+                     fit: str = DEFAULTS.fit, max_residual_mm: float = DEFAULTS.max_residual_mm,
+                     max_jump_deg: float = DEFAULTS.max_jump_deg, joint: str = "") -> Neutral | None:
     """The neutral of one trial: ``rule`` ``"first"`` (the first frame where both bodies are fitted; None when
     there is none) or a source frame number.
 
@@ -141,7 +142,8 @@ def neutral_in_trial(trial: Trial, reference: RigidBody, moving: RigidBody, rule
                      for body, cols in ((reference, cols_A), (moving, cols_B)))
 
     if rule == "first":  # windows of growing length: usually the first few frames settle it
-        starts = list(FIRST_WINDOWS[:2]) + list(range(FIRST_WINDOWS[2], max(trial.n_frames, FIRST_WINDOWS[2]), CHUNK_FRAMES))
+        starts = list(FIRST_WINDOWS[:2]) + list(range(FIRST_WINDOWS[2], max(trial.n_frames, FIRST_WINDOWS[2]),
+                                                      CHUNK_FRAMES))
         for start, stop in zip(starts, starts[1:] + [trial.n_frames]):
             if start >= trial.n_frames:
                 return None
@@ -160,8 +162,9 @@ def neutral_in_trial(trial: Trial, reference: RigidBody, moving: RigidBody, rule
 
 
 def neutral_in_chunk(frames: np.ndarray, A: Pose, B: Pose, rule: str | int, row0: int = 0,
-                     max_residual_mm: float = DEFAULTS.max_residual_mm, source=None, max_jump_deg: float = DEFAULTS.max_jump_deg,
-                     joint: str = "", bodies: tuple[str, str] | None = None) -> Neutral | None:
+                     max_residual_mm: float = DEFAULTS.max_residual_mm, source=None,
+                     max_jump_deg: float = DEFAULTS.max_jump_deg, joint: str = "",
+                     bodies: tuple[str, str] | None = None) -> Neutral | None:
     """The neutral by ``rule`` (``"first"`` or a source frame number) among consecutive rows of a trial:
     ``frames`` (n,) and the two bodies' poses there, the first row being row ``row0`` of the trial; None when
     these rows do not hold it. ``joint`` (e.g. ``"joint mtp: "``) and ``bodies`` (the two bodies' names) name them
@@ -182,14 +185,16 @@ def neutral_in_chunk(frames: np.ndarray, A: Pose, B: Pose, rule: str | int, row0
     return neutral_at(A, B, j, "frame", int(rule), row0 + j, max_residual_mm, source, max_jump_deg, joint, bodies)
 
 
-def first_trusted(A: Pose, B: Pose, max_residual_mm: float = DEFAULTS.max_residual_mm, max_jump_deg: float = DEFAULTS.max_jump_deg) -> int | None:
+def first_trusted(A: Pose, B: Pose, max_residual_mm: float = DEFAULTS.max_residual_mm,
+                  max_jump_deg: float = DEFAULTS.max_jump_deg) -> int | None:
     """The first row where both poses are trusted, or None."""
     ok = np.flatnonzero(A.trusted(max_residual_mm, max_jump_deg) & B.trusted(max_residual_mm, max_jump_deg))
     return int(ok[0]) if len(ok) else None
 
 
-def neutral_at(A: Pose, B: Pose, j: int, kind: str, frame: int, index: int, max_residual_mm: float = DEFAULTS.max_residual_mm,
-               source=None, max_jump_deg: float = DEFAULTS.max_jump_deg, joint: str = "",
+def neutral_at(A: Pose, B: Pose, j: int, kind: str, frame: int, index: int,
+               max_residual_mm: float = DEFAULTS.max_residual_mm, source=None,
+               max_jump_deg: float = DEFAULTS.max_jump_deg, joint: str = "",
                bodies: tuple[str, str] | None = None) -> Neutral:
     """The neutral of row ``j`` of the poses (source frame ``frame``, row ``index`` of its trial).
 

@@ -39,8 +39,9 @@ class PivotResult:
     >>> import numpy as np
     >>> narrow = ak.PivotResult(tip_mm=np.array([27.7, 136.1, 7.9]), pivot_G_mm=np.zeros(3), rms_mm=0.2,
     ...                         sweep_deg=4.0, tip_sd_mm=np.full(3, 0.1), frames_used=50)
-    >>> narrow.doubt                                      # a tip its own checks do not trust
-    'pivot sweep too small to trust the tip (the probe tilts 4.0 deg, tip standard error up to 0.10 mm; want >= 10 deg and <= 0.5 mm)'
+    >>> print(narrow.doubt)                               # a tip its own checks do not trust
+    pivot sweep too small to trust the tip (the probe tilts 4.0 deg, tip standard error up to 0.10 mm;
+    want >= 10 deg and <= 0.5 mm)
     """
 
     tip_mm: np.ndarray

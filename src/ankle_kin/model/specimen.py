@@ -4,6 +4,7 @@ tibia -> talus -> calcaneus -> metatarsals, one joint per pair, each with its ow
 from __future__ import annotations
 
 from dataclasses import dataclass
+
 from ..table import Table
 from ..trial import Trial
 from .body import RigidBody
