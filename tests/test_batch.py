@@ -242,7 +242,8 @@ def test_a_scheduler_address_is_refused_for_what_is_wrong_with_it(specimens, cli
     rc, _, err = cli("batch", specimens, "--scheduler", address)
     errors = [line for line in err.splitlines() if line.startswith("Error:")]
     assert rc == 1 and len(errors) == 1 and "Traceback" not in err, err
-    assert errors[0].startswith(f"Error: {address}: cannot reach a Dask scheduler there {why}") and "TLS" not in errors[0]
+    assert errors[0].startswith(f"Error: {address}: cannot reach a Dask scheduler there {why}")
+    assert "TLS" not in errors[0]
 
 
 @pytest.mark.parametrize("dies", ["once", "always"])

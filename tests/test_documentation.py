@@ -32,7 +32,8 @@ def python_blocks(text: str) -> list[str]:
 
 
 def test_blocks_are_found_and_skips_say_why():
-    text = "intro\n```python\nx = 1\n```\n```\nshell, not run\n```\n```python\n# doc-test: skip (needs a cluster)\n```\n"
+    text = ("intro\n```python\nx = 1\n```\n```\nshell, not run\n```\n"
+            "```python\n# doc-test: skip (needs a cluster)\n```\n")
     assert python_blocks(text) == ["x = 1\n", "# doc-test: skip (needs a cluster)\n"]
     blocks = [b for doc in DOCUMENTS for b in python_blocks(doc.read_text())]
     assert len(blocks) >= 8  # the README's and the library's examples, at least
@@ -66,8 +67,8 @@ def test_make_docs_rewrites_the_key_table_of_the_session_reference(tmp_path):
                                + "\n<!-- session-keys:end -->\n\nafter\n")
 
 
-PUBLIC = [f"ankle_kin.{n}" for n in ak.__all__ if n != "__version__"] + [f"ankle_kin.model.{n}" for n in ak.model.__all__
-                                                                         if n not in ak.__all__]
+PUBLIC = ([f"ankle_kin.{n}" for n in ak.__all__ if n != "__version__"]
+          + [f"ankle_kin.model.{n}" for n in ak.model.__all__ if n not in ak.__all__])
 
 
 def public(dotted: str):

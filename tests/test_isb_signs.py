@@ -22,7 +22,8 @@ from ankle_kin.io.c3d import write_c3d
 F = 60
 RATE = 100.0
 TRUTH = {"dorsiflexion": 25.0, "inversion": 15.0, "internal_rotation": 10.0}  # deg at the last frame
-ISB_NAMES = {"x": "dorsiflexion", "y": "internal_rotation", "z": "-inversion"}  # the documented ankle example (docs/conventions.md)
+# the documented ankle example (docs/conventions.md)
+ISB_NAMES = {"x": "dorsiflexion", "y": "internal_rotation", "z": "-inversion"}
 ANT, SUP, RIGHT = np.eye(3)
 # markers in the right leg's anatomical frame, mm (joint centre at the origin); a left leg is their mirror
 SHANK = np.array([[30.0, 160.0, 40.0], [-25.0, 185.0, 45.0], [12.0, 240.0, 30.0], [0.0, 210.0, -20.0]])

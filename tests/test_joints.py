@@ -195,7 +195,8 @@ def test_a_pivot_its_own_checks_do_not_trust_is_an_error_for_tip_from_and_a_warn
     to 20 deg; now one line naming the pivot file, exit 1, nothing written. `pivot` still only warns."""
     pivot_trial(specimen / "pivot.c3d", cone_deg=0, noise_mm=0.1)
     rc, _, err = cli("pivot", specimen / "pivot.c3d", "--markers", "PR1,PR2,PR3")
-    trust = r"pivot (sweep too small to trust the tip|does not pin the tip down \(.*?\)) \(the probe tilts ([0-9.]+) deg"
+    trust = (r"pivot (sweep too small to trust the tip|does not pin the tip down \(.*?\)) "
+             r"\(the probe tilts ([0-9.]+) deg")
     assert rc == 0 and "Warning:" in err and re.search(trust, err)
     assert (re.search(trust, err)[1] == "sweep too small to trust the tip") == (float(re.search(trust, err)[2]) < 10)
     path = edit_session(specimen, probe={"body": "probe", "tip_from": "pivot.c3d"})
@@ -218,8 +219,8 @@ def test_a_pivot_swung_in_one_plane_is_refused_for_what_it_is(specimen, cli):
         Rotation.from_rotvec([0.3, -0.2, 0.5])
     t = np.array([100.0, 200.0, 300.0]) - R.apply(tip)
     noise = np.random.default_rng(0).normal(0, 0.1, (400, 3, 3))
-    write_c3d(specimen / "pivot.c3d", ["PR1", "PR2", "PR3"], np.stack([R.apply(p) + t for p in probe.geometry_mm], 1) + noise,
-              100.0)
+    write_c3d(specimen / "pivot.c3d", ["PR1", "PR2", "PR3"],
+              np.stack([R.apply(p) + t for p in probe.geometry_mm], 1) + noise, 100.0)
     rc, _, err = cli("process", edit_session(specimen, probe={"body": "probe", "tip_from": "pivot.c3d"}), "--out",
                      specimen / "o")
     errors = [line for line in err.splitlines() if line.startswith("Error:")]

@@ -142,7 +142,8 @@ def _two_bodies(frames_B):
     geometry = np.array([[0.0, 0, 0], [80, 0, 0], [20, 50, 0]])
     A = ak.model.RigidBody.from_points("A", ["a1", "a2", "a3"], geometry)
     B = ak.model.RigidBody.from_points("B", ["b1", "b2", "b3"], geometry)
-    points = {"P": ak.model.fixed_point([40, 0, 0]), "Q": ak.model.fixed_point([-40, 0, 0]), "R": ak.model.fixed_point([0, 100, 0])}
+    points = {"P": ak.model.fixed_point([40, 0, 0]), "Q": ak.model.fixed_point([-40, 0, 0]),
+              "R": ak.model.fixed_point([0, 100, 0])}
     xyz = np.stack([np.concatenate([geometry, b]) + 500.0 for b in frames_B(geometry)])  # (F, 6, 3)
     trial = ak.Trial(["a1", "a2", "a3", "b1", "b2", "b3"], xyz, np.arange(1, len(xyz) + 1), 100.0, "synthetic")
     return A, B, points, trial
@@ -203,8 +204,9 @@ def test_each_library_default_is_the_session_default():
     as_named = {"method": "fit", "rule": "neutral", "seq": "decomposition", "warn_spread_mm": "warn_tip_spread_mm",
                 "name": "joint_name"}
     functions = [neutral.static_neutral, neutral.neutral_in_trial, neutral.neutral_in_chunk, neutral.first_trusted,
-                 points.digitize, points.marker_point, angles.angles_from_poses, angles.net_motion, ak.model.Joint.build,
-                 ak.model.RigidBody.fit, ak.model.Pose.trusted, ak.model.Pose.codes, ak.pivot_calibration]
+                 points.digitize, points.marker_point, angles.angles_from_poses, angles.net_motion,
+                 ak.model.Joint.build, ak.model.RigidBody.fit, ak.model.Pose.trusted, ak.model.Pose.codes,
+                 ak.pivot_calibration]
     checked = 0
     for fn in functions:
         for p in inspect.signature(fn).parameters.values():
@@ -222,7 +224,8 @@ def test_explicit_values_make_a_specimen():
     geometry = np.array([[0.0, 0, 0], [80, 0, 0], [20, 50, 0]])
     A = ak.model.RigidBody.from_points("A", ["a1", "a2", "a3"], geometry)
     B = ak.model.RigidBody.from_points("B", ["b1", "b2", "b3"], geometry)
-    points = {"P": ak.model.fixed_point([40, 0, 0]), "Q": ak.model.fixed_point([-40, 0, 0]), "R": ak.model.fixed_point([0, 100, 0])}
+    points = {"P": ak.model.fixed_point([40, 0, 0]), "Q": ak.model.fixed_point([-40, 0, 0]),
+              "R": ak.model.fixed_point([0, 100, 0])}
     spec = ak.model.Joint.build(A, B, points, ak.model.Neutral(np.eye(3)))
     np.testing.assert_allclose(spec.R_A_V, np.eye(3), atol=1e-15)  # x toward P, y toward R
     angle = np.radians(20.0)  # B turned 20 deg about V's x (A's x) in frame 1, A still

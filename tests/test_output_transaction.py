@@ -156,8 +156,8 @@ def test_another_hosts_journal_is_not_replayed_until_it_is_old(short, tmp_path, 
     assert rc == 1
     assert one_error(err) == (f"Error: {out}: a commit by pid {owner.split('-')[0]} on host {OTHER_HOST} is under way "
                               f"or was cut off; run ankle-kin into this folder on {OTHER_HOST} to finish it (or here, "
-                              f"once its journal {persistence.JOURNAL_NAME} is 24 h old); wait for it to finish or choose "
-                              "another folder")
+                              f"once its journal {persistence.JOURNAL_NAME} is 24 h old); wait for it to finish or "
+                              "choose another folder")
     assert snapshot(out) == before
     age(journal, 25)
     rc, _, err = cli("process", short / "session.yaml", "--out", out)
@@ -574,7 +574,8 @@ def test_an_output_folder_that_is_a_file_or_a_dangling_link_says_so(short, tmp_p
     for out, message in cases:
         rc, _, err = cli("process", short / "session.yaml", "--out", out)
         text = lambda p: str(p) if len(str(p)) <= 80 else f"{str(p)[:40]}...{str(p)[-36:]}"  # noqa: E731
-        assert rc == 1 and one_error(err) == f"Error: {text(out)}: {message.replace(str(tmp_path / 'link'), text(tmp_path / 'link'), 1)}"
+        shown = message.replace(str(tmp_path / "link"), text(tmp_path / "link"), 1)
+        assert rc == 1 and one_error(err) == f"Error: {text(out)}: {shown}"
     assert (tmp_path / "a_file").read_text() == "x" and not (tmp_path / "nowhere").exists()
 
 
@@ -619,8 +620,8 @@ def test_a_journal_with_a_pid_that_is_not_one_is_named_in_a_warning(short, tmp_p
     (out / persistence.JOURNAL_NAME).write_text(json.dumps({"pid": "abc", "renames": [], "remove": []}))
     rc, _, err = cli("process", short / "session.yaml", "--out", out)
     assert rc == 0
-    assert (f"Warning: {out / persistence.JOURNAL_NAME}: not a commit journal this tool wrote (ValueError: abc); removed "
-            "it, so the folder's files are as they were") in err.splitlines()
+    assert (f"Warning: {out / persistence.JOURNAL_NAME}: not a commit journal this tool wrote (ValueError: abc); "
+            "removed it, so the folder's files are as they were") in err.splitlines()
 
 
 def test_an_output_that_differs_from_an_input_only_in_case_is_refused(short, cli):

@@ -331,7 +331,8 @@ def test_point_scales_of_opposite_signs_take_the_storage_that_fills_the_data(tmp
     messages = [str(w.message) for w in caught if issubclass(w.category, AnkleKinWarning)]
     assert trial.xyz.shape == xyz.shape
     np.testing.assert_allclose(trial.xyz, xyz, atol=0.051 if stored == "int" else 1e-3)
-    assert any(f"POINT:SCALE is {param_scale:g}" in m and f"the header's {header_scale:g}" in m for m in messages), messages
+    assert any(f"POINT:SCALE is {param_scale:g}" in m and f"the header's {header_scale:g}" in m
+               for m in messages), messages
     assert not any("truncated" in m for m in messages)
 
 

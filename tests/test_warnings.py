@@ -189,5 +189,5 @@ def test_an_ndi_export_cut_in_a_row_warns_in_process(specimen, cli):
     data = (specimen / "walk_02.csv").read_bytes()
     (specimen / "walk_02.csv").write_bytes(data[: data.rstrip(b"\n").rfind(b"\n") + 30])
     rc, _, err = cli("process", specimen / "session.yaml", "--out", specimen / "out")
-    assert rc == 0 and "walk_02.csv: truncated: its last data row is cut short ('Number of frames: 400'); reading the " \
-        "399 complete rows before it" in err
+    assert rc == 0 and ("walk_02.csv: truncated: its last data row is cut short ('Number of frames: 400'); "
+                        "reading the 399 complete rows before it") in err
