@@ -403,9 +403,10 @@ def refuse_collisions(sessions: list[Path], folders: dict[str, Path] | None, fmt
             continue
         s, target = loaded[path], targets[str(path)]
         error = layout.get(str(path), "")
-        hit = None if error else replaced_input(s, Path(target), reads, fmt)
-        if hit is not None:
-            error = f"{target}: writing {hit[0]} there would replace an input of {hit[1]}; choose another --out-root"
+        replaced = None if error else replaced_input(s, Path(target), reads, fmt)
+        if replaced is not None:
+            error = (f"{target}: writing {replaced[0]} there would replace an input of {replaced[1]}; choose "
+                     "another --out-root")
         if error:
             refused[str(path)] = SpecimenResult.failed(path, error, target, s.specimen)
     return refused

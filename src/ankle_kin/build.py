@@ -5,6 +5,7 @@ done before any trial is computed."""
 from __future__ import annotations
 
 import warnings
+from typing import Any
 
 import numpy as np
 
@@ -12,7 +13,7 @@ from .config import DigitizedPoint, FixedPoint, Session, StaticNeutral, neutral_
 from .errors import AnkleKinError, AnkleKinWarning, ConfigError, DegenerateGeometryError
 from .io.source import TrialSource
 from .model.body import RigidBody
-from .model.joint import Joint
+from .model.joint import Joint, NeutralRule
 from .model.neutral import static_neutral
 from .model.points import digitize, fixed_point, marker_point
 from .model.specimen import Specimen
@@ -54,8 +55,10 @@ def tip_from_definition(session: Session, probe: RigidBody) -> np.ndarray:
     fitted onto the probe's measured geometry: an error when they disagree by more than ``max_residual_mm``
     (another tool, another unit, mislabelled markers), a warning above ``warn_residual_mm``."""
     where = f"{session.label}: probe.markers_in_tip_frame"
+    definition = None if session.probe is None else session.probe.markers_in_tip_frame
+    assert definition is not None, "no tool definition"  # (the caller's check)
     try:
-        tip, rms = probe.point_from_definition(session.probe.markers_in_tip_frame)
+        tip, rms = probe.point_from_definition(definition)
     except DegenerateGeometryError as err:
         raise DegenerateGeometryError(f"{where}: {err}") from err
     measured = f"the geometry measured in {', '.join(probe.sources)}" if probe.sources else "the measured geometry"
@@ -79,9 +82,12 @@ def specimen_from_session(session: Session, inputs: TrialSource) -> Specimen:
         for name in (j.reference, j.moving):
             if name not in bodies:
                 bodies[name] = body_from_session(s, inputs, name)
-    probe = body_from_session(s, inputs, s.probe.body) if digitized else None
-    tip, probe_tip = None, None
+    probe: RigidBody | None = None
+    tip: np.ndarray | None = None
+    probe_tip: dict[str, Any] | None = None
     if digitized:
+        assert s.probe is not None, "digitized points without a probe"  # (the session refuses them)
+        probe = body_from_session(s, inputs, s.probe.body)
         if s.probe.tip_from is not None:
             from .model.pivot import pivot_calibration
 
@@ -92,6 +98,7 @@ def specimen_from_session(session: Session, inputs: TrialSource) -> Specimen:
             probe_tip = {"markers_in_tip_frame": {k: list(v) for k, v in s.probe.markers_in_tip_frame.items()},
                          "tip_mm": tip}
         else:
+            assert s.probe.tip is not None, "a probe without its tip"  # (the session gives it one of the three)
             tip, probe_tip = np.asarray(s.probe.tip, float), {"tip_mm": list(s.probe.tip)}
     joints = {}
     for spec in s.joints.values():
@@ -102,13 +109,16 @@ def specimen_from_session(session: Session, inputs: TrialSource) -> Specimen:
             if isinstance(sp, FixedPoint):
                 points[name] = fixed_point(sp.xyz)
             elif isinstance(sp, DigitizedPoint):
+                assert probe is not None and tip is not None  # (digitized: made above)
                 points[name] = digitize(said, inputs.get(sp.trial), A, probe, tip, s.fit, s.warn_tip_spread_mm)
             else:
                 points[name] = marker_point(said, inputs.get(sp.trial), A, sp.marker, s.fit, s.warn_tip_spread_mm)
+        neutral: NeutralRule | None
         if isinstance(spec.neutral, StaticNeutral):
             neutral = static_neutral(inputs.get(spec.neutral.trial), A, B, s.fit, s.max_residual_mm, s.max_jump_deg)
         else:
             neutral = neutral_rule(spec.neutral)
+            assert neutral is not None, "a per-trial neutral without its rule"  # (None: a static trial's only)
         joints[spec.name] = Joint.build(
             A, B, points, neutral, label=s.label, warn_origin_outside=s.warn_origin_outside, fit=s.fit,
             net_rotation=s.net_rotation, warn_residual_mm=s.warn_residual_mm, probe=probe, name=spec.name,

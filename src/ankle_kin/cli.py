@@ -11,7 +11,7 @@ import sys
 import warnings
 from enum import Enum
 from pathlib import Path
-from typing import Optional
+from typing import Any, Optional
 
 import typer
 
@@ -230,7 +230,7 @@ def simulate(
         _fail("--misalign-deg must be a finite angle between -90 and 90")
     if out_dir.exists() and not out_dir.is_dir():
         _fail(f"{out_dir}: exists and is not a folder; choose another OUT_DIR")
-    kw = {"seed": seed, "noise_mm": noise_mm, "tip_error_mm": tip_error_mm}
+    kw: dict[str, Any] = {"seed": seed, "noise_mm": noise_mm, "tip_error_mm": tip_error_mm}
     if misalign_deg is not None:
         kw["misalign_deg"] = misalign_deg
     if fmt is not None:
@@ -467,4 +467,4 @@ def _default_signals() -> None:
 
 
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    main()  # (it leaves through sys.exit itself)

@@ -492,6 +492,7 @@ def _probe_record(p: Probe | None) -> Any:
         return list(p.tip)
     if p.tip_from is not None:
         return {"tip_from": p.tip_from.name}
+    assert p.markers_in_tip_frame is not None, "a probe without its tip"  # (_probe gives it one of the three)
     return {"markers_in_tip_frame": {k: list(v) for k, v in p.markers_in_tip_frame.items()}}
 
 
@@ -570,7 +571,7 @@ def _names(c: _Checker, value: Any, key: str, decomposition: str | None = None) 
 def _joints(c: _Checker, value: Any, key: str) -> dict[str, JointSpec] | None:
     if value is None:
         return None
-    joints = {}
+    joints: dict[str, JointSpec] = {}
     for name, spec in c.mapping(value, key).items():
         here = f"{key}.{name}"
         if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_-]*", str(name)):
@@ -771,7 +772,7 @@ class Key:
     default: Any = None
     default_doc: str | None = None
     setting: str | None = None
-    record: Callable[[Any], Any] = staticmethod(lambda v: v)  # type: ignore[assignment]
+    record: Callable[[Any], Any] = staticmethod(lambda v: v)
 
 
 # In parse order (a key's parser may use the keys before it); errors come in this order too.

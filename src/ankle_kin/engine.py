@@ -51,8 +51,9 @@ class JointRun:
 
     def finish(self) -> TrialAngles:
         """Raises AnkleKinError for a neutral frame number that is not in the trial."""
-        if self.neutral is None and self.joint.neutral != "first":
-            raise frame_not_in_trial(self.source, self.joint.neutral, self.sums.first_frame if self.rows else None,
+        rule = self.joint.neutral
+        if self.neutral is None and not isinstance(rule, Neutral) and rule != "first":
+            raise frame_not_in_trial(self.source, rule, self.sums.first_frame if self.rows else None,
                                      self.last_frame)
         self.joint.warn_trial(self.source, self.sums)
         return TrialAngles(None, self.neutral, self.sums.R_sum, self.sums.n_rotations, self.sums)

@@ -190,7 +190,7 @@ class StagedOutputs:
         # folders path_for created (removed again if the set is discarded and they are empty)
         self._made: list[Path] = []
         self.kept: list[Path] = []  # files of the earlier run this set leaves in place (another command's outputs)
-        self._sigterm = None
+        self._sigterm: terminate_as_interrupt | None = None
         self.managed = clean_stale
         self._lock = OutputLock(self.folder) if clean_stale else None
 

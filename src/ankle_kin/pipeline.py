@@ -63,6 +63,7 @@ class Result:
             if self.streamed:
                 import pandas as pd
 
+                assert self.out_dir is not None, "a streamed result without its folder"
                 self._pandas["tables"] = {name: _read_table(pd, self.out_dir / f"{name}.{self.streamed}")
                                           for name in self.joint_of}
             else:

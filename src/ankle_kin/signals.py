@@ -39,14 +39,14 @@ class terminate_as_interrupt:
         current = signal.getsignal(signal.SIGTERM)
         if getattr(current, "_ankle_kin", False):  # an outer one is active
             return self
-        fired = []
+        fired: list[int] = []
 
         def handler(signum, frame):
             if not fired:
                 fired.append(signum)
                 raise Terminated() if signum == signal.SIGTERM else KeyboardInterrupt()
 
-        handler._ankle_kin = True
+        handler.__dict__["_ankle_kin"] = True  # (a function's attribute, which mypy does not model)
         for sig in (signal.SIGTERM, signal.SIGINT) if self.sigint else (signal.SIGTERM,):
             self._old[sig] = signal.signal(sig, handler)
         return self

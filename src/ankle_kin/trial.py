@@ -119,8 +119,9 @@ class Trial:
             return np.zeros(0)
         return self.time_since(self.frames[0])
 
-    def time_since(self, first_frame: int) -> np.ndarray:
-        """Time of each frame in seconds since source frame ``first_frame`` (a chunk's times within its trial)."""
+    def time_since(self, first_frame: int | None) -> np.ndarray:
+        """Time of each frame in seconds since source frame ``first_frame`` (a chunk's times within its trial;
+        None only for a trial without frames)."""
         return (self.frames - first_frame) / float(self.rate_hz)
 
     def slice(self, start: int, stop: int) -> "Trial":

@@ -171,7 +171,7 @@ def _joint_rows(result, name, joint, noise_mm, tip_error_mm, draws, max_frames, 
         if n_valid > len(idx):
             RA_all, RB_all = noisy(A, B, idx, noise_mm * np.sqrt(len(idx) / n_valid))
             R_net = _motion(joint, R_A_V_d[:, None], RA_all, RB_all, N_d)[2]
-        if (static is not None and static_ok is not None
+        if (static is not None and static.trial is not None and static_ok is not None
                 and Path(trial.source).resolve() == Path(static.trial).resolve() and np.array_equal(valid, static_ok)):
             m_errs = np.zeros((draws, len(labels)))  # the neutral trial itself: its mean pose is the neutral
         else:

@@ -33,7 +33,7 @@ def finite_rows(x: np.ndarray, columns: list[int] | None = None) -> np.ndarray:
     ok = np.ones(len(x), dtype=bool)
     for col in x_cols:
         for index in np.ndindex(col.shape[1:]):
-            ok &= np.isfinite(col[(slice(None), *index)])
+            ok &= np.isfinite(col[(slice(None),) + index])
     return ok
 
 

@@ -132,9 +132,9 @@ def _quat_T(R_T: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.nda
 
     q = (part(k, d21, d02, d10), part(d21, k, s01, s02), part(d02, s01, k, s12), part(d10, s02, s12, k))
     norm = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-    q = [c / norm for c in q]
-    flip = q[0] < 0
-    return tuple(np.where(flip, -c, c) for c in q)
+    unit = [c / norm for c in q]
+    flip = unit[0] < 0
+    return tuple(np.where(flip, -c, c) for c in unit)
 
 
 def mat2axangle(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

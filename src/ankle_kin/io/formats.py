@@ -4,6 +4,11 @@ writes. Where they are written, and how a set of them replaces the earlier one, 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    import queue
+    import threading
 
 TABLE_FORMATS = ("csv", "parquet", "mot", "sto", "c3d")
 MOTION_FORMATS = ("mot", "sto", "c3d")  # time series of the angles only (C3D: one file per trial, all joints)
@@ -74,12 +79,12 @@ class TableWriter:
 
     def __init__(self, path: Path, fmt: str = "csv", depth: int = 2):
         self.path, self.fmt, self.depth = path, fmt, depth
-        self._fh = None
-        self._parquet = None
+        self._fh: Any = None  # pyarrow's OSFile (CSV)
+        self._parquet: Any = None  # pyarrow's ParquetWriter
         self._error: BaseException | None = None
         self._first = None  # the first piece, held until a second one shows the table is long
-        self._queue = None
-        self._thread = None
+        self._queue: queue.Queue | None = None  # pieces, then None (the end mark)
+        self._thread: threading.Thread | None = None
         self._aborted = self._closed = False
 
     def write(self, piece) -> None:
@@ -97,6 +102,7 @@ class TableWriter:
             self._thread.start()
             self._queue.put(self._first)
             self._first = None
+        assert self._queue is not None, "a writer's thread without its queue"
         self._queue.put(piece)
 
     def abort(self) -> None:
@@ -135,12 +141,14 @@ class TableWriter:
         Ctrl-C interrupts would leave the thread waiting for it)."""
         import queue
 
-        sent = []
+        sent: list[bool] = []
+        pieces = self._queue
+        assert pieces is not None, "the end mark of a writer without its thread"
 
         def send() -> None:
             if not sent:
                 try:
-                    self._queue.put_nowait(None)
+                    pieces.put_nowait(None)
                     sent.append(True)
                 except queue.Full:
                     pass
@@ -148,11 +156,14 @@ class TableWriter:
 
     def _raise(self) -> None:
         err, self._error = self._error, None
+        assert err is not None, "nothing to raise"
         raise err
 
     def _drain(self) -> None:
+        pieces = self._queue
+        assert pieces is not None, "a writer's thread without its queue"
         while True:
-            piece = self._queue.get()
+            piece = pieces.get()
             if piece is None:
                 break
             if self._error is None and not self._aborted:
@@ -246,6 +257,7 @@ def _stage_c3d(staged, result) -> None:
             table = result.columns[result.session.table_name(joint_name, spec)]
             angles[f"{joint_name}_angles"] = np.stack([table[c] for c, _ in joint.motion_columns[1:4]], -1)
             frames = table["frame"]
+        assert frames is not None, "a specimen without joints"
         trial = result.inputs.get(spec.path, processed=False)  # the markers as recorded
         labels, xyz = (trial.labels, trial.xyz) if trial.format == "c3d" else ([], np.zeros((len(frames), 0, 3)))
         first, _, problem = c3d_first_frames(int(frames[0]) if len(frames) else 1, len(frames))

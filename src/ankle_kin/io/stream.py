@@ -16,7 +16,7 @@ import tempfile
 import threading
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Callable, Iterator
+from typing import IO, Callable, Iterator
 
 import numpy as np
 
@@ -172,7 +172,7 @@ class ChunkCache:
         self.memory_bytes = memory_bytes
         self._held: list[Trial] = []
         self._size = 0
-        self._file = None
+        self._file: IO[bytes] | None = None
         self._spilled: list[tuple[Trial, int]] = []  # (an empty trial with the chunk's header, frames)
 
     failed = False  # the temporary file could not be written: nothing is kept (the trial is read again)
@@ -196,8 +196,10 @@ class ChunkCache:
             self.failed = True
 
     def _spill(self, chunk: Trial) -> None:
-        self._file.write(np.ascontiguousarray(chunk.frames, np.int64).tobytes())
-        self._file.write(np.ascontiguousarray(chunk.xyz, np.float64).tobytes())
+        file = self._file
+        assert file is not None, "a spill without the temporary file"  # (add opens it first)
+        file.write(np.ascontiguousarray(chunk.frames, np.int64).tobytes())
+        file.write(np.ascontiguousarray(chunk.xyz, np.float64).tobytes())
         empty = replace(chunk, xyz=np.zeros((0, len(chunk.labels), 3)), frames=np.zeros(0, np.int64), filled=None)
         self._spilled.append((empty, chunk.n_frames))  # the header only: a view would keep the chunk alive
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Mapping
 
 import numpy as np
 
@@ -12,6 +13,9 @@ from ..geometry.rotations import rotation_jump
 from ..trial import Trial
 from .defaults import DEFAULTS
 from .pose import Pose
+
+if TYPE_CHECKING:
+    import numpy.typing as npt
 
 
 @dataclass
@@ -75,7 +79,8 @@ class RigidBody:
         p_mm = np.asarray(p_mm, dtype=float)
         return cls(name, list(markers), reference_geometry(p_mm[None], name, source), [source] if source else [])
 
-    def point_from_definition(self, markers_D: dict[str, np.ndarray], p_D=(0.0, 0.0, 0.0)) -> tuple[np.ndarray, float]:
+    def point_from_definition(self, markers_D: Mapping[str, npt.ArrayLike],
+                              p_D=(0.0, 0.0, 0.0)) -> tuple[np.ndarray, float]:
         """A point given in another frame D of the body (e.g. a probe's tip, the origin of a tool definition),
         with some of the body's markers given in D: the point in the body's eq. 1 frame, and the RMS residual of
         the least-squares fit of those markers onto the body's geometry (mm).
@@ -106,7 +111,8 @@ class RigidBody:
         return [trial.marker_index(m) for m in self.markers]
 
     def fit(self, xyz_G: np.ndarray, method: str = DEFAULTS.fit, frames: np.ndarray | None = None,
-            before: tuple[int, np.ndarray] | None = None, after: tuple[int, np.ndarray] | None = None) -> Pose:
+            before: tuple[np.ndarray, np.ndarray] | None = None,
+            after: tuple[np.ndarray, np.ndarray] | None = None) -> Pose:
         """Pose from the markers' positions ``xyz_G`` (F, M, 3) in the body's marker order.
 
         ``method``: ``svd`` (least squares on the visible markers) or ``eq1`` (the paper's frame from the

@@ -253,14 +253,16 @@ class Joint:
         AnkleKinError
             The neutral's frame number is here, but a body cannot be fitted there.
         """
-        used = neutral_in_chunk(chunk.frames, A, B, self.neutral, row0, self.max_residual_mm, source,
+        rule = self.neutral
+        assert not isinstance(rule, Neutral), "a given neutral is not looked for"  # (the caller's rule)
+        used = neutral_in_chunk(chunk.frames, A, B, rule, row0, self.max_residual_mm, source,
                                 self.max_jump_deg, joint=_joint_words(self.name),
                                 bodies=(self.reference.name, self.moving.name))
         self._warn_late_first(source, used, first_frame)
         return used
 
     def _warn_late_first(self, source, used: Neutral | None, first_frame: int | None) -> None:
-        if used is not None and used.kind == "first" and used.index > 0:
+        if used is not None and used.kind == "first" and used.index is not None and used.index > 0:
             warnings.warn(late_first_warning(source, _joint_words(self.name), used.frame, first_frame), stacklevel=4)
 
     def angles(self, trial: Trial) -> TrialAngles:
@@ -296,9 +298,11 @@ class Joint:
         else:
             fill_A = fill_B = np.zeros(F, np.int16)
         if neutral is not None:
-            options = {"seq": self.decomposition, "mirror": self.side == "left", "axis_min_deg": self.axis_min_deg}
+            options: dict[str, Any] = {"seq": self.decomposition, "mirror": self.side == "left",
+                                       "axis_min_deg": self.axis_min_deg}
             R_V_B0 = self.R_A_V.T @ neutral.R_A_B
             if paper:  # R_V_B0 (R_G_B0^T R_G_B) R_V_B0^T: the paper's global form, rotation only
+                assert neutral.R_G_B is not None, "the paper's global form needs the neutral's R_G_B"
                 columns, R_chunk, n = net_motion(neutral.R_G_B, B.R, R_V_B0.T, R_V_B0, B.trusted(limit, jump),
                                                  **options)
             else:  # R_A_V^T (R_G_A^T R_G_B) R_V_B0^T, and B's origin in V: R_A_V^T (R_G_A^T (t_G_B - t_G_A) - O_A)
@@ -375,11 +379,14 @@ class Joint:
         series, placed after ``valid_frac``. Computed from the trial's sums, not its table (which a streamed
         run does not keep)."""
         acc = res.sums
+        assert acc is not None, "a trial's result without its sums"  # (every TrialAngles made here has them)
         row: dict[str, Any] = {"frames": acc.frames, "valid_frac": acc.valid / acc.frames if acc.frames else 0.0,
                                **(nominal or {})}
         n = res.n_valid
-        R_mean = polar_rotation(res.R_net_sum / n)[None] if n else None
-        mean = {**decompose_sequence(R_mean, self.decomposition), "theta": decompose(R_mean)["theta"]} if n else {}
+        mean = {}
+        if n:
+            R_mean = polar_rotation(res.R_net_sum / n)[None]
+            mean = {**decompose_sequence(R_mean, self.decomposition), "theta": decompose(R_mean)["theta"]}
         angles = [c[:-4] for c in angle_columns(self.decomposition)] + ["theta"]
         values = {f"{k}_deg": float(np.degrees(mean[k][0])) if n else np.nan for k in angles}
         sds = {f"{k}_deg": acc.sd(f"{k}_deg") for k in angles}

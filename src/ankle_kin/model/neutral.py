@@ -15,7 +15,7 @@ from .defaults import DEFAULTS
 from .pose import Pose
 
 
-def late_first_warning(source, joint_words: str, frame: int, first_frame: int | None) -> AnkleKinWarning:
+def late_first_warning(source, joint_words: str, frame: int | None, first_frame: int | None) -> AnkleKinWarning:
     """The warning that ``neutral: first`` zeroes a trial at frame ``frame``, later than its first frame
     ``first_frame`` (``joint_words``: how the message names the joint, e.g. ``"joint ankle: "`` or ``""``)."""
     return AnkleKinWarning(f"{source}: {joint_words}the first frame with both bodies fitted is frame {frame} "
@@ -133,13 +133,16 @@ def neutral_in_trial(trial: Trial, reference: RigidBody, moving: RigidBody, rule
     """
     cols_A, cols_B = reference.columns(trial), moving.columns(trial)
 
-    def fit_rows(sl: slice):
+    def fit_rows(sl: slice) -> tuple[Pose, Pose]:
         start, stop, _ = sl.indices(trial.n_frames)
-        edges = [slice(max(start - 2, 0), start), slice(stop, min(stop + 2, trial.n_frames))]  # the jump check's
-        edges = [None if e.start == e.stop else e for e in edges]                           # neighbouring rows
-        return tuple(body.fit(trial.xyz[sl][:, cols], fit, trial.frames[sl],
-                              *[None if e is None else (trial.frames[e], trial.xyz[e][:, cols]) for e in edges])
-                     for body, cols in ((reference, cols_A), (moving, cols_B)))
+        near = [slice(max(start - 2, 0), start), slice(stop, min(stop + 2, trial.n_frames))]  # the jump check's
+        edges = [None if e.start == e.stop else e for e in near]                           # neighbouring rows
+
+        def one(body: RigidBody, cols) -> Pose:
+            before, after = [None if e is None else (trial.frames[e], trial.xyz[e][:, cols]) for e in edges]
+            return body.fit(trial.xyz[sl][:, cols], fit, trial.frames[sl], before, after)
+
+        return one(reference, cols_A), one(moving, cols_B)
 
     if rule == "first":  # windows of growing length: usually the first few frames settle it
         starts = list(FIRST_WINDOWS[:2]) + list(range(FIRST_WINDOWS[2], max(trial.n_frames, FIRST_WINDOWS[2]),
@@ -214,7 +217,7 @@ def neutral_at(A: Pose, B: Pose, j: int, kind: str, frame: int, index: int,
     return Neutral(A.R[j].T @ B.R[j], B.R[j], A.R[j].T @ (B.t[j] - A.t[j]), kind, frame=frame, index=index)
 
 
-def frame_not_in_trial(source, frame: int, first: int | None, last: int | None) -> AnkleKinError:
+def frame_not_in_trial(source, frame: int | str, first: int | None, last: int | None) -> AnkleKinError:
     held = f"frames {first} to {last}" if first is not None else "no frames"
     return AnkleKinError(f"{source}: neutral frame {frame} is not in the trial ({held}); "
                          "choose a frame number from the output's frame column")

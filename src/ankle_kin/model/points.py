@@ -172,9 +172,10 @@ def _reduce(name: str, source: str, trial: Trial, marker: str | None, p_A: np.nd
         )
     median = geometric_median(p_A[ok])
     dist = np.linalg.norm(p_A[ok] - median, axis=1)
-    point = VirtualPoint(median, source, str(trial.source), marker, int(ok.sum()), int(len(ok)),
-                         float(np.sqrt(np.mean(dist**2))), float(dist.max()))
-    if point.spread_rms_mm > warn_spread_mm:
+    spread_rms_mm = float(np.sqrt(np.mean(dist**2)))
+    point = VirtualPoint(median, source, str(trial.source), marker, int(ok.sum()), int(len(ok)), spread_rms_mm,
+                         float(dist.max()))
+    if spread_rms_mm > warn_spread_mm:
         warnings.warn(AnkleKinWarning(
             f"{trial.source}: virtual point {name} is unsteady over the trial (RMS spread "
             f"{point.spread_rms_mm:.2f} mm > {warn_spread_mm:g} mm); check the digitization"
