@@ -41,18 +41,19 @@ def main() -> None:
     import ankle_kin.pipeline as pipeline
 
     add("import pipeline", time.perf_counter() - t, time.thread_time() - c)
-    from ankle_kin import config, record
-    from ankle_kin.io import writers
-    from ankle_kin.model import body, specimen
+    from ankle_kin import config
+    from ankle_kin.io import formats
+    from ankle_kin.model import body
 
-    timed(config, "load_session", "load session")
+    timed(config, "load_session", "load session")  # (the command imports it when it runs)
+    # pipeline's own names: it imports these functions by name, so they are timed where it calls them
     timed(pipeline, "specimen_from_session", "bodies' geometry (specimen_from_session)")
-    timed(specimen.Specimen, "run", "trial pass (Specimen.run)")
+    timed(pipeline, "compute", "trial pass (engine.compute)")
     timed(body.RigidBody, "fit", "  of which RigidBody.fit")
-    timed(writers.TableWriter, "close", "table writer's wait (close)")
+    timed(formats.TableWriter, "close", "table writer's wait (close)")
     timed(pipeline.Result, "_commit", "commit (run.json, summary, renames)")
-    timed(record, "run_record", "run record")
-    timed(writers.TableWriter, "_write", "table writer's work (_write, either thread)")
+    timed(pipeline, "run_record", "run record")
+    timed(formats.TableWriter, "_write", "table writer's work (_write, either thread)")
     sys.argv = ["ankle-kin", *sys.argv[1:]]
     t, c = time.perf_counter(), time.thread_time()
     try:
