@@ -58,6 +58,7 @@ def command(src: Path, out: str) -> tuple[float, float]:
     start = time.perf_counter()
     proc = subprocess.Popen([PY, "-c", SCRIPT, "process", "long_60k.yaml", "--out", out, "-q"], cwd=BENCH, env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    assert proc.stderr is not None
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - start
     if os.waitstatus_to_exitcode(status) != 0:

@@ -40,6 +40,7 @@ def run(cmd: list[str], cwd: Path = BENCH) -> tuple[float, float]:
     """Wall seconds and peak RSS (MiB) of one subprocess."""
     start = time.perf_counter()
     proc = subprocess.Popen(cmd, cwd=cwd, env=ENV, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    assert proc.stderr is not None
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - start
     if os.waitstatus_to_exitcode(status) != 0:
@@ -131,7 +132,7 @@ def main() -> None:
     t_ak, med_ak, mem_ak = best([ak, "process", "long_500k.yaml", "--out", "out500k", "-q"], 3)
     t_bl, med_bl, mem_bl = best([py, str(ROOT / "bench" / "baseline.py"), "long_500k.yaml", "baseline_500k.csv"], 2)
     t60, med60, mem60 = best([ak, "process", "long_60k.yaml", "--out", "out60k", "-q"], 7)
-    floors = {"500k": [], "60k": []}
+    floors: dict[str, list[dict[str, float]]] = {"500k": [], "60k": []}
     for _ in range(2):  # the floors, between runs of the command: same machine state
         floors["500k"].append(floor("long_500k.csv", BENCH / "out500k" / "long_500k.csv"))
         floors["60k"].append(floor("long_60k.c3d", BENCH / "out60k" / "long_60k.csv"))

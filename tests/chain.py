@@ -38,7 +38,7 @@ def virtual_frame(P, Q, R):
     return O, np.stack([x, y, np.cross(x, y)], axis=-1)
 
 
-def build(folder: Path, motions: dict, frames: int = 120, mirror: bool = False, sway: bool = True) -> dict:
+def build(folder: Path, motions: dict, frames: int = 120, mirror: bool = False, sway: bool = True) -> Path:
     """Write static.c3d (every joint at neutral, with the virtual points as markers), walk.c3d and session.yaml.
 
     ``motions``: joint -> (Rotation of length F: the net rotation in V, (F, 3) net displacement of O in V, mm).

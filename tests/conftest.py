@@ -29,7 +29,7 @@ ANGLES = ["alpha_deg", "beta_deg", "gamma_deg", "theta_deg"]
 
 def pytest_terminal_summary(terminalreporter):
     """One line per kind of skip, instead of one per test."""
-    reasons = Counter()
+    reasons: Counter[str] = Counter()
     for report in terminalreporter.stats.get("skipped", []):
         reason = report.longrepr[2] if isinstance(report.longrepr, tuple) else str(report.longrepr)
         reasons["shared data not available" if "shared data not available" in reason else

@@ -341,7 +341,8 @@ def test_a_session_written_by_json_dumps_with_an_emoji(short, tmp_path, cli):
 
 def test_a_session_nested_3000_deep_from_python_is_refused_like_yaml(short):
     data = yaml.safe_load((short / "session.yaml").read_text())
-    deep = node = []
+    deep: list = []
+    node = deep
     for _ in range(3000):
         node.append([])
         node = node[0]

@@ -180,7 +180,7 @@ COMMANDS = ["process", "batch", "simulate", "report", "uncertainty", "compare", 
 def test_the_command_list_is_complete():
     from ankle_kin.cli import app
 
-    assert sorted(c.name or c.callback.__name__ for c in app.registered_commands) == sorted(COMMANDS)
+    assert sorted(c.name or getattr(c.callback, "__name__", "") for c in app.registered_commands) == sorted(COMMANDS)
 
 
 @pytest.mark.parametrize("command", COMMANDS)

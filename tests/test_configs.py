@@ -18,6 +18,7 @@ def test_example_sessions_validate(path, recwarn):
 
 def test_example_uses_every_point_form():
     s = load_session(ROOT / "configs" / "example_session.yaml")
+    assert s.virtual_points is not None
     assert [type(s.virtual_points[k]) for k in "PQR"] == [DigitizedPoint, MarkerPoint, FixedPoint]
 
 
@@ -26,7 +27,8 @@ def test_the_foot_chain_example_has_two_joints_with_their_own_settings():
     assert list(s.joints) == ["talocrural", "subtalar"] and s.joints_given
     assert [j.decomposition for j in s.joints.values()] == ["XZY", "xyz"]
     assert {j.side for j in s.joints.values()} == {"left"}
-    assert s.probe.tip is None and s.probe.tip_from.name == "pivot.c3d"
+    assert s.probe is not None and s.probe.tip is None
+    assert s.probe.tip_from is not None and s.probe.tip_from.name == "pivot.c3d"
     assert s.table_names()[:2] == ["talocrural/loading_01", "talocrural/loading_02"]
 
 

@@ -219,6 +219,7 @@ def test_no_frame_of_a_real_trial_is_a_jump(rel, bodies):
     trial = read_trial(shared(rel))
     for markers in bodies:
         pose = RigidBody.from_trials("b", markers, [trial]).pose(trial)
+        assert pose.jump_deg is not None
         judged = pose.trusted(10.0) & np.isfinite(pose.jump_deg)
         assert judged.sum() > 100
         jumped = pose.trusted(10.0, np.inf) & ~pose.trusted(10.0, DEFAULTS.max_jump_deg)

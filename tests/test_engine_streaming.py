@@ -5,6 +5,8 @@ the chunk cache, the threaded writer) each against their straightforward form; f
 from __future__ import annotations
 
 import json
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -77,7 +79,9 @@ def test_streamed_files_equal_the_in_memory_ones(long_specimen, tmp_path, monkey
 
     monkeypatch.setattr(source, "CACHE_BYTES", 1 << 20)  # the geometry pass spills to a temporary file
     monkeypatch.setattr(engine, "HOLD_CHUNKS", hold)
-    changes = {"static": {}, "first": {"neutral": "first"}, "frame": {"neutral": {"frame": LONG - 100}}}.get(neutral)
+    variants: dict[str, dict[str, Any]] = {"static": {}, "first": {"neutral": "first"},
+                                           "frame": {"neutral": {"frame": LONG - 100}}}
+    changes = variants.get(neutral, {})
     if neutral in ("late-first", "never"):  # the first frame with both bodies: in the second chunk, or none
         _hidden_foot(long_specimen, tmp_path, CHUNK_FRAMES + 300 if neutral == "late-first" else LONG)
         changes = {"neutral": "first", "trials": ["late.csv"], "geometry_trial": "static.c3d"}
@@ -159,7 +163,7 @@ def test_chunks_are_exact_whatever_the_reader_blocks(block_sizes, n):
     frames = np.arange(1, total + 1) * 2
     xyz = np.random.default_rng(0).normal(size=(total, 2, 3))
     edges = np.cumsum([0] + block_sizes)
-    stream = TrialStream(["a", "b"], 100.0, "t.csv", "mm",
+    stream = TrialStream(["a", "b"], 100.0, Path("t.csv"), "mm",
                          lambda: iter([(frames[s:e], xyz[s:e]) for s, e in zip(edges, edges[1:])]))
     pieces = list(stream.chunks(n))
     assert all(p.n_frames == n for p in pieces[:-1]) and 0 < pieces[-1].n_frames <= n or total == 0
@@ -171,7 +175,7 @@ def test_chunks_are_exact_whatever_the_reader_blocks(block_sizes, n):
 
 def test_frames_that_go_back_across_blocks_are_refused_with_their_row():
     blocks = [(np.array([1, 2, 3]), np.zeros((3, 1, 3))), (np.array([3, 4]), np.zeros((2, 1, 3)))]
-    stream = TrialStream(["a"], 100.0, "t.csv", "mm", lambda: iter(blocks))
+    stream = TrialStream(["a"], 100.0, Path("t.csv"), "mm", lambda: iter(blocks))
     with pytest.raises(ak.AnkleKinError,
                        match=r"t.csv: frame numbers do not increase \(frame 3 follows 3 at data row 4\)"):
         list(stream.chunks(2))
@@ -198,7 +202,7 @@ def test_read_ahead_passes_errors_on_and_stops_its_thread():
 
 def test_chunk_cache_in_memory_and_spilled_gives_the_chunks_back():
     rng = np.random.default_rng(1)
-    chunks = [Trial(["a", "b"], rng.normal(size=(n, 2, 3)), np.arange(n) + 10 * i, 50.0, "t.c3d", "mm")
+    chunks = [Trial(["a", "b"], rng.normal(size=(n, 2, 3)), np.arange(n) + 10 * i, 50.0, Path("t.c3d"), "mm")
               for i, n in enumerate([5, 7, 0, 3])]
     for budget in (10**9, 0, 200):
         cache = ChunkCache(budget)
@@ -272,7 +276,7 @@ def test_a_trial_changed_between_its_two_reads_is_an_error(long_specimen, tmp_pa
     session = _variant(long_specimen, tmp_path, neutral="first")  # geometry from walk_01, the first trial
     a, b = _both(session, tmp_path)  # the cache failing is not an error: the trial is read again
     _same_files(a, b)
-    real = RigidBody.from_chunks.__func__
+    real = RigidBody.__dict__["from_chunks"].__func__  # (the classmethod's function)
 
     def then_changed(cls, name, markers, trials, sources):
         body = real(cls, name, markers, trials, sources)

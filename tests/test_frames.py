@@ -134,7 +134,7 @@ def test_finite_rows_is_isfinite_all_over_the_trailing_axes(frames, markers, bad
     gathered, by_columns = EvenSample(7), EvenSample(7)
     for start in range(0, frames, 9):  # chunks
         part = x[start : start + 9]
-        gathered.add(np.isfinite(part[:, columns]).all(axis=(1, 2)), part[:, columns])
+        gathered.add(np.asarray(np.isfinite(part[:, columns]).all(axis=(1, 2))), part[:, columns])
         by_columns.add(finite_rows(part, columns), part, columns)
     if gathered.seen:
         np.testing.assert_array_equal(by_columns.rows, gathered.rows)

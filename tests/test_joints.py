@@ -197,8 +197,9 @@ def test_a_pivot_its_own_checks_do_not_trust_is_an_error_for_tip_from_and_a_warn
     rc, _, err = cli("pivot", specimen / "pivot.c3d", "--markers", "PR1,PR2,PR3")
     trust = (r"pivot (sweep too small to trust the tip|does not pin the tip down \(.*?\)) "
              r"\(the probe tilts ([0-9.]+) deg")
-    assert rc == 0 and "Warning:" in err and re.search(trust, err)
-    assert (re.search(trust, err)[1] == "sweep too small to trust the tip") == (float(re.search(trust, err)[2]) < 10)
+    found = re.search(trust, err)
+    assert rc == 0 and "Warning:" in err and found
+    assert (found[1] == "sweep too small to trust the tip") == (float(found[2]) < 10)
     path = edit_session(specimen, probe={"body": "probe", "tip_from": "pivot.c3d"})
     rc, out, err = cli("process", path, "--out", specimen / "o")
     errors = [line for line in err.splitlines() if line.startswith("Error:")]

@@ -163,7 +163,8 @@ def test_a_joint_built_by_hand_checks_the_residual_as_a_session_does():
     from ankle_kin.model.neutral import neutral_in_trial
 
     _, _, _, late = _two_bodies(lambda g: [(g - g.mean(0)) * 0.2 + g.mean(0), g])
-    assert neutral_in_trial(late, A, B, "first").frame == 2
+    found = neutral_in_trial(late, A, B, "first")
+    assert found is not None and found.frame == 2
 
 
 def test_near_zero_rotation_has_no_axis_in_the_library_as_in_a_session():
@@ -308,11 +309,11 @@ def test_session_repr_is_short_and_names_what_matters(specimen):
 def test_help_of_the_library_face_names_no_private_or_unexported_names():
     import pydoc
 
-    read = pydoc.render_doc(ak.read_trial, renderer=pydoc.plaintext)
+    read = pydoc.render_doc(ak.read_trial, renderer=pydoc.plaintext)  # type: ignore[attr-defined]  # (not in typeshed)
     assert "open_trial" not in read  # not exported: help should not send a user there
     for option in ("units :", "rate_hz :", "keep :", "marker_names :", "zeros_are_missing :"):
         assert option in read
-    process = pydoc.render_doc(ak.process, renderer=pydoc.plaintext)
+    process = pydoc.render_doc(ak.process, renderer=pydoc.plaintext)  # type: ignore[attr-defined]  # (not in typeshed)
     assert "staged" not in process and ("process(session: 'Session | str | Path', out: 'str | Path | None' = None, "
                                         "format: 'str' = 'csv', report: 'bool' = False) -> 'Result'") in process
 

@@ -289,6 +289,7 @@ def test_a_second_run_into_a_folder_in_use_is_refused(specimen, tmp_path, cli):
                                "fd = os.open(sys.argv[1], os.O_RDONLY); fcntl.flock(fd, fcntl.LOCK_EX); "
                                "print('held', flush=True); time.sleep(30)", str(out)],
                               stdout=subprocess.PIPE, text=True)
+    assert holder.stdout is not None
     try:
         assert holder.stdout.readline().strip() == "held"
         rc, _, err = cli("process", specimen / "session.yaml", "--out", out)
@@ -310,7 +311,7 @@ def test_ctrl_c_during_commit_finishes_the_set_first(specimen, tmp_path, monkeyp
     out = tmp_path / "out"
     ak.process(specimen / "session.yaml").write(out)
     result = ak.process(edit_session(specimen, fit="eq1"))
-    real, sent = os.replace, []
+    real, sent = os.replace, list[str]()
 
     def interrupted(src, dst):
         if not sent:

@@ -5,9 +5,11 @@ import re
 import sys
 from importlib.metadata import packages_distributions
 
-import tomllib
+import pytest
 
 from conftest import ROOT
+
+tomllib = pytest.importorskip("tomllib", reason="tomllib is Python 3.11's; the package supports 3.10")
 
 
 def _imported_top_level_modules() -> set[str]:
@@ -28,6 +30,7 @@ def _declared() -> set[str]:
     names = set()
     for r in requirements:  # "dask[distributed]>=2024.1": dask, and distributed through its extra
         m = re.match(r"([A-Za-z0-9_.-]+)(?:\[([^\]]*)\])?", r)
+        assert m is not None, r
         parts = [m.group(1), *(m.group(2) or "").split(",")]
         names |= {n.strip().lower().replace("_", "-") for n in parts if n.strip()}
     return names

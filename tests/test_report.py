@@ -20,7 +20,8 @@ class Tables(HTMLParser):
 
     def __init__(self):
         super().__init__()
-        self.tables, self._cell = [], None
+        self.tables: list[list[list[tuple[str, str]]]] = []
+        self._cell: list[str] | None = None
 
     def handle_starttag(self, tag, attrs):
         if tag == "table":
@@ -36,7 +37,8 @@ class Tables(HTMLParser):
 
     def handle_endtag(self, tag):
         if tag in ("td", "th"):
-            self.tables[-1][-1].append(tuple(self._cell))
+            assert self._cell is not None, f"</{tag}> without its start tag"
+            self.tables[-1][-1].append((self._cell[0], self._cell[1]))
             self._cell = None
 
 

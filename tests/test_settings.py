@@ -41,6 +41,7 @@ def parse(**changes) -> Session:
 
 def test_point_forms_are_one_class_each():
     vp = parse().virtual_points
+    assert vp is not None
     assert vp["P"] == DigitizedPoint(Path("/data/dig.c3d"))
     assert vp["Q"] == MarkerPoint(Path("/data/cal.c3d"), "MED")
     assert vp["R"] == FixedPoint((1.0, 2.0, 3.0))

@@ -96,9 +96,9 @@ def test_ctrl_c_at_random_moments_always_exits_130(tmp_path):
 
 
 def test_the_console_script_enters_through_the_signal_policy():
-    import tomllib
-
     from conftest import ROOT
+
+    tomllib = pytest.importorskip("tomllib", reason="tomllib is Python 3.11's; the package supports 3.10")
 
     scripts = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
     assert scripts == {"ankle-kin": "ankle_kin.__main__:main"}

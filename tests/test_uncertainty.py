@@ -88,24 +88,24 @@ def physical(result, side: str = "right", draws: int = 300, noise_mm: float = 0.
     is recomputed from all its frames."""
     rng = np.random.default_rng(seed)
     joint = dataclasses.replace(result.specimen.joints["joint"], side=side, decomposition="xyz")
-    trial = result.inputs.get(result.session.trials[trial].path)
+    recording = result.inputs.get(result.session.trials[trial].path)
     static = result.inputs.get(Path(joint.neutral.trial))
 
     def once(trial_xyz, static_xyz):
         neutral = static_neutral(dataclasses.replace(static, xyz=static_xyz), joint.reference, joint.moving,
                                  joint.fit, joint.max_residual_mm)
         j = dataclasses.replace(joint, neutral=neutral)
-        res = j.angles(dataclasses.replace(trial, xyz=trial_xyz))
+        res = j.angles(dataclasses.replace(recording, xyz=trial_xyz))
         row = j.summary_row(res)
         mean = Rotation.from_euler("xyz", [row["alpha_deg"], row["beta_deg"], row["gamma_deg"]], degrees=True)
         return xyz_matrix(res.table), mean.as_matrix()
 
     def draw():
-        trial_xyz = trial.xyz + rng.normal(0.0, noise_mm, trial.xyz.shape)
-        same = trial.source == static.source  # the static trial itself: the same recording, the same noise
+        trial_xyz = recording.xyz + rng.normal(0.0, noise_mm, recording.xyz.shape)
+        same = recording.source == static.source  # the static trial itself: the same recording, the same noise
         return once(trial_xyz, trial_xyz if same else static.xyz + rng.normal(0.0, noise_mm, static.xyz.shape))
 
-    ideal, ideal_mean = once(trial.xyz, static.xyz)
+    ideal, ideal_mean = once(recording.xyz, static.xyz)
     got = [draw() for _ in range(draws)]
     return ideal, np.stack([g[0] for g in got]), ideal_mean, np.stack([g[1] for g in got])
 
@@ -227,6 +227,7 @@ def test_sensitivity_is_a_1_mm_move_along_V_axes(base, seq, side):
             points = {k: fixed_point(v + (direction if k == point else 0.0)) for k, v in zip("PQR", (P, Q, R))}
             moved = Joint.build(joint.reference, joint.moving, points, joint.neutral, decomposition=seq, side=side,
                                 fit=joint.fit, max_residual_mm=joint.max_residual_mm).angles(trial).table
+            assert moved is not None
             change = [np.nanmax(np.abs(moved[c] - before[c])) for c in angles]
             got = table.loc[angles, f"sens_{point}_{axis}_deg_per_mm"].to_numpy()
             np.testing.assert_allclose(got, change, rtol=1e-6, atol=1e-9, err_msg=f"{point} along V's {axis}")

@@ -13,7 +13,7 @@ import numpy as np
 GIMBAL_EPS = 1e-9
 
 
-def rot_x(a: np.ndarray) -> np.ndarray:
+def rot_x(a: float | np.ndarray) -> np.ndarray:
     """Rotation about x by ``a`` radians, shape (..., 3, 3)."""
     a = np.asarray(a, dtype=float)
     c, s = np.cos(a), np.sin(a)
@@ -21,7 +21,7 @@ def rot_x(a: np.ndarray) -> np.ndarray:
     return np.stack([np.stack([o, z, z], -1), np.stack([z, c, -s], -1), np.stack([z, s, c], -1)], -2)
 
 
-def rot_y(b: np.ndarray) -> np.ndarray:
+def rot_y(b: float | np.ndarray) -> np.ndarray:
     """Rotation about y by ``b`` radians, shape (..., 3, 3)."""
     b = np.asarray(b, dtype=float)
     c, s = np.cos(b), np.sin(b)
@@ -29,7 +29,7 @@ def rot_y(b: np.ndarray) -> np.ndarray:
     return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1), np.stack([-s, z, c], -1)], -2)
 
 
-def rot_z(g: np.ndarray) -> np.ndarray:
+def rot_z(g: float | np.ndarray) -> np.ndarray:
     """Rotation about z by ``g`` radians, shape (..., 3, 3)."""
     g = np.asarray(g, dtype=float)
     c, s = np.cos(g), np.sin(g)
@@ -37,7 +37,7 @@ def rot_z(g: np.ndarray) -> np.ndarray:
     return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
 
 
-def rpy2mat(alpha: np.ndarray, beta: np.ndarray, gamma: np.ndarray) -> np.ndarray:
+def rpy2mat(alpha: float | np.ndarray, beta: float | np.ndarray, gamma: float | np.ndarray) -> np.ndarray:
     """Eq. 12: ``R = Rz(gamma) @ Ry(beta) @ Rx(alpha)``, rotations about the *fixed* x, y, z axes.
 
     Parameters

@@ -16,7 +16,7 @@ import tempfile
 import threading
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import IO, Callable, Iterator
+from typing import IO, Any, Callable, Generator, Iterator
 
 import numpy as np
 
@@ -237,7 +237,7 @@ def join_uninterrupted(thread, before=None) -> None:
         raise interrupted
 
 
-def read_ahead(items: Iterator, depth: int = 2) -> Iterator:
+def read_ahead(items: Iterator, depth: int = 2) -> Generator[Any, None, None]:
     """``items``, produced on a second thread up to ``depth`` ahead of the consumer: parsing (which releases
     the GIL) overlaps with the computing of the chunks before. An exception in the producer is raised in
     the consumer, where the item would have been; a consumer that stops early stops the producer."""
