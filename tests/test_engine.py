@@ -87,3 +87,35 @@ def test_the_command_line_knows_a_sigterm_by_its_type_not_its_name(monkeypatch, 
     with pytest.raises(typer.Exit) as exit_:
         cli._guarded(job)
     assert exit_.value.exit_code == code and cli._LEAVE == [code]
+
+
+@pytest.mark.parametrize("streamed_as", ["csv", "parquet"])
+@pytest.mark.parametrize("fmt", ["csv", "parquet", "mot", "sto", "c3d"])
+def test_a_streamed_result_writes_elsewhere_what_a_kept_one_writes(specimen, tmp_path, streamed_as, fmt):
+    """``Result.write`` of a run whose tables went to a folder reads them back and writes them again (it
+    refused before), in any format: the files a kept run's ``write`` gives."""
+    streamed = ak.process(specimen / "session.yaml", out=tmp_path / "first", format=streamed_as)
+    kept = ak.process(specimen / "session.yaml")
+    again = streamed.write(tmp_path / "again", format=fmt)
+    expected = kept.write(tmp_path / "kept", format=fmt)
+    assert [p.name for p in again] == [p.name for p in expected]
+    for a, e in zip(again, expected):
+        if a.suffix == ".parquet":  # the same table (a dictionary's order may differ from the kept chunks')
+            pd.testing.assert_frame_equal(pd.read_parquet(a), pd.read_parquet(e), check_exact=True,
+                                          check_categorical=False)
+        elif a.name == "run.json":
+            first, second = (json.loads(p.read_text()) for p in (a, e))
+            assert {k: v for k, v in first.items() if k != "created_utc"} == \
+                {k: v for k, v in second.items() if k != "created_utc"}
+        else:
+            assert a.read_bytes() == e.read_bytes(), a.name
+    assert sorted(p.name for p in (tmp_path / "first").iterdir()) == \
+        sorted(n for n in json.loads((tmp_path / "first" / "run.json").read_text())["outputs"])  # left as it was
+
+
+def test_a_streamed_result_whose_files_are_gone_says_so_in_one_line(specimen, tmp_path):
+    streamed = ak.process(specimen / "session.yaml", out=tmp_path / "first")
+    (tmp_path / "first" / "walk_02.csv").unlink()
+    with pytest.raises(ak.AnkleKinError, match=r"walk_02\.csv: cannot read this run's table back .*run ak\.process"):
+        streamed.write(tmp_path / "again")
+    assert not (tmp_path / "again").exists()

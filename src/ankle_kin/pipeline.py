@@ -11,6 +11,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from .build import specimen_from_session
 from .config import Session, load_session
 from .engine import compute
@@ -21,7 +23,7 @@ from .model.joint import TABLE_COLUMNS
 from .model.specimen import Specimen
 from .persistence import StagedOutputs, check_target, earlier_groups, output_errors, output_groups, reserved_output
 from .record import run_record, with_outputs
-from .table import Table
+from .table import Categorical, Table
 
 
 @dataclass
@@ -85,7 +87,9 @@ class Result:
         """Write every table, ``summary`` and ``run.json`` (and the report) into ``out_dir`` (default: the
         session's ``output``), all or nothing; returns the files written.
 
-        ``extra`` maps a file name to a table written beside the others (e.g. ``uncertainty.csv``).
+        ``extra`` maps a file name to a table written beside the others (e.g. ``uncertainty.csv``). A Result
+        whose tables were streamed into a folder (``process(session, out=...)``) reads them back from there
+        first, and holds them from then on.
 
         Raises
         ------
@@ -94,9 +98,13 @@ class Result:
         """
         if format not in TABLE_FORMATS:
             raise AnkleKinError(f"format {format!r}: not a table format; use one of {', '.join(TABLE_FORMATS)}")
-        if self.streamed:
-            raise AnkleKinError(f"{self.out_dir}: this run's tables were written there as they were computed and are "
-                                "not held; use ak.process(session) for a Result that can be written elsewhere")
+        if self.streamed:  # read the tables back from the files they were streamed to, then hold them
+            try:
+                self.columns = {name: _from_pandas(table) for name, table in self.tables.items()}
+            except OSError as err:
+                raise AnkleKinError(f"{err.filename or self.out_dir}: cannot read this run's table back to write "
+                                    f"it again ({err.strerror}); run ak.process again") from err
+            self.streamed = None
         target = Path(out_dir) if out_dir is not None else self.session.output
         check_target(self.session, target, format, report, list(extra or ()))
         with output_errors(target):
@@ -134,6 +142,13 @@ def _read_table(pd, path: Path):
         return pd.read_parquet(path)
     table = pd.read_csv(path, dtype={"status": "category"})
     return table.astype({c: "int16" for c in table.columns if c.endswith(("_markers", "_filled"))})
+
+
+def _from_pandas(frame) -> Table:
+    """A table read back as pandas (:func:`_read_table`) as the :class:`~ankle_kin.table.Table` a kept run
+    holds: numpy columns, the categorical ``status`` as codes into its categories."""
+    return Table({name: Categorical(col.cat.codes.to_numpy(np.int32), [str(c) for c in col.cat.categories])
+                  if col.dtype.name == "category" else col.to_numpy() for name, col in frame.items()})
 
 
 def process(session: Session | str | Path, out: str | Path | None = None, format: str = "csv",
