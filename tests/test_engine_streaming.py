@@ -287,11 +287,12 @@ def test_a_trial_changed_between_its_two_reads_is_an_error(long_specimen, tmp_pa
         pipeline.process(session, tmp_path / "again")
 
 
-def test_a_streamed_result_cannot_be_written_elsewhere(specimen, tmp_path):
+def test_a_streamed_result_written_elsewhere_leaves_its_folder_as_it_was(specimen, tmp_path):
     result = pipeline.process(specimen / "session.yaml", tmp_path / "a")
-    with pytest.raises(ak.AnkleKinError, match="tables were written there as they were computed"):
-        result.write(tmp_path / "b")
-    assert not (tmp_path / "b").exists() and (tmp_path / "a" / "walk_01.csv").is_file()
+    before = {p.name: p.read_bytes() for p in (tmp_path / "a").iterdir()}
+    written = result.write(tmp_path / "b", format="parquet")  # (it refused; test_engine checks what it writes)
+    assert {p.name: p.read_bytes() for p in (tmp_path / "a").iterdir()} == before
+    assert sorted(p.name for p in written) == sorted(p.name for p in (tmp_path / "b").iterdir())
 
 
 @pytest.mark.parametrize("cell", ["   ", "  n/a  ", " null "])
