@@ -281,15 +281,21 @@ def rotation_jump(R: np.ndarray, frames: np.ndarray | None = None) -> np.ndarray
         jump = np.where(step[:-1] == step[1:], jump, np.nan)
     out[1:-1] = jump
     if len(R) >= 4:  # two frames that jump away together (a swap held for two frames): each is near the other
-        q4 = np.stack(q, axis=-1)  # (F, 4)
-        a, x, y, b = q4[:-3], q4[1:-2], q4[2:-1], q4[3:]
+        # The pair's jump is at most the turns a -> x and y -> b, so "angle(x, y) <= pair / 2" needs
+        # turn[x -> y] <= min(turn[a -> x], turn[y -> b]) / 2: only those rows are computed (the others are NaN).
+        with np.errstate(invalid="ignore"):
+            maybe = np.flatnonzero(turn[1:-1] <= np.minimum(turn[:-2], turn[2:]) / 2)
+        pair = np.full(len(R) - 3, np.nan)
+        if len(maybe):
+            q4 = np.stack(q, axis=-1)  # (F, 4)
+            a, x, y, b = (q4[maybe + k] for k in range(4))
 
-        def angle4(u: np.ndarray, v: np.ndarray) -> np.ndarray:  # angle() on (n, 4) rows
-            return angle(list(u.T), list(v.T))
+            def angle4(u: np.ndarray, v: np.ndarray) -> np.ndarray:  # angle() on (n, 4) rows
+                return angle(list(u.T), list(v.T))
 
-        pair = np.minimum.reduce([angle4(x, a), angle4(x, b), angle4(x, _slerp(a, b, 1 / 3)),
-                                  angle4(y, a), angle4(y, b), angle4(y, _slerp(a, b, 2 / 3))])
-        pair = np.where(angle4(x, y) <= pair / 2, pair, np.nan)  # (else a frame apart from the other: the rule above)
+            p = np.minimum.reduce([angle4(x, a), angle4(x, b), angle4(x, _slerp(a, b, 1 / 3)),
+                                   angle4(y, a), angle4(y, b), angle4(y, _slerp(a, b, 2 / 3))])
+            pair[maybe] = np.where(angle4(x, y) <= p / 2, p, np.nan)  # (else a frame apart: the rule above)
         if step is not None:
             pair = np.where((step[:-2] == step[1:-1]) & (step[1:-1] == step[2:]), pair, np.nan)
         out[1:-2] = np.fmax(out[1:-2], pair)
