@@ -34,8 +34,9 @@ BENCH = ROOT / "build" / "bench"
 PY = sys.executable
 ENV = {k: v for k, v in os.environ.items() if k not in ("PYTHONDONTWRITEBYTECODE", "PYTHONPATH")}
 ENV.update(OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
-# the console script's own lines (ankle_kin/__main__.py behind `ankle-kin`), so a tree chosen by PYTHONPATH runs
-SCRIPT = "import sys; from ankle_kin.__main__ import main; sys.argv[0] = 'ankle-kin'; sys.exit(main())"
+# the console script's own lines (ankle_kin/__main__.py behind `ankle-kin`), so a tree chosen by PYTHONPATH runs;
+# a tree from before __main__.py (516bac2 and older) enters through ankle_kin.cli, as its console script did
+SCRIPT = "import sys; from ankle_kin.{} import main; sys.argv[0] = 'ankle-kin'; sys.exit(main())"
 
 
 def tree(rev: str) -> Path:
@@ -56,8 +57,9 @@ def command(src: Path, out: str) -> tuple[float, float]:
     from the tree ``src``."""
     env = dict(ENV, PYTHONPATH=str(src))
     start = time.perf_counter()
-    proc = subprocess.Popen([PY, "-c", SCRIPT, "process", "long_60k.yaml", "--out", out, "-q"], cwd=BENCH, env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    entry = "__main__" if (src / "ankle_kin" / "__main__.py").exists() else "cli"
+    proc = subprocess.Popen([PY, "-c", SCRIPT.format(entry), "process", "long_60k.yaml", "--out", out, "-q"],
+                            cwd=BENCH, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     assert proc.stderr is not None
     _, status, usage = os.wait4(proc.pid, 0)
     wall = time.perf_counter() - start
