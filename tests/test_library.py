@@ -349,3 +349,14 @@ def test_trial_to_pandas_long_and_wide_hold_the_markers():
     with pytest.raises(ValueError, match="t.c3d: labels A occur more than once"):
         twice.to_pandas("wide")
     assert len(twice.to_pandas("long")) == 4
+
+
+def test_the_model_objects_have_short_reprs():
+    """A notebook shows a Joint, a Specimen and a RigidBody in a line, not their arrays (was ~3,000 characters)."""
+    result = ak.process(ROOT / "sample_data" / "session.yaml")
+    specimen = result.specimen
+    joint = next(iter(specimen.joints.values()))
+    assert repr(specimen) == "Specimen(joints ['joint'], bodies ['shank', 'foot', 'probe'], probe 'probe')"
+    assert repr(joint) == "Joint('joint': shank -> foot, xyz, right, neutral trial)"
+    assert repr(specimen.bodies["foot"]).startswith("RigidBody('foot', markers ['FT1', 'FT2', 'FT3'], from ")
+    assert all(len(repr(x)) < 200 for x in (specimen, joint, *specimen.bodies.values()))

@@ -46,6 +46,9 @@ class RigidBody:
     geometry_mm: np.ndarray
     sources: list[str] = field(default_factory=list)
 
+    def __repr__(self) -> str:
+        return f"RigidBody({self.name!r}, markers {self.markers}, from {', '.join(self.sources) or 'values'})"
+
     @classmethod
     def from_trials(cls, name: str, markers: list[str], trials: list[Trial]) -> "RigidBody":
         """Measure the geometry in the frames of ``trials`` that show the whole cluster (at most

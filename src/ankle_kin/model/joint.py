@@ -208,6 +208,12 @@ class Joint:
                    names=names, axis_min_deg=axis_min_deg, max_residual_mm=max_residual_mm,
                    max_jump_deg=max_jump_deg)
 
+    def __repr__(self) -> str:
+        neutral = self.neutral.kind if isinstance(self.neutral, Neutral) else self.neutral
+        names = f", names={self.names}" if self.names else ""
+        return (f"Joint({self.name!r}: {self.reference.name} -> {self.moving.name}, {self.decomposition}, "
+                f"{self.side}, neutral {neutral}{names})")
+
     @property
     def O_fraction(self) -> float:
         """Where O lies along P -> Q (0 at P, 1 at Q)."""

@@ -37,6 +37,10 @@ class Specimen:
     probe: RigidBody | None = None
     probe_tip: dict | None = None
 
+    def __repr__(self) -> str:
+        return (f"Specimen(joints {list(self.joints)}, bodies {list(self.bodies)}"
+                + (f", probe {self.probe.name!r})" if self.probe is not None else ")"))
+
     @property
     def bodies(self) -> dict[str, RigidBody]:
         """Every body of the joints (and the probe), by name, in order of first use."""
