@@ -206,14 +206,15 @@ def neutral_at(A: Pose, B: Pose, j: int, kind: str, frame: int, index: int,
     AnkleKinError
         ``kind`` ``frame`` and a body cannot be fitted there.
     """
-    ok = (A.trusted(max_residual_mm, max_jump_deg)[j], B.trusted(max_residual_mm, max_jump_deg)[j])
-    if kind == "frame" and not all(ok):
-        which = [f"the {role} body" + (f" {bodies[k]!r}" if bodies else "")
-                 for k, role in enumerate(("reference", "moving")) if not ok[k]]
-        raise AnkleKinError(
-            f"{source}: {joint}at the neutral frame {frame} {' and '.join(which)} cannot be fitted; choose a frame "
-            "where both bodies are visible"
-        )
+    if kind == "frame":  # (``first``: its row was chosen among the trusted ones, so it is not judged again)
+        ok = (A.trusted(max_residual_mm, max_jump_deg)[j], B.trusted(max_residual_mm, max_jump_deg)[j])
+        if not all(ok):
+            which = [f"the {role} body" + (f" {bodies[k]!r}" if bodies else "")
+                     for k, role in enumerate(("reference", "moving")) if not ok[k]]
+            raise AnkleKinError(
+                f"{source}: {joint}at the neutral frame {frame} {' and '.join(which)} cannot be fitted; choose a "
+                "frame where both bodies are visible"
+            )
     return Neutral(A.R[j].T @ B.R[j], B.R[j], A.R[j].T @ (B.t[j] - A.t[j]), kind, frame=frame, index=index)
 
 
