@@ -8,7 +8,7 @@ in memory, or written as they come).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterable, Iterator
+from typing import Any, Callable, Generator, Iterable
 
 from .model.joint import Joint, TrialAngles, TrialSums
 from .model.neutral import Neutral, frame_not_in_trial
@@ -116,8 +116,7 @@ def run_trial(joints: dict[str, Joint], chunks: Callable[[], Iterable[Trial]], e
             held = []
         elif len(held) > HOLD_CHUNKS:
             held, again = [], True
-    if hasattr(reading, "close"):
-        reading.close()  # a reading stopped early is finished now (its checks run, and their errors are raised)
+    reading.close()  # a reading stopped early is finished now (its checks run, and their errors are raised)
     if again:
         for chunk, before, after in _with_neighbours(chunks()):
             rows(chunk, poses_of(chunk, before, after))
@@ -126,7 +125,7 @@ def run_trial(joints: dict[str, Joint], chunks: Callable[[], Iterable[Trial]], e
     return {name: run.finish() for name, run in runs.items()}
 
 
-def _with_neighbours(chunks: Iterable[Trial]) -> Iterator[tuple[Trial, Trial | None, Trial | None]]:
+def _with_neighbours(chunks: Iterable[Trial]) -> Generator[tuple[Trial, Trial | None, Trial | None], None, None]:
     """(chunk, the chunk before, the chunk after) for each non-empty chunk, reading one chunk ahead; closing
     this closes the reading."""
     reading = iter(chunks)
@@ -187,12 +186,8 @@ def compute(session, inputs, specimen: Specimen, open_table: Callable[[str], Any
     for spec in session.trials:
         names = {joint_name: session.table_name(joint_name, spec) for joint_name in specimen.joints}
 
-        def chunks(path=spec.path):
-            reading = inputs.chunks(path)
-            try:
-                yield from reading
-            finally:  # stopped early: finish the reading here, so that its checks' errors reach the caller
-                reading.close()
+        def chunks(path=spec.path):  # (a reading stopped early is closed by run_trial: its checks' errors raised)
+            return inputs.chunks(path)
 
         if open_table is None:
             pieces: dict[str, list[Table]] = {name: [] for name in names}
