@@ -28,10 +28,8 @@ ANGLES = (("alpha_deg", "alpha (about V x)"), ("beta_deg", "beta (about V y)"),
 
 def angle_labels(joint) -> list[tuple[str, str]]:
     """(table column, axis label) of a joint's angle panels: the named column of the per-frame table where the
-    joint names an angle (:func:`~ankle_kin.model.joint.named_table_columns`), then theta."""
-    angles = angle_columns(joint.decomposition)
-    shown = named_table_columns(angles, joint.names)
-    return [(c, _label(c)) for c in [shown.get(c, c) for c in angles] + ["theta_deg"]]
+    joint names an angle, then theta (the columns of :attr:`~ankle_kin.model.joint.Joint.motion_columns`)."""
+    return [(col, _label(col)) for col, _ in joint.motion_columns[1:]]  # without time
 
 
 def _label(column: str) -> str:
