@@ -247,3 +247,18 @@ def test_the_neutral_trial_listed_under_another_spelling_of_its_path_has_no_mean
     angles = ["alpha_deg", "beta_deg", "gamma_deg", "theta_deg"]
     assert (table.loc[[("static", a) for a in angles], "mean_pose_sd_deg"] == 0).all()
     assert (table.loc[[("move", a) for a in angles], "mean_pose_sd_deg"] > 0.01).all()
+
+
+def test_the_frames_sampled_are_those_the_tables_trust_under_the_sessions_jump_limit(tmp_path):
+    """A session's own max_jump_deg decides which frames are trusted in the tables and so in the Monte Carlo
+    (was: the Monte Carlo used the default limit, and sampled frames the tables leave empty)."""
+    path = write_specimen(tmp_path / "S")
+    session = yaml.safe_load(path.read_text())
+    session["max_jump_deg"] = 1e-6  # every interior frame of the smooth motion is a "jump" at this limit
+    path.write_text(yaml.safe_dump(session, sort_keys=False))
+    result = run(path)
+    table = result.tables["move"]
+    trusted = int((table["status"] == "ok").sum())
+    assert 0 < trusted < len(table)  # the limit did bite
+    rows = monte_carlo(result, draws=20).to_pandas()
+    assert set(rows.loc[rows["trial"] == "move", "frames_used"]) == {trusted}

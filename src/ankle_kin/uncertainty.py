@@ -119,8 +119,8 @@ def _joint_rows(result, name, joint, noise_mm, tip_error_mm, draws, max_frames, 
         """Both poses, the frames both are trusted in (those sampled) and the frames the tables report
         (with the paper's form, B alone decides)."""
         A, B = joint.poses(trial)
-        both = A.trusted(limit) & B.trusted(limit)
-        return A, B, both, (B.trusted(limit) if joint.net_rotation == "paper" else both)
+        both = A.trusted(limit, joint.max_jump_deg) & B.trusted(limit, joint.max_jump_deg)
+        return A, B, both, (B.trusted(limit, joint.max_jump_deg) if joint.net_rotation == "paper" else both)
 
     def noisy(A, B, idx, sd):
         return (_noisy_poses(p_A, A.R[idx], A.t[idx], sd, draws, rng, fit),
