@@ -8,8 +8,9 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import AnkleKinWarning, TrialReadError
+from ..errors import AnkleKinWarning
 from . import read_trial
+from .units import RateNotStatedError
 
 
 def describe(path: str | Path, *, units: str | None = None, rate_hz: float | None = None,
@@ -30,12 +31,9 @@ def describe(path: str | Path, *, units: str | None = None, rate_hz: float | Non
         try:
             trial = read_trial(path, units=units, rate_hz=rate_hz, marker_names=marker_names,
                                point_scale=point_scale, show_unstated=True)
-        except TrialReadError as err:  # inspect has no session: its advice is the option
-            session_advice = "set `rate_hz` in the session file"
-            if not str(err).endswith(session_advice):
-                raise
-            raise TrialReadError(str(err)[: -len(session_advice)] + "give its rate (inspect --rate-hz R; in a "
-                                 "session, `rate_hz`)") from err
+        except RateNotStatedError as err:  # inspect has no session: its advice is the option
+            raise RateNotStatedError(err.path, err.missing,
+                                     "give its rate (inspect --rate-hz R; in a session, `rate_hz`)") from err
     seen = np.isfinite(trial.xyz).all(axis=-1)  # (F, M)
     markers = {}
     for m, label in enumerate(trial.labels):  # a loop over markers; per frame everything is vectorized

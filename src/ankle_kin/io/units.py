@@ -53,12 +53,21 @@ def resolve_units(path, file_unit: str | None, session_unit: str | None, *, unkn
     return scale or 1.0, str(session_unit) if scale is not None else UNKNOWN
 
 
+class RateNotStatedError(TrialReadError):
+    """A file that gives no usable rate, with no ``rate_hz`` to fall back on; ``path`` and ``missing`` (what
+    the file lacks) let a caller without a session give its own advice (``inspect --rate-hz``)."""
+
+    def __init__(self, path, missing: str, advice: str = "set `rate_hz` in the session file"):
+        super().__init__(f"{path}: {missing}; {advice}")
+        self.path, self.missing = path, missing
+
+
 def resolve_rate(path, rate: float | None, session_rate: float | None, *, missing: str) -> float:
     """The file's rate if positive, else the session's ``rate_hz``; ``missing`` phrases the failure."""
     if rate is not None and math.isfinite(rate) and rate > 0:  # a NaN or infinite rate counts as none
         return float(rate)
     if session_rate is None:
-        raise TrialReadError(f"{path}: {missing}; set `rate_hz` in the session file")
+        raise RateNotStatedError(path, missing)
     return float(session_rate)
 
 
