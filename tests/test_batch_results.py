@@ -135,7 +135,7 @@ def test_files_read_are_the_inputs_then_the_rig_files(tmp_path):
 
 @given(st.integers(1, 99), st.integers(1, 99))
 def test_one_naming_rule_for_batch_summaries(k, n):
-    from ankle_kin.batch import SUMMARY_NAME, summary_name
+    from ankle_kin.batch import SUMMARY_NAME, batch_summary_name
 
-    assert summary_name() == SUMMARY_NAME == "batch_summary.csv"
-    assert summary_name(f"{k}/{n}") == f"batch_summary_{k}of{n}.csv"
+    assert batch_summary_name() == SUMMARY_NAME == "batch_summary.csv"
+    assert batch_summary_name(f"{k}/{n}") == f"batch_summary_{k}of{n}.csv"

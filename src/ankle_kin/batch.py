@@ -25,7 +25,7 @@ WORKER_POLL_S = 0.5  # how often it looks, while no task finishes
 SUMMARY_NAME = "batch_summary.csv"
 
 
-def summary_name(shard_spec: str | None = None) -> str:
+def batch_summary_name(shard_spec: str | None = None) -> str:
     """The batch summary's file name: ``batch_summary.csv``, or ``batch_summary_KofN.csv`` for shard ``K/N``."""
     return SUMMARY_NAME if not shard_spec else SUMMARY_NAME.replace(".csv", f"_{shard_spec.replace('/', 'of')}.csv")
 

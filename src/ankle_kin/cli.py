@@ -388,7 +388,7 @@ def batch(
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
-    from .batch import output_folders, run_batch, sessions_to_run, shard, summary_name
+    from .batch import batch_summary_name, output_folders, run_batch, sessions_to_run, shard
 
     every = _guarded(lambda: sessions_to_run(paths))
     sessions = _guarded(lambda: shard(every, shard_spec))
@@ -416,7 +416,7 @@ def batch(
         outcome = _guarded(lambda: run_batch(sessions, out_root, jobs, fmt.value, skip_existing, fail_fast,
                                              on_result=show, folders=folders, scheduler=scheduler,
                                              worker_wait=worker_wait, every=every if shard_spec else None,
-                                             summary_name=summary_name(shard_spec)))
+                                             summary_name=batch_summary_name(shard_spec)))
     counts = outcome.counts
     if not quiet:
         typer.echo(f"{counts['ok']} processed, {counts['skipped']} skipped, {counts['failed']} failed, "
